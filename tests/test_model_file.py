@@ -1,0 +1,76 @@
+"""models/biped_planar.xml: generated from Table I, loads, stands, and fails loudly when broken."""
+
+import subprocess
+import sys
+
+import mujoco
+import pytest
+
+from optimise.parameters import DEFAULT_ROBOT
+from validate.model_builder import MODEL_PATH, model_xml
+from validate.model_check import CheckStatus, standing_check
+from validate.mujoco_model import ModelFileError, load_model
+
+
+def test_committed_model_is_not_stale():
+    assert MODEL_PATH.read_text() == model_xml(), "models/biped_planar.xml is stale: run `make model`"
+
+
+def test_model_matches_table_i_and_iv():
+    model = load_model()
+    assert model.nq == model.nv == 9 and model.nu == 6
+    for body, mass, inertia in [("trunk", 29.0, 0.8), ("thigh1", 5.0, 0.07), ("shin2", 2.2, 0.03),
+                                ("foot1", 0.7, 0.002)]:
+        assert model.body(body).mass[0] == pytest.approx(mass)
+        assert model.body(body).inertia[1] == pytest.approx(inertia)
+    limits = dict(zip(("ankle1", "knee1", "hip1", "hip2", "knee2", "ankle2"), DEFAULT_ROBOT.limits.torque))
+    for name, limit in limits.items():
+        assert tuple(model.actuator(name).forcerange) == (-limit, limit)
+    assert model.geom("floor").friction[0] == pytest.approx(0.7)
+    assert model.geom("foot1_sole").friction[0] == pytest.approx(0.7)
+    assert not model.dof_armature.any() and not model.dof_damping.any()
+    for axis in model.jnt_axis[2:]:
+        assert tuple(axis) == (0.0, -1.0, 0.0)
+
+
+def test_model_stands_on_its_soles():
+    report = standing_check(load_model())
+    assert report.status is CheckStatus.PASS, report.messages
+    assert report.mean_normal_force == pytest.approx(report.weight, rel=1e-3)
+
+
+def test_standing_check_fails_when_the_joints_go_limp():
+    report = standing_check(load_model(), kp=0.0, kd=0.0)
+    assert report.status is CheckStatus.FAIL
+    assert report.non_sole_contacts > 0 or abs(report.mean_normal_force / report.weight - 1) > 0.01
+
+
+def test_missing_model_file(tmp_path):
+    with pytest.raises(ModelFileError, match=r"^model file not found: .*absent\.xml$"):
+        load_model(tmp_path / "absent.xml")
+
+
+def test_malformed_model_file(tmp_path):
+    bad = tmp_path / "bad.xml"
+    bad.write_text("<mujoco><worldbody><body name='a'>")
+    with pytest.raises(ModelFileError, match=r"^model file .*bad\.xml is not valid MJCF: "):
+        load_model(bad)
+
+
+def test_wrong_model_file(tmp_path):
+    other = tmp_path / "other.xml"
+    other.write_text("<mujoco><worldbody><body><joint type='hinge'/><geom size='0.1'/></body>"
+                     "</worldbody></mujoco>")
+    with pytest.raises(ModelFileError, match="is not the planar biped: joints"):
+        load_model(other)
+
+
+def test_model_builder_check_detects_a_stale_file(tmp_path):
+    stale = tmp_path / "model.xml"
+    stale.write_text(MODEL_PATH.read_text().replace('mass="29"', 'mass="30"'))
+    result = subprocess.run([sys.executable, "-m", "validate.model_builder", "--check", "--out", str(stale)],
+                            capture_output=True, text=True)
+    assert result.returncode == 1 and "is stale" in result.stderr
+    fresh = subprocess.run([sys.executable, "-m", "validate.model_builder", "--check"],
+                           capture_output=True, text=True)
+    assert fresh.returncode == 0, fresh.stderr
