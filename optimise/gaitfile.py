@@ -1,0 +1,159 @@
+"""The gait file (CONVENTIONS.md, "The gait file"): the optimiser's output, the validator's input.
+
+``gait_document`` turns a solved problem into the JSON document; ``write_gait_file`` writes it.
+Samples are taken on a grid at most ``MAX_SAMPLE_SPACING`` apart, both ends of each phase
+included (so the DS/SS boundary appears twice: as the last DS sample and the first SS sample).
+
+Per-sample ground reactions ``grf1``, ``grf2`` are ``[r_x, r_y, M]``: the ground's force on the
+foot and its moment about the foot's sole point (for a heel or toe contact, the moment of the
+point force), zeros for a foot off the ground. Impacts are listed in time order in the labels
+of the step (before any relabelling): gait 2's forefoot impact at ``t = t_ds``, then the landing
+at ``t = step_time``, whose landing foot is foot 2.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .impact import point_force_moment
+from .parameters import COORDINATE_NAMES, JOINT_NAMES
+from .problem import FAMILIES, GaitProblem, ProblemOptions
+from .solver import SolveResult
+
+SCHEMA = "biped-gait/1"
+MAX_SAMPLE_SPACING = 0.004   # s: below the 5 ms that CONVENTIONS.md requires for replay
+_SWAP = [1, 0, 5, 4, 3, 2, 6, 7, 8]  # the relabelling permutation (an involution)
+
+
+def _odd_at_least(n: float) -> int:
+    n = max(3, int(math.ceil(n)))
+    return n if n % 2 else n + 1
+
+
+def file_problem(problem: GaitProblem, params) -> GaitProblem:
+    """The problem on the gait file's sample grid (spacing <= MAX_SAMPLE_SPACING)."""
+    ev = problem.evaluate(params)
+    t_ds, t_ss = float(ev.trajectory.t_ds), float(ev.trajectory.t_ss)
+    opts = problem.options
+    grid = ProblemOptions(n_ds_samples=_odd_at_least(t_ds / MAX_SAMPLE_SPACING + 1),
+                          n_ss_samples=_odd_at_least(t_ss / MAX_SAMPLE_SPACING + 1),
+                          split=opts.split, min_reach_margin=opts.min_reach_margin,
+                          min_ss_duration=opts.min_ss_duration)
+    return problem.with_options(grid)
+
+
+def _wrench(robot, q, force, foot, point):
+    """[r_x, r_y, M about the sole point] of a point force at a heel or toe, (..., 3)."""
+    return np.concatenate([force, point_force_moment(robot, q, foot, point, force)[..., None]], -1)
+
+
+def gait_document(problem: GaitProblem, result: SolveResult) -> dict:
+    """The gait file's JSON document for a solved problem."""
+    robot, gait = problem.robot, problem.gait
+    fine = file_problem(problem, result.params)
+    ev = fine.evaluate(result.params)
+    tr = ev.trajectory
+    ds, ss = tr.ds, tr.ss
+    n_ds, n_ss = ds.q.shape[0], ss.q.shape[0]
+
+    if gait == 1:
+        grf1_ds = ev.grf1_ds
+        contact1_ds = "flat"
+    else:
+        grf1_ds = _wrench(robot, ds.q, ev.grf1_ds, 1, "heel")
+        contact1_ds = "heel"
+    grf2_ds = _wrench(robot, ds.q, ev.grf2_ds, 2, "toe")
+    samples = {
+        "t": np.concatenate([tr.times_ds, tr.times_ss]),
+        "phase": ["ds"] * n_ds + ["ss"] * n_ss,
+        "q": np.concatenate([ds.q, ss.q]),
+        "dq": np.concatenate([ds.dq, ss.dq]),
+        "ddq": np.concatenate([ds.ddq, ss.ddq]),
+        "torque": np.concatenate([ev.torques_ds, ev.torques_ss]),
+        "grf1": np.concatenate([grf1_ds, ev.grf1_ss]),
+        "grf2": np.concatenate([grf2_ds, np.zeros((n_ss, 3))]),
+        "contact1": [contact1_ds] * n_ds + ["flat"] * n_ss,
+        "contact2": ["toe"] * n_ds + ["none"] * n_ss,
+    }
+
+    impacts = []
+    if gait == 2:
+        ff = tr.forefoot
+        impacts.append({"t": float(tr.t_ds), "kind": "forefoot", "dq_minus": ds.dq[-1],
+                        "dq_plus": ff.dq_plus, "impulse1": ff.impulse1, "impulse2": np.zeros(3),
+                        "energy_loss": float(ff.energy_loss)})
+    land = tr.landing
+    # In the step's own labels the landing foot is foot 2 and the old stance foot is foot 1;
+    # the impact model was solved after the swap (landing foot = 1), so swap back.
+    if gait == 1:
+        landing_foot_impulse = land.impulse1
+    else:
+        landing_foot_impulse = _wrench(robot, tr.start_q, land.impulse1, 1, "heel")
+    rear_toe_impulse = _wrench(robot, tr.start_q, land.impulse2, 2, "toe")
+    impacts.append({"t": float(tr.step_time), "kind": "flat" if gait == 1 else "heel",
+                    "dq_minus": tr.landing_dq_minus, "dq_plus": land.dq_plus[_SWAP],
+                    "impulse1": rear_toe_impulse, "impulse2": landing_foot_impulse,
+                    "energy_loss": float(land.energy_loss)})
+
+    worst = ev.worst()
+    return _jsonable({
+        "schema": SCHEMA,
+        "gait": gait,
+        "speed": problem.speed,
+        "feasible": bool(result.feasible),
+        "step_length": float(tr.step_length),
+        "step_time": float(tr.step_time),
+        "t_ss": float(tr.t_ss),
+        "t_ds": float(tr.t_ds),
+        "cost": float(ev.cost),
+        "robot": robot.to_dict(),
+        "coordinates": list(COORDINATE_NAMES),
+        "joints": list(JOINT_NAMES),
+        "samples": samples,
+        "impacts": impacts,
+        "constraints": {f: max(0.0, -worst[f]) for f in FAMILIES},
+        "constraint_units": "scaled as in optimise/problem.py: actuator families as a fraction of "
+                            "the limit, forces per robot weight, heights per cm",
+        "solver": {
+            "status": result.status.value,
+            "message": result.message,
+            "iterations": result.iterations,
+            "evaluations": result.evaluations,
+            "wall_time": result.wall_time,
+            "binding": list(result.binding),
+            "margins": result.margins,
+            "split": problem.options.split,
+            "n_ss": problem.layout.n_ss,
+            "n_ds": problem.layout.n_ds,
+            "P_names": list(problem.layout.entry_names),
+            "P": result.params,
+        },
+    })
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, (np.floating, float)):
+        value = float(obj)
+        return value if math.isfinite(value) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
+def write_gait_file(path: str | Path, document: dict) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(document, indent=1) + "\n")
+    return path
+
+

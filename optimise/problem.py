@@ -1,0 +1,242 @@
+"""The optimisation problem of Section 4.4: the sthenic cost (Eq. 8) and every constraint.
+
+``GaitProblem.evaluate(P)`` builds the step (``optimise.trajectory``), its torques and reactions
+(``optimise.torques``), and returns the cost and the constraint families, all from one shared
+computation, vectorised over any leading axes of P.
+
+Sign contract: every constraint is written ``g >= 0`` (SLSQP's convention); negative means
+violated. Each is scaled to be of order one (optimiser-notes.md): forces by the robot's weight
+``W = m g``, impulses by ``m * 0.1 m/s``, moments by ``0.1 m * W``, heights by 1 cm, speeds by
+0.1 m/s, angles by 0.1 rad, and actuator quantities as ``1 -+ value / limit``.
+
+========== ===================================================================================
+family     constraints (on every solve sample unless said)
+========== ===================================================================================
+unilateral ``r_y / W >= NORMAL_FORCE_FLOOR`` for each foot in contact (Eq. 29); each impact
+           impulse's normal component ``>= -IMPULSE_TOLERANCE`` (Eq. 30)
+friction   ``mu r_y -+ r_x >= 0`` for each contact force, ``>= -IMPULSE_TOLERANCE`` for each
+           impact impulse (Eqs. 29, 30)
+zmp        the flat foot's centre of pressure on its sole, ``-l_f r_y <= M <= (L_f - l_f) r_y``,
+           in single support, in gait 1's double support, and for each flat-foot impulse (Eq. 31)
+clearance  swing heel and toe heights ``>= 0`` inside single support (Eq. 32); the raised heel
+           of a foot on its toe and the raised toe of a foot on its heel ``>= 0`` in double
+           support; after each impact, the foot that leaves the ground moves up
+knee       no counterflexion: each relative knee angle ``<= 0``; every inverse-kinematics leg at
+           least ``min_reach_margin`` short of straight (optimiser-notes.md, straight knees are
+           singular)
+torque     ``|Gamma_j| <= tau_max_j`` (Table IV), as two inequalities
+velocity   ``|relative rate_j| <= omega_max_j``, as two inequalities
+power      ``|Gamma_j * rate_j| <= P_max_j``, as two inequalities
+timing     single support at least ``min_ss_duration`` long
+========== ===================================================================================
+
+Cost: ``C_W = (1 / step_length) * integral of Gamma^T Gamma dt`` over both phases (Eq. 8, with
+the step length as the distance per step, errata item 3), by composite Simpson quadrature on each
+phase's uniform sample grid (so each phase needs an odd number of samples).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .kinematics import joint_angles, joint_rates, point_jacobian, point_position
+from .layout import GaitLayout
+from .parameters import RobotParameters
+from .torques import SPLITS, double_support, single_support
+from .trajectory import StepTrajectory, build_trajectory
+
+FAMILIES = ("unilateral", "friction", "zmp", "clearance", "knee", "torque", "velocity", "power",
+            "timing")
+NORMAL_FORCE_FLOOR = 1e-3   # of the weight: "r_y > 0" as a margin SQP can hold
+IMPULSE_SCALE_SPEED = 0.1   # m/s: impulses are scaled by m times this
+MOMENT_ARM_SCALE = 0.1      # m: moments are scaled by this times the weight
+HEIGHT_SCALE = 0.01         # m
+FOOT_SPEED_SCALE = 0.1      # m/s
+ANGLE_SCALE = 0.1           # rad
+TIME_SCALE = 0.1            # s
+COST_SCALE = 1000.0         # N^2*m*s: typical cost, so the solver sees O(1)
+NON_FINITE_PENALTY = -1e3   # constraint value standing in for a non-finite one
+#: N*s: impulses smaller than this are "zero" for Eqs. (29)-(30). It changes the 44.8 kg robot's
+#: velocity by 2e-5 m/s. Needed because the rear toe's impulse at a landing passes almost exactly
+#: through the (nearly massless, torque-free during the impulse) rear foot's ankle, 63 degrees
+#: from vertical and outside the mu = 0.7 cone: Eq. (30) can then only hold by that impulse
+#: vanishing, a degenerate corner that SQP cannot converge to exactly (see the report).
+IMPULSE_TOLERANCE = 1e-3
+
+
+@dataclass(frozen=True)
+class ProblemOptions:
+    """Discretisation and modelling choices.
+
+    n_ds_samples, n_ss_samples: solve-grid samples per phase, both ends included, odd (Simpson).
+    split: double-support torque split, "closed_form" (the paper's) or "constrained".
+    min_reach_margin: m, how far short of straight an inverse-kinematics leg must stay.
+    min_ss_duration: s.
+    """
+
+    n_ds_samples: int = 11
+    n_ss_samples: int = 31
+    split: str = "closed_form"
+    min_reach_margin: float = 2e-4
+    min_ss_duration: float = 0.1
+
+    def __post_init__(self):
+        for name in ("n_ds_samples", "n_ss_samples"):
+            n = getattr(self, name)
+            if n < 3 or n % 2 == 0:
+                raise ValueError(f"{name} must be odd and at least 3 (Simpson's rule), got {n}")
+        if self.split not in SPLITS:
+            raise ValueError(f"split must be one of {SPLITS}, got {self.split!r}")
+
+    def refined(self, factor: int) -> "ProblemOptions":
+        """The same options on a grid ``factor`` times finer (for re-checks)."""
+        return ProblemOptions(n_ds_samples=(self.n_ds_samples - 1) * factor + 1,
+                              n_ss_samples=(self.n_ss_samples - 1) * factor + 1,
+                              split=self.split, min_reach_margin=self.min_reach_margin,
+                              min_ss_duration=self.min_ss_duration)
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Everything the problem computes for P (leading axes ... of P).
+
+    cost: (...) C_W in N^2*m*s. constraints: {family: (..., m_family)} scaled, >= 0 is feasible.
+    torques_ds (..., N_ds, 6), torques_ss (..., N_ss, 6); reactions: grf1_ds, grf2_ds, grf1_ss
+    in the layout of optimise.torques.
+    """
+
+    trajectory: StepTrajectory
+    cost: np.ndarray
+    constraints: dict[str, np.ndarray]
+    torques_ds: np.ndarray
+    torques_ss: np.ndarray
+    grf1_ds: np.ndarray
+    grf2_ds: np.ndarray
+    grf1_ss: np.ndarray
+
+    def stacked(self) -> np.ndarray:
+        """All constraints in FAMILIES order, (..., m)."""
+        return np.concatenate([self.constraints[f] for f in FAMILIES], -1)
+
+    def worst(self) -> dict[str, float]:
+        """Smallest scaled margin per family (negative: violated); for one P only."""
+        return {f: float(np.min(v)) if v.size else float("inf") for f, v in self.constraints.items()}
+
+
+def simpson_weights(n: int) -> np.ndarray:
+    """Composite Simpson weights on n (odd) uniform samples of [0, 1]."""
+    w = np.ones(n)
+    w[1:-1:2], w[2:-1:2] = 4.0, 2.0
+    return w / (3.0 * (n - 1))
+
+
+def _pm(value, limit):
+    """Two-sided bound |value| <= limit as [1 - v/l, 1 + v/l] flattened over samples."""
+    ratio = value / limit
+    return np.concatenate([1.0 - ratio, 1.0 + ratio], -1)
+
+
+class GaitProblem:
+    """Cost and constraints of one gait at one speed."""
+
+    def __init__(self, robot: RobotParameters, gait: int, speed: float, *,
+                 layout: GaitLayout | None = None, options: ProblemOptions = ProblemOptions()):
+        if not (np.isfinite(speed) and speed > 0):
+            raise ValueError(f"speed must be a positive number of m/s, got {speed!r}")
+        self.robot, self.gait, self.speed = robot, gait, float(speed)
+        self.layout = GaitLayout.for_gait(gait) if layout is None else layout
+        if self.layout.gait != gait:
+            raise ValueError(f"layout is for gait {self.layout.gait}, problem for gait {gait}")
+        self.options = options
+        self.s_ds = np.linspace(0.0, 1.0, options.n_ds_samples)
+        self.s_ss = np.linspace(0.0, 1.0, options.n_ss_samples)
+
+    def with_options(self, options: ProblemOptions) -> "GaitProblem":
+        return GaitProblem(self.robot, self.gait, self.speed, layout=self.layout, options=options)
+
+    def evaluate(self, params) -> Evaluation:
+        robot, gait = self.robot, self.gait
+        traj = build_trajectory(robot, self.layout, params, self.speed, self.s_ds, self.s_ss)
+        ds, ss = traj.ds, traj.ss
+        tau_ds, r1_ds, r2_ds = double_support(robot, ds.q, ds.dq, ds.ddq, gait=gait,
+                                              split=self.options.split)
+        tau_ss, r1_ss = single_support(robot, ss.q, ss.dq, ss.ddq)
+
+        # Cost, Eq. (8).
+        w_ds, w_ss = simpson_weights(len(self.s_ds)), simpson_weights(len(self.s_ss))
+        effort = (traj.t_ds * np.einsum("n,...n->...", w_ds, np.sum(tau_ds**2, -1))
+                  + traj.t_ss * np.einsum("n,...n->...", w_ss, np.sum(tau_ss**2, -1)))
+        cost = effort / traj.step_length
+
+        weight = robot.total_mass * robot.gravity
+        impulse_scale = robot.total_mass * IMPULSE_SCALE_SPEED
+        mu, heel, toe = robot.friction, robot.heel_behind_ankle, robot.toe_ahead_of_ankle
+        cons: dict[str, list[np.ndarray]] = {f: [] for f in FAMILIES}
+
+        forces = [r1_ds, r2_ds, r1_ss]
+        impulses = [traj.landing.impulse1[..., None, :2], traj.landing.impulse2[..., None, :]]
+        if traj.forefoot is not None:
+            impulses.append(traj.forefoot.impulse1[..., None, :2])
+        for f in forces:
+            cons["unilateral"].append(f[..., 1] / weight - NORMAL_FORCE_FLOOR)
+            cons["friction"].append(np.concatenate([mu * f[..., 1] - f[..., 0],
+                                                    mu * f[..., 1] + f[..., 0]], -1) / weight)
+        for i in impulses:
+            cons["unilateral"].append((i[..., 1] + IMPULSE_TOLERANCE) / impulse_scale)
+            cons["friction"].append((np.concatenate([mu * i[..., 1] - i[..., 0],
+                                                     mu * i[..., 1] + i[..., 0]], -1)
+                                     + IMPULSE_TOLERANCE) / impulse_scale)
+        flat_wrenches = [(r1_ss, MOMENT_ARM_SCALE * weight)]
+        if gait == 1:
+            flat_wrenches += [(r1_ds, MOMENT_ARM_SCALE * weight),
+                              (traj.landing.impulse1[..., None, :], MOMENT_ARM_SCALE * impulse_scale)]
+        else:
+            flat_wrenches += [(traj.forefoot.impulse1[..., None, :], MOMENT_ARM_SCALE * impulse_scale)]
+        for wrench, scale in flat_wrenches:
+            cons["zmp"].append(np.concatenate([wrench[..., 2] + heel * wrench[..., 1],
+                                               toe * wrench[..., 1] - wrench[..., 2]], -1) / scale)
+
+        # Clearance and the direction of motion of feet at contact changes.
+        inner = slice(1, -1)
+        for point in ("heel2", "toe2"):
+            cons["clearance"].append(point_position(robot, ss.q[..., inner, :], point)[..., 1] / HEIGHT_SCALE)
+        cons["clearance"].append(point_position(robot, ds.q[..., 1:, :], "heel2")[..., 1] / HEIGHT_SCALE)
+        if gait == 2:
+            cons["clearance"].append(point_position(robot, ds.q[..., :-1, :], "toe1")[..., 1] / HEIGHT_SCALE)
+        up = lambda q, dq, point: np.einsum(  # noqa: E731 - vertical speed of a point
+            "...j,...j->...", point_jacobian(robot, q, point)[..., 1, :], dq)
+        lifts = [up(ds.q[..., 0, :], ds.dq[..., 0, :], "heel2")]  # rear heel rises after landing
+        if gait == 2:
+            lifts.append(up(ss.q[..., 0, :], ss.dq[..., 0, :], "toe2"))  # rear toe after forefoot
+        for v in lifts:
+            cons["clearance"].append(v[..., None] / FOOT_SPEED_SCALE)
+
+        # Knees and reach.
+        min_reach = self.options.min_reach_margin
+        for q in (ds.q, ss.q):
+            knees = joint_angles(q)[..., [1, 4]]
+            cons["knee"].append(-knees.reshape(knees.shape[:-2] + (-1,)) / ANGLE_SCALE)
+        cons["knee"].append((ds.reach_margin - min_reach) / HEIGHT_SCALE)
+        cons["knee"].append((traj.landing_reach - min_reach) / HEIGHT_SCALE)
+
+        # Actuators, Table IV.
+        lim = robot.limits
+        for tau, q, dq in ((tau_ds, ds.q, ds.dq), (tau_ss, ss.q, ss.dq)):
+            rates = joint_rates(dq)
+            flat = lambda a: a.reshape(a.shape[:-2] + (-1,))  # noqa: E731
+            cons["torque"].append(flat(_pm(tau, lim.torque)))
+            cons["velocity"].append(flat(_pm(rates, lim.velocity)))
+            cons["power"].append(flat(_pm(tau * rates, lim.power)))
+
+        cons["timing"].append(((traj.t_ss - self.options.min_ss_duration) / TIME_SCALE)[..., None])
+
+        constraints = {f: np.concatenate([np.reshape(a, a.shape[: cost.ndim] + (-1,)) for a in v], -1)
+                       for f, v in cons.items()}
+        # SLSQP needs finite numbers everywhere inside the bounds.
+        for f, v in constraints.items():
+            constraints[f] = np.where(np.isfinite(v), v, NON_FINITE_PENALTY)
+        cost = np.where(np.isfinite(cost), cost, 1e6 * COST_SCALE)
+        return Evaluation(trajectory=traj, cost=cost, constraints=constraints, torques_ds=tau_ds,
+                          torques_ss=tau_ss, grf1_ds=r1_ds, grf2_ds=r2_ds, grf1_ss=r1_ss)

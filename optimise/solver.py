@@ -1,0 +1,234 @@
+"""SQP solution of one gait at one speed (scipy's SLSQP), with an honest verdict.
+
+Variables are scaled, ``z = P / layout.scale``, so that every entry is of order one; the cost is
+divided by ``problem.COST_SCALE``; constraints are already scaled (``optimise.problem``).
+
+Gradients are forward differences in z, but all n + 1 points are evaluated in **one** vectorised
+call of ``GaitProblem.evaluate`` (P with a leading batch axis), which costs a few single
+evaluations instead of n + 1. Every quantity inside an evaluation is exact to rounding (closed
+forms throughout, no nested differences), so a step of ``FD_STEP`` gives clean derivatives.
+
+Strategy (optimiser-notes.md, "Feasibility first"):
+
+1. feasibility: from the start point, minimise the largest constraint violation s (SLSQP on the
+   variables (z, s): minimise s subject to ``g(z) + s >= 0``, ``s >= 0``), which ends on a point
+   that meets every constraint exactly when one exists nearby;
+2. optimality: SLSQP on the sthenic cost subject to every constraint, from that point;
+3. verdict: converged, and every constraint re-checked on a grid ``RECHECK_FACTOR`` times finer
+   holds within ``FEASIBILITY_TOL``; otherwise "infeasible", naming the families that bind.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import Bounds, minimize
+
+from .problem import COST_SCALE, FAMILIES, GaitProblem, ProblemOptions
+
+FD_STEP = 1e-6            # in scaled variables: central-difference error ~1e-12, rounding ~1e-10
+FEASIBILITY_TOL = 1e-4    # scaled constraint units: what "holds" means (e.g. 0.01 % of a limit)
+RECHECK_FACTOR = 4        # the issue's bar: re-check on a grid at least four times finer
+RECHECK_TOL = 1e-2        # scaled: between solve samples a limit may be exceeded by at most 1 %
+MAX_ITER = 400
+FTOL = 1e-7
+MAX_RESTARTS = 3          # SLSQP restarts from the best feasible point after a failed run
+RESTART_MIN_GAIN = 1e-4   # relative cost gain that makes another restart worth it
+MAX_REFINEMENTS = 2       # solve-grid doublings allowed when the fine re-check fails
+
+
+class SolveStatus(str, enum.Enum):
+    FEASIBLE = "feasible"              # converged, and the fine re-check holds
+    INFEASIBLE = "infeasible"          # no point satisfying every constraint was found
+    NOT_CONVERGED = "not_converged"    # feasible point, but SLSQP did not report convergence
+    RECHECK_FAILED = "recheck_failed"  # converged on the solve grid, violated between samples
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    """Outcome of ``solve``. params: P (n,); cost: C_W (N^2*m*s); margins: smallest scaled
+    margin per constraint family on the fine re-check grid (negative: violated); binding: the
+    families violated or within ``FEASIBILITY_TOL`` of their bound."""
+
+    status: SolveStatus
+    params: np.ndarray
+    cost: float
+    iterations: int
+    evaluations: int
+    wall_time: float
+    message: str
+    margins: dict[str, float]
+    solve_margins: dict[str, float]
+    binding: tuple[str, ...]
+    options: ProblemOptions
+
+    @property
+    def feasible(self) -> bool:
+        return self.status is SolveStatus.FEASIBLE
+
+
+class _Cached:
+    """Evaluations of the problem in scaled variables, shared between SLSQP's callbacks.
+
+    mode "cost": variables z, objective cost / COST_SCALE, constraints g(z).
+    mode "feasibility": variables (z, s), objective s, constraints g(z) + s.
+    """
+
+    def __init__(self, problem: GaitProblem, mode: str):
+        self.problem, self.mode = problem, mode
+        self.scale = problem.layout.scale
+        self.n = problem.layout.n_params
+        self._x = None
+        self._jx = None
+        self.evaluations = 0
+        self.best_z, self.best_f = None, np.inf  # lowest-cost point meeting every constraint
+
+    def _values(self, ev):
+        return ev.cost / COST_SCALE, ev.stacked()
+
+    def _remember(self, z, f, g):
+        if np.min(g) >= -FEASIBILITY_TOL and f < self.best_f:
+            self.best_z, self.best_f = z.copy(), float(f)
+
+    def _point(self, x):
+        z = x[: self.n]
+        if self._x is None or not np.array_equal(z, self._x):
+            ev = self.problem.evaluate(z * self.scale)
+            self.evaluations += 1
+            self._x, (self._f, self._g) = z.copy(), self._values(ev)
+            self._remember(z, self._f, self._g)
+        return self._f, self._g
+
+    def _jacobian(self, x):
+        z = x[: self.n]
+        if self._jx is None or not np.array_equal(z, self._jx):
+            eye = FD_STEP * np.eye(self.n)
+            batch = z[None, :] + np.vstack([np.zeros(self.n), eye, -eye])
+            ev = self.problem.evaluate(batch * self.scale)
+            self.evaluations += 1
+            f, g = self._values(ev)
+            self._x, self._f, self._g = z.copy(), f[0], g[0]
+            self._remember(z, self._f, self._g)
+            self._jx = z.copy()
+            n = self.n
+            self._df = (f[1:n + 1] - f[n + 1:]) / (2 * FD_STEP)
+            self._dg = ((g[1:n + 1] - g[n + 1:]) / (2 * FD_STEP)).T
+        return self._df, self._dg
+
+    def fun(self, x):
+        if self.mode == "feasibility":
+            return float(x[-1])
+        return float(self._point(x)[0])
+
+    def grad(self, x):
+        if self.mode == "feasibility":
+            out = np.zeros(len(x))
+            out[-1] = 1.0
+            return out
+        return self._jacobian(x)[0]
+
+    def cons(self, x):
+        g = self._point(x)[1]
+        return g + x[-1] if self.mode == "feasibility" else g
+
+    def cons_jac(self, x):
+        dg = self._jacobian(x)[1]
+        if self.mode == "feasibility":
+            return np.hstack([dg, np.ones((dg.shape[0], 1))])
+        return dg
+
+
+def _run(problem: GaitProblem, x0: np.ndarray, mode: str, max_iter: int):
+    cached = _Cached(problem, mode)
+    layout = problem.layout
+    lower, upper = layout.lower / layout.scale, layout.upper / layout.scale
+    if mode == "feasibility":
+        slack0 = max(0.0, -float(np.min(problem.evaluate(x0 * layout.scale).stacked())))
+        x0 = np.append(x0, slack0)
+        lower, upper = np.append(lower, 0.0), np.append(upper, max(1.0, 2 * slack0))
+    constraints = [{"type": "ineq", "fun": cached.cons, "jac": cached.cons_jac}]
+    res = minimize(cached.fun, x0, jac=cached.grad, method="SLSQP", bounds=Bounds(lower, upper),
+                   constraints=constraints, options={"maxiter": max_iter, "ftol": FTOL})
+    if mode == "feasibility":
+        res.x = res.x[:-1]
+    return res, cached
+
+
+def margins_on(problem: GaitProblem, params) -> dict[str, float]:
+    return problem.evaluate(params).worst()
+
+
+def solve(problem: GaitProblem, start_params, *, max_iter: int = MAX_ITER,
+          skip_feasibility: bool = False) -> SolveResult:
+    """Minimise the cost of ``problem`` from ``start_params`` (P, not scaled).
+
+    If the solution holds on the solve grid but not on the grid RECHECK_FACTOR times finer, the
+    solve is repeated from it on a grid twice as fine, up to MAX_REFINEMENTS times
+    (optimiser-notes.md: tighten the solve grid only where the fine check fails). The grid that
+    was finally used is in ``SolveResult.options``.
+    """
+    t0 = time.perf_counter()
+    iterations = evaluations = 0
+    for _ in range(MAX_REFINEMENTS + 1):
+        result = _solve_on_grid(problem, start_params, max_iter=max_iter,
+                                skip_feasibility=skip_feasibility)
+        iterations += result.iterations
+        evaluations += result.evaluations
+        if result.status is not SolveStatus.RECHECK_FAILED:
+            break
+        problem = problem.with_options(problem.options.refined(2))
+        start_params, skip_feasibility = result.params, True
+    return dataclasses.replace(result, iterations=iterations, evaluations=evaluations,
+                               wall_time=time.perf_counter() - t0)
+
+
+def _solve_on_grid(problem: GaitProblem, start_params, *, max_iter: int,
+                   skip_feasibility: bool) -> SolveResult:
+    t0 = time.perf_counter()
+    layout = problem.layout
+    x = np.clip(np.asarray(start_params, float), layout.lower, layout.upper) / layout.scale
+    iterations = evaluations = 0
+    if not skip_feasibility:
+        worst = float(np.min(problem.evaluate(x * layout.scale).stacked()))
+        if worst < 0.0:
+            res, cached = _run(problem, x, "feasibility", max_iter)
+            x, iterations, evaluations = res.x, iterations + res.nit, evaluations + cached.evaluations
+    # SLSQP may end a run on a line-search failure; restart it from the best feasible point seen,
+    # which is the answer if no run converges.
+    best_z, best_f, converged = None, np.inf, False
+    for attempt in range(MAX_RESTARTS + 1):
+        res, cached = _run(problem, x, "cost", max_iter)
+        iterations, evaluations = iterations + res.nit, evaluations + cached.evaluations
+        converged = bool(res.success) and float(np.min(cached.cons(res.x))) >= -FEASIBILITY_TOL
+        improved = cached.best_f < best_f - RESTART_MIN_GAIN * abs(cached.best_f)
+        if improved:
+            best_z, best_f = cached.best_z, cached.best_f
+        if converged or best_z is None or not improved:
+            break
+        x = best_z
+    z = res.x if converged or best_z is None else best_z
+    params = z * layout.scale
+    solve_ev = problem.evaluate(params)
+    solve_margins = solve_ev.worst()
+    fine = problem.with_options(problem.options.refined(RECHECK_FACTOR)).evaluate(params)
+    margins = fine.worst()
+    solve_ok = all(v >= -FEASIBILITY_TOL for v in solve_margins.values())
+    fine_ok = all(v >= -RECHECK_TOL for v in margins.values())
+    if not solve_ok:
+        status = SolveStatus.INFEASIBLE
+    elif not converged:
+        status = SolveStatus.NOT_CONVERGED
+    elif not fine_ok:
+        status = SolveStatus.RECHECK_FAILED
+    else:
+        status = SolveStatus.FEASIBLE
+    binding = tuple(f for f in FAMILIES if solve_margins[f] < FEASIBILITY_TOL or margins[f] < -RECHECK_TOL)
+    return SolveResult(status=status, params=params, cost=float(solve_ev.cost),
+                       iterations=int(iterations), evaluations=int(evaluations),
+                       wall_time=time.perf_counter() - t0, message=str(res.message),
+                       margins=margins, solve_margins=solve_margins, binding=binding,
+                       options=problem.options)
