@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test model check-model clean
+.PHONY: setup demo test model check-model sweep seeds report bench clean
 
 setup: $(STAMP)
 
@@ -26,6 +26,22 @@ model: setup
 
 check-model: setup
 	$(BIN)/python -m validate.model_builder --check
+
+# Feasible-speed map of both gaits (reports/feasibility.json, Fig. 8).
+sweep: setup
+	$(BIN)/optimise sweep --gait 1 2 --speeds 0.1:1.2:0.02
+
+# Re-derive the shipped seeds (optimise/seeds/) from a sweep on the 0.05 m/s grid.
+seeds: setup
+	$(BIN)/optimise sweep --gait 1 2 --speeds 0.1:1.2:0.05 --write-seeds \
+		--out build/seeds_feasibility.json --figure build/seeds_cost.png
+
+# The reproduction report, reports/README.md (needs reports/feasibility.json).
+report: setup
+	$(BIN)/python -m optimise.reproduction
+
+bench: setup
+	$(BIN)/python -m optimise.bench
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache

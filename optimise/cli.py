@@ -1,23 +1,36 @@
 """Command line of the optimiser: ``optimise``.
 
-Subcommands
------------
-``optimise robot [--json]``
-    Print the robot the optimiser uses (Table I, the Table IV limits, mu) and its analytic model
-    at the standing pose: total mass, centre-of-mass height, and the inertia the hip sees.
+``optimise --gait {1,2} --speed V [--out FILE] [--split S] [--n-ss N] [--n-ds N]``
+    Find the periodic gait of minimum sthenic cost at speed V from the shipped seeds (no guess
+    needed) and print a summary. Feasible: writes the gait file (default
+    ``gait{g}_v{V:.3f}.json`` in the current directory) and exits 0. Infeasible: names the binding
+    constraint families, writes the file (marked ``"feasible": false``) only if ``--out`` was
+    given, and exits 1.
 
-The gait optimisation itself (``optimise --gait G --speed V``, ``optimise sweep``) is issue 3.
+``optimise sweep --gait 1 2 --speeds START:STOP:STEP [--out F] [--figure F] [--processes N]``
+    Map each gait's feasible speeds by continuation, in parallel, with a progress bar; write
+    ``reports/feasibility.json`` and ``reports/figures/cost_vs_speed.png`` (the paper's Fig. 8).
+
+``optimise robot [--json]``
+    Print the robot (Table I, Table IV, mu) and its analytic model at the standing pose.
+
+Bad usage (unknown gait, a speed that is not a positive number, an empty or reversed range)
+prints one line and exits 2.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
+from pathlib import Path
 
 import numpy as np
 
-EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT = 0, 1, 2
+MAX_SPEED = 5.0  # m/s: far beyond any walking speed of this robot; larger is a typo
+SUBCOMMANDS = ("sweep", "robot")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -27,17 +40,157 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see --help)\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="optimise", description="Optimal periodic gaits of the seven-link "
-                     "planar biped (analytic model, no MuJoCo).",
-                     epilog="Subcommand help: optimise robot --help")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    sub.required = True
-    robot = sub.add_parser("robot", help="print the robot's parameters and its standing model",
-                           description="Print Table I, Table IV and mu as the optimiser uses them, "
-                           "and the analytic model evaluated at the standing pose.")
-    robot.add_argument("--json", action="store_true", help="print the parameters as JSON")
-    return parser
+def speed_value(text: str) -> float:
+    """A walking speed in m/s: finite, positive, at most MAX_SPEED."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"speed must be a number of m/s, got {text!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"speed must be a positive number of m/s, got {text!r}")
+    if value > MAX_SPEED:
+        raise argparse.ArgumentTypeError(f"speed {value:g} m/s exceeds {MAX_SPEED:g} m/s")
+    return value
+
+
+def speed_range(text: str) -> list[float]:
+    """START:STOP:STEP, inclusive of STOP (to rounding), ascending, non-empty."""
+    parts = text.split(":")
+    if len(parts) != 3:
+        raise argparse.ArgumentTypeError(f"speed range must be START:STOP:STEP, got {text!r}")
+    start, stop = (speed_value(p) for p in parts[:2])
+    try:
+        step = float(parts[2])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"range step must be a number, got {parts[2]!r}") from None
+    if not math.isfinite(step) or step <= 0:
+        raise argparse.ArgumentTypeError(f"range step must be positive, got {parts[2]!r}")
+    if stop < start:
+        raise argparse.ArgumentTypeError(f"speed range {text!r} is reversed (STOP < START)")
+    count = int(math.floor((stop - start) / step + 1e-9)) + 1
+    return [round(start + k * step, 6) for k in range(count)]
+
+
+def _problem_options(args):
+    from .problem import ProblemOptions
+
+    return ProblemOptions(split=args.split)
+
+
+def _solve_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="optimise", description="Optimal periodic gaits of the seven-link planar "
+                "biped with feet (the paper's method, analytic model, no MuJoCo).",
+                epilog="Other commands: 'optimise sweep --help', 'optimise robot --help'.")
+    p.add_argument("--gait", type=int, choices=(1, 2), required=True,
+                   help="1: flat-foot landing, rear foot on its toe; 2: heel landing, both feet "
+                   "rotating, then a forefoot impact")
+    p.add_argument("--speed", type=speed_value, required=True, help="mean forward hip speed, m/s")
+    p.add_argument("--out", type=Path, help="gait file to write (default gait{G}_v{V}.json here; "
+                   "an infeasible gait is written only when --out is given)")
+    p.add_argument("--split", choices=("closed_form", "constrained"), default="closed_form",
+                   help="double-support torque split: the paper's closed form (Eqs. 19, 26) or "
+                   "per-sample least squares with the contact constraints (default %(default)s)")
+    return p
+
+
+def _sweep_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="optimise sweep", description="Map the feasible speeds of each gait by "
+                "continuation and draw the paper's Fig. 8.")
+    p.add_argument("--gait", type=int, nargs="+", choices=(1, 2), default=[1, 2])
+    p.add_argument("--speeds", type=speed_range, default=speed_range("0.1:1.2:0.02"),
+                   help="START:STOP:STEP in m/s (default 0.1:1.2:0.02)")
+    p.add_argument("--out", type=Path, default=Path("reports/feasibility.json"))
+    p.add_argument("--figure", type=Path, default=Path("reports/figures/cost_vs_speed.png"))
+    p.add_argument("--processes", type=int, default=2, help="worker processes (default 2)")
+    p.add_argument("--split", choices=("closed_form", "constrained"), default="closed_form")
+    p.add_argument("--write-seeds", action="store_true",
+                   help="also replace the shipped seeds (optimise/seeds/) by the feasible points")
+    return p
+
+
+def _robot_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="optimise robot", description="Print Table I, Table IV and mu as the "
+                "optimiser uses them, and the analytic model evaluated at the standing pose.")
+    p.add_argument("--json", action="store_true", help="print the parameters as JSON")
+    return p
+
+
+def summary_lines(sol) -> list[str]:
+    """Human summary of a SpeedSolution."""
+    from .layout import GaitLayout
+
+    r = sol.result
+    sl = GaitLayout.for_gait(sol.gait).slices
+    step_length = float(r.params[sl["step_length"]][0])
+    step_time = step_length / sol.speed
+    t_ds = float(r.params[sl["ds_fraction"]][0]) * step_time
+    tight = sorted(r.margins.items(), key=lambda kv: kv[1])[:4]
+    return [
+        f"gait {sol.gait} at {sol.speed:.3f} m/s: {r.status.value.upper().replace('_', ' ')} "
+        f"(from {sol.start}; {r.message})",
+        f"  cost C_W {r.cost:.1f} N^2*m*s, step length {step_length:.4f} m, step time "
+        f"{step_time:.4f} s, T_SS {step_time - t_ds:.4f} s, T_DS {t_ds:.4f} s",
+        "  tightest margins (scaled, fine grid): " + ", ".join(f"{k} {v:+.4f}" for k, v in tight),
+        f"  binding: {', '.join(r.binding) or 'none'}",
+        f"  solve: {r.iterations} SLSQP iterations, {r.evaluations} batched evaluations, "
+        f"{r.wall_time:.2f} s, grid {r.options.n_ds_samples}/{r.options.n_ss_samples} samples (DS/SS)",
+    ]
+
+
+def _run_solve(argv) -> int:
+    args = _solve_parser().parse_args(argv)
+    from .gaitfile import gait_document, write_gait_file
+    from .parameters import DEFAULT_ROBOT
+    from .problem import GaitProblem
+    from .sweep import solve_speed
+
+    sol = solve_speed(DEFAULT_ROBOT, args.gait, args.speed, options=_problem_options(args))
+    for line in summary_lines(sol):
+        print(line)
+    if sol.result.feasible or args.out is not None:
+        out = args.out or Path(f"gait{args.gait}_v{args.speed:.3f}.json")
+        problem = GaitProblem(DEFAULT_ROBOT, args.gait, args.speed, options=sol.result.options)
+        write_gait_file(out, gait_document(problem, sol.result))
+        print(f"  wrote {out}")
+    if not sol.result.feasible:
+        print(f"optimise: no feasible converged gait {args.gait} at {args.speed:g} m/s "
+              f"({sol.result.status.value}): binding {', '.join(sol.result.binding) or 'unknown'}",
+              file=sys.stderr)
+        return EXIT_INFEASIBLE
+    return EXIT_OK
+
+
+def _run_sweep(argv) -> int:
+    args = _sweep_parser().parse_args(argv)
+    from .feasibility import feasibility_document, write_feasibility
+    from .layout import GaitLayout
+    from .parameters import DEFAULT_ROBOT
+    from .report import plot_cost_vs_speed
+    from .seeds import write_seeds
+    from .sweep import feasible_range, sweep
+    import time
+
+    if args.processes < 1:
+        print("optimise sweep: error: --processes must be at least 1", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    t0 = time.perf_counter()
+    results = sweep(DEFAULT_ROBOT, sorted(set(args.gait)), args.speeds,
+                    options=_problem_options(args), processes=args.processes)
+    wall = time.perf_counter() - t0
+    speeds = args.speeds
+    step = round(speeds[1] - speeds[0], 6) if len(speeds) > 1 else 0.0
+    doc = feasibility_document(results, (speeds[0], speeds[-1], step), extra={"split": args.split})
+    write_feasibility(args.out, doc)
+    plot_cost_vs_speed(doc, args.figure)
+    for gait, sols in results.items():
+        rng = feasible_range(sols)
+        text = f"{rng[0]:.2f}-{rng[1]:.2f} m/s" if rng else "none"
+        print(f"gait {gait}: feasible {text} ({sum(s.result.feasible for s in sols)}/{len(sols)} speeds)")
+        if args.write_seeds:
+            seeds = {s.speed: s.result.params for s in sols if s.result.feasible}
+            print(f"  wrote {write_seeds(gait, GaitLayout.for_gait(gait), seeds)}")
+    print(f"wrote {args.out} and {args.figure} in {wall:.1f} s")
+    return EXIT_OK
 
 
 def _standing_pose(robot) -> np.ndarray:
@@ -46,7 +199,8 @@ def _standing_pose(robot) -> np.ndarray:
     return q
 
 
-def _run_robot(args) -> int:
+def _run_robot(argv) -> int:
+    args = _robot_parser().parse_args(argv)
     from .dynamics import mass_matrix
     from .kinematics import com_position
     from .parameters import DEFAULT_ROBOT
@@ -72,8 +226,10 @@ def _run_robot(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    return {"robot": _run_robot}[args.command](args)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv and argv[0] in SUBCOMMANDS:
+        return {"sweep": _run_sweep, "robot": _run_robot}[argv[0]](argv[1:])
+    return _run_solve(argv)
 
 
 if __name__ == "__main__":

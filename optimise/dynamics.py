@@ -27,14 +27,19 @@ from .parameters import RobotParameters
 _ANGLE_OF_BODY = np.array([BODY_ANGLE[b] for b in BODY_NAMES])
 
 
+def _stacked_com_jacobians(robot: RobotParameters, q) -> np.ndarray:
+    """CoM Jacobians of the seven bodies stacked as rows, (..., 14, 9) (matmul-friendly)."""
+    jac = lever_jacobians(body_com_levers(robot), q)  # (..., 7, 2, 9)
+    return jac.reshape(jac.shape[:-3] + (2 * len(BODY_NAMES), N_COORDS))
+
+
 def mass_matrix(robot: RobotParameters, q) -> np.ndarray:
     """Inertia matrix D(q), shape (..., 9, 9), symmetric positive definite."""
     q = as_state(q, "q")
-    jac = lever_jacobians(body_com_levers(robot), q)  # (..., 7, 2, 9)
-    d = np.einsum("b,...bki,...bkj->...ij", body_masses(robot), jac, jac)
-    rot = np.zeros((N_COORDS, N_COORDS))
-    rot[_ANGLE_OF_BODY, _ANGLE_OF_BODY] = body_inertias(robot)
-    return d + rot
+    weighted = _stacked_com_jacobians(robot, q) * np.repeat(np.sqrt(body_masses(robot)), 2)[:, None]
+    d = np.swapaxes(weighted, -1, -2) @ weighted
+    d[..., _ANGLE_OF_BODY, _ANGLE_OF_BODY] += body_inertias(robot)
+    return d
 
 
 def velocity_terms(robot: RobotParameters, q, dq) -> np.ndarray:
@@ -68,10 +73,22 @@ def potential_energy(robot: RobotParameters, q) -> np.ndarray:
 
 def inverse_dynamics_rhs(robot: RobotParameters, q, dq, ddq) -> np.ndarray:
     """Left-hand side of Eq. (1), ``D qdd + N + Q``, shape (..., 9): the generalised force
-    that the torques and the ground reactions must supply."""
-    ddq = as_state(ddq, "ddq")
-    return (np.einsum("...ij,...j->...i", mass_matrix(robot, q), ddq)
-            + velocity_terms(robot, q, dq) + gravity_terms(robot, q))
+    that the torques and the ground reactions must supply.
+
+    Computed without forming D, by d'Alembert: ``sum_b Jv_b^T m_b (a_b + g e_y) + I_b qdd_b``
+    with ``a_b = Jv_b qdd + Jdot_b qd`` each body's CoM acceleration (tests check it against
+    ``D qdd + N + Q`` term by term).
+    """
+    q, dq, ddq = as_state(q, "q"), as_state(dq, "dq"), as_state(ddq, "ddq")
+    levers = body_com_levers(robot)
+    jac = _stacked_com_jacobians(robot, q)                                 # (..., 14, 9)
+    acc = (jac @ ddq[..., None])[..., 0] + lever_jdot_qdot(levers, q, dq).reshape(
+        q.shape[:-1] + (2 * len(BODY_NAMES),))
+    acc[..., 1::2] += robot.gravity
+    force = acc * np.repeat(body_masses(robot), 2)
+    rhs = (np.swapaxes(jac, -1, -2) @ force[..., None])[..., 0]
+    rhs[..., _ANGLE_OF_BODY] += body_inertias(robot) * ddq[..., _ANGLE_OF_BODY]
+    return rhs
 
 
 def input_matrix() -> np.ndarray:

@@ -359,3 +359,10 @@ def test_bad_parameters_are_rejected():
         RobotParameters(foot_inertia=float("nan"))
     with pytest.raises(ValueError, match="heel_behind_ankle"):
         dataclasses.replace(ROBOT, heel_behind_ankle=0.3)
+
+
+def test_inverse_dynamics_rhs_equals_d_qdd_plus_n_plus_q(random_states):
+    q, dq, ddq = random_states
+    expected = (np.einsum("...ij,...j->...i", dynamics.mass_matrix(ROBOT, q), ddq)
+                + dynamics.velocity_terms(ROBOT, q, dq) + dynamics.gravity_terms(ROBOT, q))
+    assert np.allclose(dynamics.inverse_dynamics_rhs(ROBOT, q, dq, ddq), expected, atol=1e-10)

@@ -1,0 +1,74 @@
+"""``make bench``: wall times of the optimiser on this machine (medians; the machine is shared).
+
+- warm solve: from the converged neighbour 0.02 m/s away (the sweep's continuation step);
+- cold solve: from the shipped seeds alone, at speeds between two seeds;
+- full sweep: both gaits over 0.1:1.2:0.02 m/s, two processes (``--no-sweep`` skips it);
+- gradient: one batched central-difference Jacobian against n + 1 single evaluations.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+
+from .parameters import DEFAULT_ROBOT
+from .problem import GaitProblem, ProblemOptions
+from .seeds import rescale_to_speed
+from .solver import FD_STEP, solve
+from .sweep import solve_speed, sweep
+
+CASES = {1: (0.50, 0.52), 2: (0.80, 0.82)}   # (converged speed, neighbour speed)
+COLD_SPEEDS = {1: (0.52, 0.63, 0.77), 2: (0.62, 0.73, 0.87)}
+
+
+def _median_time(fn, repeats: int) -> tuple[float, list]:
+    times, outs = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        outs.append(fn())
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), outs
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m optimise.bench")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--no-sweep", action="store_true", help="skip the full-sweep benchmark")
+    args = parser.parse_args(argv)
+    options = ProblemOptions()
+    for gait, (v0, v1) in CASES.items():
+        base = solve_speed(DEFAULT_ROBOT, gait, v0, options=options)
+        problem = GaitProblem(DEFAULT_ROBOT, gait, v1, options=options)
+        start = rescale_to_speed(problem.layout, base.result.params, v0, v1)
+        warm, outs = _median_time(lambda: solve(problem, start), args.repeats)
+        print(f"gait {gait}: warm solve {v0:.2f} -> {v1:.2f} m/s: median {warm:.2f} s "
+              f"(target 1 s), {outs[0].iterations} iterations, {outs[0].status.value}")
+        cold_times = []
+        for v in COLD_SPEEDS[gait]:
+            t, outs = _median_time(lambda: solve_speed(DEFAULT_ROBOT, gait, v, options=options), 1)
+            cold_times.append(t)
+            print(f"gait {gait}: cold solve at {v:.2f} m/s: {t:.2f} s, {outs[0].result.status.value} "
+                  f"(from {outs[0].start})")
+        print(f"gait {gait}: cold solve median {statistics.median(cold_times):.2f} s (target 10 s)")
+        n = problem.layout.n_params
+        z = start / problem.layout.scale
+        batch = z[None] + np.vstack([np.zeros(n), FD_STEP * np.eye(n), -FD_STEP * np.eye(n)])
+        t_batch, _ = _median_time(lambda: problem.evaluate(batch * problem.layout.scale), 5)
+        t_one, _ = _median_time(lambda: problem.evaluate(start), 20)
+        print(f"gait {gait}: central-difference Jacobian batched {t_batch * 1e3:.1f} ms vs "
+              f"{2 * n + 1} single evaluations {(2 * n + 1) * t_one * 1e3:.1f} ms: "
+              f"{(2 * n + 1) * t_one / t_batch:.1f}x")
+    if not args.no_sweep:
+        speeds = [round(0.1 + 0.02 * k, 2) for k in range(56)]
+        t0 = time.perf_counter()
+        sweep(DEFAULT_ROBOT, [1, 2], speeds, options=options, processes=2)
+        print(f"full sweep, both gaits, 0.1:1.2:0.02 m/s on 2 processes: "
+              f"{time.perf_counter() - t0:.0f} s (target 120 s)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

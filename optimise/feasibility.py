@@ -1,0 +1,73 @@
+"""``reports/feasibility.json``: the feasible-speed map of a sweep, with stable keys and rounding.
+
+Layout::
+
+    {"schema": "biped-feasibility/1",
+     "grid": {"start": 0.1, "stop": 1.2, "step": 0.02},
+     "gaits": {"1": {"feasible_range": [lo, hi] | null,
+                     "speeds": {"0.10": {"feasible": false, "status": "infeasible",
+                                         "cost": 1234.5, "step_length": 0.3512, "t_ds": 0.1021,
+                                         "binding": ["torque", ...]}, ...}}, ...}}
+
+Keys are sorted and numbers rounded (``COST_DECIMALS`` etc.) so that a change reads as a small
+diff. ``binding`` lists the constraint families that are violated or active at the best point
+found; at an infeasible speed these are the constraints that stop the gait.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from .layout import GaitLayout
+from .sweep import SpeedSolution, feasible_range
+
+SCHEMA = "biped-feasibility/1"
+COST_DECIMALS = 1      # N^2*m*s: 0.1 is far below the 1 % regression tolerance
+LENGTH_DECIMALS = 4    # m, 0.1 mm
+TIME_DECIMALS = 4      # s, 0.1 ms
+
+
+def speed_key(speed: float) -> str:
+    return f"{speed:.2f}"
+
+
+def speed_entry(sol: SpeedSolution) -> dict:
+    """One speed's line of the table."""
+    r = sol.result
+    slices = GaitLayout.for_gait(sol.gait).slices
+    step_length = float(r.params[slices["step_length"]][0])
+    t_ds = float(r.params[slices["ds_fraction"]][0]) * step_length / sol.speed
+    return {"feasible": r.feasible, "status": r.status.value, "cost": round(r.cost, COST_DECIMALS),
+            "step_length": round(step_length, LENGTH_DECIMALS), "t_ds": round(t_ds, TIME_DECIMALS),
+            "binding": list(r.binding)}
+
+
+def feasibility_document(results: dict[int, list[SpeedSolution]], grid: tuple[float, float, float],
+                         extra: dict | None = None) -> dict:
+    gaits = {}
+    for gait, sols in sorted(results.items()):
+        rng = feasible_range(sols)
+        gaits[str(gait)] = {
+            "feasible_range": [round(rng[0], 2), round(rng[1], 2)] if rng else None,
+            "speeds": {speed_key(s.speed): speed_entry(s) for s in sols},
+        }
+    doc = {"schema": SCHEMA, "grid": {"start": grid[0], "stop": grid[1], "step": grid[2]},
+           "gaits": gaits}
+    if extra:
+        doc.update(extra)
+    return doc
+
+
+def write_feasibility(path: str | Path, document: dict) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(document, indent=1, sort_keys=True) + "\n")
+    return path
+
+
+def read_feasibility(path: str | Path) -> dict:
+    doc = json.loads(Path(path).read_text())
+    if doc.get("schema") != SCHEMA:
+        raise ValueError(f"{path} is not a {SCHEMA} document")
+    return doc

@@ -1,0 +1,185 @@
+"""``make report``: rebuild ``reports/README.md``, the reproduction report.
+
+Reads ``reports/feasibility.json`` (``optimise sweep``), solves both gaits at 0.9 m/s from the
+shipped seeds, writes their gait files under ``reports/gaits/``, draws Figs. 8-14 under
+``reports/figures/`` and writes the table of the paper's claims (errata item 10) beside ours.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .feasibility import read_feasibility
+from .gaitfile import gait_document, write_gait_file
+from .kinematics import point_jacobian
+from .parameters import DEFAULT_ROBOT
+from .problem import GaitProblem, ProblemOptions
+from .report import plot_cost_vs_speed, plot_foot_orientations, plot_stick_diagram, plot_torques
+from .sweep import solve_speed
+
+REPORT_SPEED = 0.9  # m/s, the paper's Figs. 9-14
+PAPER = {"range1": (0.22, 1.0), "range2": (0.5, 0.94), "min1": 0.36, "cross": 0.55,
+         "tds1_09": 0.12, "flat2_09": 0.04}
+
+
+def _points(doc, gait):
+    speeds = doc["gaits"][str(gait)]["speeds"]
+    return sorted((float(v), e) for v, e in speeds.items() if e["feasible"])
+
+
+def _fmt_range(r):
+    return f"{r[0]:.2f}–{r[1]:.2f} m/s" if r else "none"
+
+
+def _landing_foot_speed(gdoc) -> float:
+    """Speed of the landing foot's sole point just before the landing impact, m/s."""
+    land = gdoc["impacts"][-1]
+    q = np.asarray(gdoc["samples"]["q"][-1])
+    dq = np.asarray(land["dq_minus"])
+    point = "sole2"
+    return float(np.linalg.norm(point_jacobian(DEFAULT_ROBOT, q, point) @ dq))
+
+
+def claims_table(feas: dict, gait_docs: dict[int, dict | None]) -> list[tuple[str, str, str, str]]:
+    rows = []
+    r1, r2 = feas["gaits"]["1"]["feasible_range"], feas["gaits"]["2"]["feasible_range"]
+    pts1, pts2 = _points(feas, 1), _points(feas, 2)
+    rows.append(("Gait 1 feasible speeds", "0.22–1.0 m/s", _fmt_range(r1),
+                 "Both bounds are where our solver stops finding a feasible, converged point; the "
+                 "binding constraints at the first infeasible speeds are in feasibility.json."))
+    rows.append(("Gait 2 feasible speeds", "0.5–0.94 m/s", _fmt_range(r2), "As above."))
+    if pts1:
+        v_min = min(pts1, key=lambda p: p[1]["cost"])[0]
+        rows.append(("Gait 1 cost minimum", "near 0.36 m/s", f"{v_min:.2f} m/s",
+                     "Lowest-cost feasible grid speed."))
+        above = [(v, e["cost"]) for v, e in pts1 if v >= v_min]
+        if len(above) >= 3:
+            v, c = np.array(above).T
+            fit = np.polyfit(v, c, 1)
+            resid = c - np.polyval(fit, v)
+            r2fit = 1 - np.sum(resid**2) / max(np.sum((c - c.mean()) ** 2), 1e-12)
+            rows.append(("Gait 1 cost above its minimum", "rises about linearly",
+                         f"linear fit slope {fit[0]:.0f} N²·s, R² = {r2fit:.3f}", ""))
+    common = sorted(set(v for v, _ in pts1) & set(v for v, _ in pts2))
+    cheaper = [v for v in common if dict(pts2)[v]["cost"] < dict(pts1)[v]["cost"]]
+    rows.append(("Gait 2 cheaper than gait 1", "above about 0.55 m/s",
+                 (f"at {len(cheaper)} of {len(common)} common speeds"
+                  + (f", from {min(cheaper):.2f} m/s" if cheaper else "")),
+                 "Compared on the common feasible grid speeds."))
+    g1, g2 = gait_docs.get(1), gait_docs.get(2)
+    rows.append(("Gait 1 at 0.9 m/s: end of double support", "0.12 s",
+                 f"{g1['t_ds']:.3f} s" if g1 else "no feasible gait", ""))
+    rows.append(("Gait 2 at 0.9 m/s: front foot flat", "0.04 s",
+                 f"{g2['t_ds']:.3f} s" if g2 else "no feasible gait",
+                 "The front foot becomes flat at the forefoot impact that ends double support."))
+    if g1 and g2:
+        rows.append(("Gait 2's double support shorter than gait 1's at 0.9 m/s", "yes",
+                     "yes" if g2["t_ds"] < g1["t_ds"] else "no",
+                     f"{g2['t_ds']:.3f} s against {g1['t_ds']:.3f} s"))
+    speeds = []
+    for gait, gd in sorted(gait_docs.items()):
+        if gd:
+            speeds.append(f"gait {gait}: {_landing_foot_speed(gd) * 1000:.1f} mm/s")
+    rows.append(("Landing foot's velocity just before impact", "small", "; ".join(speeds) or "n/a",
+                 "Forced: see 'The rear toe's impulse' below."))
+    return rows
+
+
+def build_report(reports: Path, *, speed: float = REPORT_SPEED) -> Path:
+    feas = read_feasibility(reports / "feasibility.json")
+    figures = reports / "figures"
+    plot_cost_vs_speed(feas, figures / "cost_vs_speed.png")
+    gait_docs: dict[int, dict | None] = {}
+    notes = []
+    for gait in (1, 2):
+        sol = solve_speed(DEFAULT_ROBOT, gait, speed, options=ProblemOptions())
+        if not sol.result.feasible:
+            gait_docs[gait] = None
+            notes.append(f"Gait {gait} has no feasible solution at {speed} m/s "
+                         f"({sol.result.status.value}; binding {', '.join(sol.result.binding)}).")
+            continue
+        problem = GaitProblem(DEFAULT_ROBOT, gait, speed, options=sol.result.options)
+        doc = gait_document(problem, sol.result)
+        write_gait_file(reports / "gaits" / f"gait{gait}_v{speed:.2f}.json", doc)
+        plot_stick_diagram(DEFAULT_ROBOT, doc, figures / f"stick_gait{gait}.png")
+        plot_foot_orientations(doc, figures / f"feet_gait{gait}.png")
+        plot_torques(doc, figures / f"torques_gait{gait}.png")
+        gait_docs[gait] = doc
+    rows = claims_table(feas, gait_docs)
+    lines = [
+        "# Reproduction report",
+        "",
+        "Regenerated by `make report` from `reports/feasibility.json` (`optimise sweep`) and fresh",
+        f"solves at {speed} m/s. Paper: `../shared/paper.md`; its claims: `../shared/errata.md`, item 10.",
+        "",
+        "## Cost against speed (Fig. 8)",
+        "",
+        "![cost vs speed](figures/cost_vs_speed.png)",
+        "",
+        f"Feasible ranges: gait 1 {_fmt_range(feas['gaits']['1']['feasible_range'])} (paper "
+        f"0.22–1.0 m/s), gait 2 {_fmt_range(feas['gaits']['2']['feasible_range'])} (paper 0.5–0.94 m/s), "
+        f"on the grid {feas['grid']['start']}:{feas['grid']['stop']}:{feas['grid']['step']} m/s.",
+        "",
+        "## The paper's claims beside ours",
+        "",
+        "| claim | paper | ours | note |",
+        "|---|---|---|---|",
+    ]
+    lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
+    lines += ["", *notes, ""]
+    for gait in (1, 2):
+        if gait_docs.get(gait):
+            d = gait_docs[gait]
+            lines += [
+                f"## Gait {gait} at {speed} m/s (Figs. {9 if gait == 1 else 10}, "
+                f"{11 if gait == 1 else 13}, {12 if gait == 1 else 14})",
+                "",
+                f"Cost {d['cost']:.1f} N²·m·s, step length {d['step_length']:.3f} m, step time "
+                f"{d['step_time']:.3f} s, T_DS {d['t_ds']:.3f} s, T_SS {d['t_ss']:.3f} s.",
+                "",
+                f"![stick diagram](figures/stick_gait{gait}.png)",
+                f"![foot orientations](figures/feet_gait{gait}.png)",
+                f"![torques](figures/torques_gait{gait}.png)",
+                "",
+            ]
+    lines += [
+        "## The rear toe's impulse at the landing",
+        "",
+        "At both gaits' landing, the old stance foot turns into a toe contact. During the impulse",
+        "the finite joint torques do nothing, so the nearly massless rear foot is a link hinged at",
+        "its ankle and pinned at its toe, and the toe's impulse passes (almost) through the ankle:",
+        "along the toe-ankle line, atan(H_f / (L_f - l_f)) = 26.6° above the horizontal, i.e.",
+        "|i_x / i_y| ≈ 2, far outside the μ = 0.7 friction cone of Eq. (30). With every impulse",
+        "constraint of Eq. (30), a linear programme over 3000 random landing configurations finds",
+        "no landing velocity other than zero that satisfies them all. So Eq. (30) holds only where",
+        "the rear toe's impulse vanishes: the optimiser drives the landing velocity to (nearly)",
+        "zero, which is the paper's own observation that \"the velocity of the landing foot is",
+        "small\". We keep Eq. (30) and accept impulses below `IMPULSE_TOLERANCE` = 1e-3 N·s",
+        "(a 2e-5 m/s change of the robot's velocity) as zero; without that tolerance SQP cannot",
+        "converge to the degenerate corner where all impulse constraints are active at once.",
+        "",
+    ]
+    out = reports / "README.md"
+    out.write_text("\n".join(lines))
+    return out
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m optimise.reproduction",
+                                     description="Rebuild reports/README.md.")
+    parser.add_argument("--reports", type=Path, default=Path("reports"))
+    args = parser.parse_args(argv)
+    if not (args.reports / "feasibility.json").is_file():
+        print(f"reproduction: error: {args.reports / 'feasibility.json'} not found: run "
+              "`optimise sweep` first", file=sys.stderr)
+        return 2
+    print(f"wrote {build_report(args.reports)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,139 @@
+"""Feasible-speed sweep by continuation (Section 5), and single-speed solves with restarts.
+
+Continuation, per gait, over a speed grid (as the paper did, "adapting the initial conditions
+for the current velocity from the previous velocity, starting from the lower or the higher
+allowable speed"):
+
+from the grid speed nearest the middle of the shipped seeds' range, up to the top of the grid and
+down to the bottom, each speed warm-started from the last feasible neighbour. Where the warm start
+fails just past a feasible speed, the speed is retried from every cold start point
+(``optimise.seeds``: the shipped seeds nearest in speed, then the nominal walk) before it is
+called infeasible; further out, after a failure, only the warm start is tried. An inward pass from
+the grid's ends, as the paper also ran, would start from those same cold points, so it would
+repeat solves already made.
+
+Gaits run in parallel processes; the result does not depend on scheduling (each gait's
+continuation is sequential and deterministic).
+"""
+
+from __future__ import annotations
+
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from .layout import GaitLayout
+from .parameters import RobotParameters
+from .problem import GaitProblem, ProblemOptions
+from .seeds import load_seeds, rescale_to_speed, start_points
+from .solver import SolveResult, SolveStatus, solve
+
+
+@dataclass(frozen=True)
+class SpeedSolution:
+    """The best solve found at one speed, and where it started from."""
+
+    gait: int
+    speed: float
+    result: SolveResult
+    start: str
+
+
+def _better(a: SolveResult | None, b: SolveResult) -> bool:
+    """Is b better than a: feasible beats not, then lower cost; among infeasible, least violated."""
+    if a is None:
+        return True
+    if a.feasible != b.feasible:
+        return b.feasible
+    if b.feasible:
+        return b.cost < a.cost
+    worst = lambda r: min(r.solve_margins.values())  # noqa: E731
+    return worst(b) > worst(a)
+
+
+def solve_speed(robot: RobotParameters, gait: int, speed: float, *, options: ProblemOptions,
+                warm: tuple[float, np.ndarray] | None = None, cold: bool = True,
+                layout: GaitLayout | None = None) -> SpeedSolution:
+    """Solve one speed: from ``warm`` = (speed, P) if given, then the cold start points."""
+    problem = GaitProblem(robot, gait, speed, layout=layout, options=options)
+    starts = []
+    if warm is not None:
+        starts.append((f"warm from {warm[0]:.2f} m/s",
+                       rescale_to_speed(problem.layout, warm[1], warm[0], speed)))
+    if cold or warm is None:
+        starts += start_points(robot, problem.layout, speed)
+    best, label = None, ""
+    for name, start in starts:
+        result = solve(problem, start)
+        if _better(best, result):
+            best, label = result, name
+        if result.feasible:
+            break
+    return SpeedSolution(gait=gait, speed=speed, result=best, start=label)
+
+
+def _progress(gait: int, done: int, total: int, sol: SpeedSolution) -> None:
+    width = 30
+    filled = int(round(width * done / total))
+    r = sol.result
+    print(f"gait {gait} [{'#' * filled}{'.' * (width - filled)}] {done:3d}/{total} "
+          f"v={sol.speed:.2f} {r.status.value:<14} C={r.cost:9.1f} {r.wall_time:5.1f}s",
+          file=sys.stderr, flush=True)
+
+
+def sweep_gait(robot: RobotParameters, gait: int, speeds, *, options: ProblemOptions = ProblemOptions(),
+               progress: bool = True) -> list[SpeedSolution]:
+    """Continuation over ``speeds`` (ascending) for one gait; one SpeedSolution per speed."""
+    speeds = [float(v) for v in speeds]
+    layout = GaitLayout.for_gait(gait)
+    seeds = load_seeds(layout)
+    centre = 0.5 * (min(seeds) + max(seeds)) if seeds else 0.5 * (speeds[0] + speeds[-1])
+    mid = int(np.argmin([abs(v - centre) for v in speeds]))
+    best: dict[int, SpeedSolution] = {}
+    total = len(speeds)
+    done = 0
+
+    def run(index: int, warm, cold: bool):
+        nonlocal done
+        sol = solve_speed(robot, gait, speeds[index], options=options, warm=warm, cold=cold,
+                          layout=layout)
+        best[index] = sol
+        done += 1
+        if progress:
+            _progress(gait, done, total, sol)
+        return sol
+
+    first = run(mid, None, True)
+    for direction in (range(mid + 1, total), range(mid - 1, -1, -1)):
+        warm = (first.speed, first.result.params) if first.result.feasible else None
+        previous_ok = first.result.feasible
+        for index in direction:
+            sol = run(index, warm, cold=previous_ok or warm is None)
+            if sol.result.feasible:
+                warm = (sol.speed, sol.result.params)
+            previous_ok = sol.result.feasible
+    return [best[i] for i in range(total)]
+
+
+def _sweep_worker(args):
+    robot, gait, speeds, options = args
+    return sweep_gait(robot, gait, speeds, options=options)
+
+
+def sweep(robot: RobotParameters, gaits, speeds, *, options: ProblemOptions = ProblemOptions(),
+          processes: int = 2) -> dict[int, list[SpeedSolution]]:
+    """Sweep several gaits in parallel processes. Returns {gait: [SpeedSolution per speed]}."""
+    gaits = list(gaits)
+    jobs = [(robot, g, list(speeds), options) for g in gaits]
+    if processes <= 1 or len(gaits) == 1:
+        return {g: _sweep_worker(job) for g, job in zip(gaits, jobs)}
+    with ProcessPoolExecutor(max_workers=min(processes, len(gaits))) as pool:
+        return dict(zip(gaits, pool.map(_sweep_worker, jobs)))
+
+
+def feasible_range(solutions: list[SpeedSolution]) -> tuple[float, float] | None:
+    """(lowest, highest) feasible speed, or None."""
+    ok = [s.speed for s in solutions if s.result.status is SolveStatus.FEASIBLE]
+    return (min(ok), max(ok)) if ok else None

@@ -1,0 +1,166 @@
+"""The optimised gaits, checked against physics with expressions independent of the optimiser.
+
+Gait 1 at 0.5 m/s and gait 2 at 0.8 m/s (the issue's speeds), solved once per session from the
+shipped seeds, then written to gait files; every check reads the gait file.
+"""
+
+import json
+
+import numpy as np
+import pytest
+
+from optimise import dynamics, kinematics
+from optimise.gaitfile import MAX_SAMPLE_SPACING, gait_document
+from optimise.layout import GaitLayout
+from optimise.parameters import DEFAULT_ROBOT
+from optimise.problem import GaitProblem
+from optimise.seeds import load_seeds
+from optimise.solver import solve
+from optimise.sweep import solve_speed
+
+ROBOT = DEFAULT_ROBOT
+CASES = {1: 0.5, 2: 0.8}
+EQ1_TOL = 1e-6          # N or N*m: Eq. (1) holds to rounding on the file's own samples
+LIMIT_SLACK = 1.01      # the file's grid is finer than the solve grid: 1 % between solve samples
+g = 9.81
+
+
+@pytest.fixture(scope="module", params=sorted(CASES))
+def solved(request, tmp_path_factory):
+    gait, speed = request.param, CASES[request.param]
+    sol = solve_speed(ROBOT, gait, speed, options=GaitProblem(ROBOT, gait, speed).options)
+    assert sol.result.feasible, (sol.result.status, sol.result.binding)
+    problem = GaitProblem(ROBOT, gait, speed, options=sol.result.options)
+    doc = gait_document(problem, sol.result)
+    path = tmp_path_factory.mktemp("gaits") / f"gait{gait}.json"
+    path.write_text(json.dumps(doc))
+    return problem, sol, json.loads(path.read_text())
+
+
+def arrays(doc):
+    s = doc["samples"]
+    return {k: np.asarray(v) if k not in ("phase", "contact1", "contact2") else np.asarray(v)
+            for k, v in s.items()}
+
+
+def test_file_is_feasible_and_dense(solved):
+    _, sol, doc = solved
+    assert doc["schema"] == "biped-gait/1" and doc["feasible"] is True
+    t = np.asarray(doc["samples"]["t"])
+    assert np.max(np.diff(t)) <= MAX_SAMPLE_SPACING + 1e-12
+    assert t[0] == 0.0 and doc["impacts"][-1]["t"] == pytest.approx(doc["step_time"])
+    assert doc["t_ds"] + doc["t_ss"] == pytest.approx(doc["step_time"])
+    assert all(v == 0.0 for v in doc["constraints"].values()) or max(doc["constraints"].values()) < 0.01
+
+
+def test_equation_of_motion_holds_on_the_samples(solved):
+    _, _, doc = solved
+    s = arrays(doc)
+    q, dq, ddq, tau = s["q"], s["dq"], s["ddq"], s["torque"]
+    lhs = dynamics.inverse_dynamics_rhs(ROBOT, q, dq, ddq)
+    rhs = tau @ dynamics.input_matrix().T
+    for foot, grf, contact in ((1, s["grf1"], s["contact1"]), (2, s["grf2"], s["contact2"])):
+        for kind in ("flat", "heel", "toe"):
+            sel = contact == kind
+            if not sel.any():
+                continue
+            jac = kinematics.contact_jacobian(ROBOT, q[sel], foot, kind)
+            r = grf[sel] if kind == "flat" else grf[sel, :2]
+            rhs[sel] += np.einsum("nki,nk->ni", jac, r)
+    assert np.max(np.abs(lhs - rhs)) < EQ1_TOL
+
+
+def test_ground_reactions_equal_mass_times_com_acceleration_plus_g(solved):
+    """Newton for the whole robot: sum of ground forces = m (a_G + g), with a_G from central
+    differences of the CoM positions computed from q alone."""
+    _, _, doc = solved
+    s = arrays(doc)
+    m = ROBOT.total_mass
+    for phase in ("ds", "ss"):
+        sel = np.where(s["phase"] == phase)[0]
+        t = s["t"][sel]
+        com = kinematics.com_position(ROBOT, s["q"][sel])
+        h = t[1] - t[0]
+        acc = (com[2:] - 2 * com[1:-1] + com[:-2]) / h**2
+        force = (s["grf1"][sel, :2] + s["grf2"][sel, :2])[1:-1]
+        expected = m * (acc + np.array([0.0, g]))
+        # second differences of a smooth motion on a ~4 ms grid: error ~ h^2 * jerk rate
+        assert np.max(np.abs(force - expected)) < 0.02 * m * g
+
+
+def test_mean_hip_speed_is_the_requested_speed(solved):
+    problem, _, doc = solved
+    s = arrays(doc)
+    x = s["q"][:, 7]
+    assert (x[-1] - x[0]) / doc["step_time"] == pytest.approx(problem.speed, rel=1e-9)
+    # and the time average of xdot, by the trapezoid rule over both phases, agrees
+    mean = 0.0
+    for phase in ("ds", "ss"):
+        sel = s["phase"] == phase
+        mean += np.trapezoid(s["dq"][sel, 7], s["t"][sel])
+    assert mean / doc["step_time"] == pytest.approx(problem.speed, rel=1e-3)
+
+
+def test_cost_is_a_quadrature_of_the_torques(solved):
+    _, _, doc = solved
+    s = arrays(doc)
+    effort = sum(np.trapezoid(np.sum(s["torque"][s["phase"] == p] ** 2, 1), s["t"][s["phase"] == p])
+                 for p in ("ds", "ss"))
+    assert effort / doc["step_length"] == pytest.approx(doc["cost"], rel=1e-3)
+
+
+def test_every_constraint_holds_when_re_evaluated(solved):
+    """Table IV, Eqs. (29)-(32) and the knees, written out from the file's samples."""
+    _, _, doc = solved
+    s = arrays(doc)
+    lim = doc["robot"]["limits"]
+    kinds = ["ankle", "knee", "hip", "hip", "knee", "ankle"]
+    tmax = np.array([lim[f"{k}_torque"] for k in kinds])
+    wmax = np.array([lim[f"{k}_velocity"] for k in kinds])
+    pmax = np.array([lim[f"{k}_power"] for k in kinds])
+    q, dq, tau = s["q"], s["dq"], s["torque"]
+    qf1, qf2, q1, q2, q3, q4, q5, x, y = q.T
+    rel_rate = np.stack([dq[:, 0] - dq[:, 2], dq[:, 2] - dq[:, 3], dq[:, 3] - dq[:, 6],
+                         dq[:, 4] - dq[:, 6], dq[:, 5] - dq[:, 4], dq[:, 1] - dq[:, 5]], 1)
+    assert np.all(np.abs(tau) <= tmax * LIMIT_SLACK)
+    assert np.all(np.abs(rel_rate) <= wmax * LIMIT_SLACK)
+    assert np.all(np.abs(tau * rel_rate) <= pmax * LIMIT_SLACK)
+    # No knee counterflexion: shin - thigh <= 0 on both legs.
+    assert np.all(q1 - q2 <= 1e-3) and np.all(q4 - q3 <= 1e-3)
+    mu, lf, lt = doc["robot"]["friction"], 0.07, 0.14
+    weight = ROBOT.total_mass * g
+    for grf, contact in ((s["grf1"], s["contact1"]), (s["grf2"], s["contact2"])):
+        on = contact != "none"
+        rx, ry, mom = grf[on].T
+        assert np.all(ry > -1e-3 * weight)
+        assert np.all(np.abs(rx) <= mu * ry + 0.01 * weight)
+        flat = contact[on] == "flat"
+        zmp = mom[flat] / ry[flat]
+        assert np.all(zmp >= -lf - 1e-3) and np.all(zmp <= lt + 1e-3)
+    # Eq. (32): the swing foot's toe and heel stay above the ground in single support.
+    ss = s["phase"] == "ss"
+    l1, l2, hf = 0.4, 0.4, 0.07
+    toe2 = y - l2 * np.cos(q3) - l1 * np.cos(q4) + lt * np.sin(qf2) - hf * np.cos(qf2)
+    heel2 = y - l2 * np.cos(q3) - l1 * np.cos(q4) - lf * np.sin(qf2) - hf * np.cos(qf2)
+    assert np.all(toe2[ss] >= -1e-4) and np.all(heel2[ss] >= -1e-4)
+    # Impulses: normal components non-negative within the stated tolerance, inside the cone.
+    for imp in doc["impacts"]:
+        for key in ("impulse1", "impulse2"):
+            ix, iy, _ = imp[key]
+            assert iy >= -2e-3 and abs(ix) <= mu * max(iy, 0.0) + 2e-3
+        assert imp["energy_loss"] >= -1e-9
+
+
+def test_perturbed_seed_reaches_the_same_cost(solved):
+    problem, sol, _ = solved
+    rng = np.random.default_rng(11)
+    start = sol.result.params + 0.01 * problem.layout.scale * rng.normal(size=problem.layout.n_params)
+    again = solve(problem, start)
+    assert again.feasible
+    assert again.cost == pytest.approx(sol.result.cost, rel=0.01)
+
+
+def test_shipped_seeds_exist_for_both_gaits():
+    for gait in (1, 2):
+        seeds = load_seeds(GaitLayout.for_gait(gait))
+        assert len(seeds) >= 3, f"gait {gait} has {len(seeds)} shipped seeds"
