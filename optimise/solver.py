@@ -39,6 +39,8 @@ FTOL = 1e-6               # on the scaled cost (~1): 1e-6 of a typical 1000 N^2*
 MAX_RESTARTS = 3          # SLSQP restarts from the best feasible point after a failed run
 RESTART_MIN_GAIN = 1e-4   # relative cost gain that makes another restart worth it
 MAX_REFINEMENTS = 2       # solve-grid doublings allowed when the fine re-check fails
+WORKING_SET_MARGIN = 0.5  # scaled: constraints this far from their bound join the working set
+MAX_WORKING_SET_ROUNDS = 5
 
 
 class SolveStatus(str, enum.Enum):
@@ -78,8 +80,8 @@ class _Cached:
     mode "feasibility": variables (z, s), objective s, constraints g(z) + s.
     """
 
-    def __init__(self, problem: GaitProblem, mode: str):
-        self.problem, self.mode = problem, mode
+    def __init__(self, problem: GaitProblem, mode: str, working: np.ndarray):
+        self.problem, self.mode, self.working = problem, mode, working
         self.scale = problem.layout.scale
         self.n = problem.layout.n_params
         self._x = None
@@ -131,28 +133,49 @@ class _Cached:
             return out
         return self._jacobian(x)[0]
 
+    def all_constraints(self, x):
+        """Every constraint (not only the working set) at x, (m,)."""
+        return self._point(x)[1]
+
     def cons(self, x):
-        g = self._point(x)[1]
+        g = self._point(x)[1][self.working]
         return g + x[-1] if self.mode == "feasibility" else g
 
     def cons_jac(self, x):
-        dg = self._jacobian(x)[1]
+        dg = self._jacobian(x)[1][self.working]
         if self.mode == "feasibility":
             return np.hstack([dg, np.ones((dg.shape[0], 1))])
         return dg
 
 
 def _run(problem: GaitProblem, x0: np.ndarray, mode: str, max_iter: int):
-    cached = _Cached(problem, mode)
+    """One SLSQP solve on a working set of constraints, grown until no other one is violated.
+
+    SLSQP's own work grows with the number of constraints (it is most of a solve's time with
+    all ~2000), yet at any point only a tenth of them are within WORKING_SET_MARGIN of their
+    bound. The working set starts as those, is solved, and is grown by every constraint near or
+    past its bound at the result until none outside it is violated.
+    """
     layout = problem.layout
     lower, upper = layout.lower / layout.scale, layout.upper / layout.scale
+    g0 = problem.evaluate(x0 * layout.scale).stacked()
+    working = g0 < WORKING_SET_MARGIN
     if mode == "feasibility":
-        slack0 = max(0.0, -float(np.min(problem.evaluate(x0 * layout.scale).stacked())))
+        slack0 = max(0.0, -float(np.min(g0)))
         x0 = np.append(x0, slack0)
         lower, upper = np.append(lower, 0.0), np.append(upper, max(1.0, 2 * slack0))
-    constraints = [{"type": "ineq", "fun": cached.cons, "jac": cached.cons_jac}]
-    res = minimize(cached.fun, x0, jac=cached.grad, method="SLSQP", bounds=Bounds(lower, upper),
-                   constraints=constraints, options={"maxiter": max_iter, "ftol": FTOL})
+    for _ in range(MAX_WORKING_SET_ROUNDS):
+        cached = _Cached(problem, mode, working)
+        constraints = [{"type": "ineq", "fun": cached.cons, "jac": cached.cons_jac}]
+        res = minimize(cached.fun, x0, jac=cached.grad, method="SLSQP", bounds=Bounds(lower, upper),
+                       constraints=constraints, options={"maxiter": max_iter, "ftol": FTOL})
+        g = cached.all_constraints(res.x)
+        slack = res.x[-1] if mode == "feasibility" else 0.0
+        outside = ~working & (g + slack < -FEASIBILITY_TOL)
+        if not outside.any():
+            break
+        working |= g < WORKING_SET_MARGIN
+        x0 = res.x
     if mode == "feasibility":
         res.x = res.x[:-1]
     return res, cached
@@ -203,7 +226,7 @@ def _solve_on_grid(problem: GaitProblem, start_params, *, max_iter: int,
     for attempt in range(MAX_RESTARTS + 1):
         res, cached = _run(problem, x, "cost", max_iter)
         iterations, evaluations = iterations + res.nit, evaluations + cached.evaluations
-        converged = bool(res.success) and float(np.min(cached.cons(res.x))) >= -FEASIBILITY_TOL
+        converged = bool(res.success) and float(np.min(cached.all_constraints(res.x))) >= -FEASIBILITY_TOL
         improved = cached.best_f < best_f - RESTART_MIN_GAIN * abs(cached.best_f)
         if improved:
             best_z, best_f = cached.best_z, cached.best_f

@@ -19,8 +19,23 @@ def test_help_exits_zero(module):
 
 
 @pytest.mark.parametrize("module,args,expected", [
-    ("optimise.cli", [], "optimise: error: the following arguments are required: COMMAND (see --help)"),
-    ("optimise.cli", ["fly"], "optimise: error: argument COMMAND: invalid choice: 'fly'"),
+    ("optimise.cli", [], "optimise: error: the following arguments are required: --gait, --speed"),
+    ("optimise.cli", ["--gait", "3", "--speed", "0.5"], "optimise: error: argument --gait: invalid choice: 3"),
+    ("optimise.cli", ["--gait", "1", "--speed", "0"],
+     "optimise: error: argument --speed: speed must be a positive number of m/s, got '0'"),
+    ("optimise.cli", ["--gait", "1", "--speed", "-0.3"],
+     "optimise: error: argument --speed: speed must be a positive number of m/s, got '-0.3'"),
+    ("optimise.cli", ["--gait", "1", "--speed", "nan"],
+     "optimise: error: argument --speed: speed must be a positive number of m/s, got 'nan'"),
+    ("optimise.cli", ["--gait", "1", "--speed", "fast"],
+     "optimise: error: argument --speed: speed must be a number of m/s, got 'fast'"),
+    ("optimise.cli", ["sweep", "--speeds", "1.0:0.5:0.1"],
+     "optimise sweep: error: argument --speeds: speed range '1.0:0.5:0.1' is reversed (STOP < START)"),
+    ("optimise.cli", ["sweep", "--speeds", "0.5:0.6"],
+     "optimise sweep: error: argument --speeds: speed range must be START:STOP:STEP, got '0.5:0.6'"),
+    ("optimise.cli", ["sweep", "--speeds", "0.5:0.6:0"],
+     "optimise sweep: error: argument --speeds: range step must be positive, got '0'"),
+    ("optimise.cli", ["sweep", "--gait", "4"], "optimise sweep: error: argument --gait: invalid choice: 4"),
     ("validate.cli", [], "validate: error: the following arguments are required: COMMAND (see --help)"),
     ("validate.cli", ["model", "--bogus"], "validate: error: unrecognized arguments: --bogus"),
 ])
@@ -41,6 +56,29 @@ def test_validate_model_stands():
     result = run("validate.cli", "model")
     assert result.returncode == 0, result.stdout + result.stderr
     assert "total mass 44.800 kg" in result.stdout and result.stdout.strip().endswith("verdict: PASS")
+
+
+def test_optimise_writes_a_feasible_gait_file(tmp_path):
+    out = tmp_path / "g1.json"
+    result = run("optimise.cli", "--gait", "1", "--speed", "0.5", "--out", str(out))
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "FEASIBLE" in result.stdout and "T_DS" in result.stdout
+    doc = __import__("json").loads(out.read_text())
+    assert doc["feasible"] is True and doc["gait"] == 1 and doc["speed"] == 0.5
+
+
+def test_optimise_infeasible_speed_exits_1_and_names_the_binding_constraints(tmp_path):
+    result = subprocess.run([sys.executable, "-m", "optimise.cli", "--gait", "2", "--speed", "1.2"],
+                            capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert result.returncode == 1, result.stdout + result.stderr
+    assert result.stderr.startswith("optimise: no feasible converged gait 2 at 1.2 m/s")
+    assert "binding" in result.stderr and "torque" in result.stderr
+    assert not list(tmp_path.glob("*.json"))  # no file without --out
+    out = tmp_path / "infeasible.json"
+    again = subprocess.run([sys.executable, "-m", "optimise.cli", "--gait", "2", "--speed", "1.2",
+                            "--out", str(out)], capture_output=True, text=True, timeout=600)
+    assert again.returncode == 1
+    assert __import__("json").loads(out.read_text())["feasible"] is False
 
 
 def test_optimise_robot_reports_the_model():
