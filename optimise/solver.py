@@ -220,6 +220,12 @@ def _solve_on_grid(problem: GaitProblem, start_params, *, max_iter: int,
         if worst < 0.0:
             res, cached = _run(problem, x, "feasibility", max_iter)
             x, iterations, evaluations = res.x, iterations + res.nit, evaluations + cached.evaluations
+            if float(np.min(cached.all_constraints(res.x))) < -FEASIBILITY_TOL:
+                # No feasible point near this start: the minimax point is the answer, and the
+                # families at its largest violation are what stops the gait.
+                return _verdict(problem, x, converged=False, message="no feasible point found "
+                                "(largest violation minimised: " + str(res.message) + ")",
+                                iterations=iterations, evaluations=evaluations, t0=t0)
     # SLSQP may end a run on a line-search failure; restart it from the best feasible point seen,
     # which is the answer if no run converges.
     best_z, best_f, converged = None, np.inf, False
@@ -234,7 +240,14 @@ def _solve_on_grid(problem: GaitProblem, start_params, *, max_iter: int,
             break
         x = best_z
     z = res.x if converged or best_z is None else best_z
-    params = z * layout.scale
+    return _verdict(problem, z, converged=converged, message=str(res.message),
+                    iterations=iterations, evaluations=evaluations, t0=t0)
+
+
+def _verdict(problem: GaitProblem, z, *, converged: bool, message: str, iterations: int,
+             evaluations: int, t0: float) -> SolveResult:
+    """Re-check the point z on the solve grid and on the fine grid, and classify it."""
+    params = z * problem.layout.scale
     solve_ev = problem.evaluate(params)
     solve_margins = solve_ev.worst()
     fine = problem.with_options(problem.options.refined(RECHECK_FACTOR)).evaluate(params)
@@ -249,9 +262,12 @@ def _solve_on_grid(problem: GaitProblem, start_params, *, max_iter: int,
         status = SolveStatus.RECHECK_FAILED
     else:
         status = SolveStatus.FEASIBLE
-    binding = tuple(f for f in FAMILIES if solve_margins[f] < FEASIBILITY_TOL or margins[f] < -RECHECK_TOL)
+    # Most violated (or tightest) first.
+    binding = tuple(sorted((f for f in FAMILIES
+                            if solve_margins[f] < FEASIBILITY_TOL or margins[f] < -RECHECK_TOL),
+                           key=lambda f: min(solve_margins[f], margins[f])))
     return SolveResult(status=status, params=params, cost=float(solve_ev.cost),
                        iterations=int(iterations), evaluations=int(evaluations),
-                       wall_time=time.perf_counter() - t0, message=str(res.message),
+                       wall_time=time.perf_counter() - t0, message=message,
                        margins=margins, solve_margins=solve_margins, binding=binding,
                        options=problem.options)

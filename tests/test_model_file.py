@@ -3,7 +3,6 @@
 import subprocess
 import sys
 
-import mujoco
 import pytest
 
 from optimise.parameters import DEFAULT_ROBOT
