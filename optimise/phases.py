@@ -112,9 +112,11 @@ def positions(robot: RobotParameters, phase: PhaseSpec, theta, toe2=None):
     return q, margin
 
 
-def complete_rates(robot: RobotParameters, phase: PhaseSpec, q, dtheta):
-    """Full qd (..., N, 9) from the independent rates, through J qd = 0."""
-    jac = stacked_contact_jacobian(robot, q, phase.contacts)
+def complete_rates(robot: RobotParameters, phase: PhaseSpec, q, dtheta, jac=None):
+    """Full qd (..., N, 9) from the independent rates, through J qd = 0.
+
+    jac: the phase's stacked contact Jacobian at q, if already computed."""
+    jac = stacked_contact_jacobian(robot, q, phase.contacts) if jac is None else jac
     dep, ind = list(phase.dependent), list(phase.independent)
     rhs = -np.einsum("...ij,...j->...i", jac[..., ind], dtheta)
     dq = np.zeros(q.shape)
@@ -123,9 +125,9 @@ def complete_rates(robot: RobotParameters, phase: PhaseSpec, q, dtheta):
     return dq
 
 
-def complete_accelerations(robot: RobotParameters, phase: PhaseSpec, q, dq, ddtheta):
+def complete_accelerations(robot: RobotParameters, phase: PhaseSpec, q, dq, ddtheta, jac=None):
     """Full qdd (..., N, 9) from the independent accelerations, through J qdd + Jdot qd = 0."""
-    jac = stacked_contact_jacobian(robot, q, phase.contacts)
+    jac = stacked_contact_jacobian(robot, q, phase.contacts) if jac is None else jac
     dep, ind = list(phase.dependent), list(phase.independent)
     rhs = -(np.einsum("...ij,...j->...i", jac[..., ind], ddtheta)
             + stacked_contact_jdot_qdot(robot, q, dq, phase.contacts))
@@ -138,8 +140,9 @@ def complete_accelerations(robot: RobotParameters, phase: PhaseSpec, q, dq, ddth
 def phase_motion(robot: RobotParameters, phase: PhaseSpec, theta, dtheta, ddtheta, toe2=None):
     """The full motion of a phase from its independent coordinates and their derivatives."""
     q, margin = positions(robot, phase, theta, toe2)
-    dq = complete_rates(robot, phase, q, dtheta)
-    ddq = complete_accelerations(robot, phase, q, dq, ddtheta)
+    jac = stacked_contact_jacobian(robot, q, phase.contacts)
+    dq = complete_rates(robot, phase, q, dtheta, jac)
+    ddq = complete_accelerations(robot, phase, q, dq, ddtheta, jac)
     return PhaseMotion(q=q, dq=dq, ddq=ddq, reach_margin=margin)
 
 

@@ -35,13 +35,16 @@ def _fmt_range(r):
     return f"{r[0]:.2f}–{r[1]:.2f} m/s" if r else "none"
 
 
-def _landing_foot_speed(gdoc) -> float:
-    """Speed of the landing foot's sole point just before the landing impact, m/s."""
+def _landing_foot_velocity(gdoc) -> str:
+    """The landing foot's first contact point's velocity just before the landing impact, and the
+    foot's spin rate (the swing foot is foot 2 in the step's labels)."""
     land = gdoc["impacts"][-1]
     q = np.asarray(gdoc["samples"]["q"][-1])
     dq = np.asarray(land["dq_minus"])
-    point = "sole2"
-    return float(np.linalg.norm(point_jacobian(DEFAULT_ROBOT, q, point) @ dq))
+    point = "sole2" if gdoc["gait"] == 1 else "heel2"
+    vx, vy = point_jacobian(DEFAULT_ROBOT, q, point) @ dq
+    return (f"gait {gdoc['gait']} at {gdoc['speed']:.2f} m/s: {point[:-1]} ({vx:+.2f}, {vy:+.2f}) m/s, "
+            f"sole spinning {dq[1]:+.1f} rad/s")
 
 
 def claims_table(feas: dict, gait_docs: dict[int, dict | None]) -> list[tuple[str, str, str, str]]:
@@ -71,21 +74,20 @@ def claims_table(feas: dict, gait_docs: dict[int, dict | None]) -> list[tuple[st
                   + (f", from {min(cheaper):.2f} m/s" if cheaper else "")),
                  "Compared on the common feasible grid speeds."))
     g1, g2 = gait_docs.get(1), gait_docs.get(2)
+    at = lambda d: f" (at {d['speed']:.2f} m/s)" if d and abs(d["speed"] - REPORT_SPEED) > 1e-9 else ""  # noqa: E731
     rows.append(("Gait 1 at 0.9 m/s: end of double support", "0.12 s",
-                 f"{g1['t_ds']:.3f} s" if g1 else "no feasible gait", ""))
+                 f"{g1['t_ds']:.3f} s{at(g1)}" if g1 else "no feasible gait", ""))
     rows.append(("Gait 2 at 0.9 m/s: front foot flat", "0.04 s",
-                 f"{g2['t_ds']:.3f} s" if g2 else "no feasible gait",
+                 f"{g2['t_ds']:.3f} s{at(g2)}" if g2 else "no feasible gait",
                  "The front foot becomes flat at the forefoot impact that ends double support."))
     if g1 and g2:
         rows.append(("Gait 2's double support shorter than gait 1's at 0.9 m/s", "yes",
                      "yes" if g2["t_ds"] < g1["t_ds"] else "no",
-                     f"{g2['t_ds']:.3f} s against {g1['t_ds']:.3f} s"))
-    speeds = []
-    for gait, gd in sorted(gait_docs.items()):
-        if gd:
-            speeds.append(f"gait {gait}: {_landing_foot_speed(gd) * 1000:.1f} mm/s")
+                     f"{g2['t_ds']:.3f} s{at(g2)} against {g1['t_ds']:.3f} s{at(g1)}"))
+    speeds = [_landing_foot_velocity(gd) for _, gd in sorted(gait_docs.items()) if gd]
     rows.append(("Landing foot's velocity just before impact", "small", "; ".join(speeds) or "n/a",
-                 "Forced: see 'The rear toe's impulse' below."))
+                 "Not reproduced: the vertical speed is small but the foot still moves forward fast "
+                 "(see 'Landing' below)."))
     return rows
 
 
@@ -98,13 +100,19 @@ def build_report(reports: Path, *, speed: float = REPORT_SPEED) -> Path:
     for gait in (1, 2):
         sol = solve_speed(DEFAULT_ROBOT, gait, speed, options=ProblemOptions())
         if not sol.result.feasible:
-            gait_docs[gait] = None
-            notes.append(f"Gait {gait} has no feasible solution at {speed} m/s "
+            notes.append(f"Gait {gait} has no feasible converged solution at {speed} m/s "
                          f"({sol.result.status.value}; binding {', '.join(sol.result.binding)}).")
-            continue
-        problem = GaitProblem(DEFAULT_ROBOT, gait, speed, options=sol.result.options)
+            below = [v for v, _ in _points(feas, gait) if v <= speed]
+            if below:
+                sol = solve_speed(DEFAULT_ROBOT, gait, below[-1], options=ProblemOptions())
+                notes.append(f"Its figures below are at {below[-1]:.2f} m/s, the fastest feasible "
+                             "grid speed below it.")
+            if not sol.result.feasible:
+                gait_docs[gait] = None
+                continue
+        problem = GaitProblem(DEFAULT_ROBOT, gait, sol.speed, options=sol.result.options)
         doc = gait_document(problem, sol.result)
-        write_gait_file(reports / "gaits" / f"gait{gait}_v{speed:.2f}.json", doc)
+        write_gait_file(reports / "gaits" / f"gait{gait}_v{sol.speed:.2f}.json", doc)
         plot_stick_diagram(DEFAULT_ROBOT, doc, figures / f"stick_gait{gait}.png")
         plot_foot_orientations(doc, figures / f"feet_gait{gait}.png")
         plot_torques(doc, figures / f"torques_gait{gait}.png")
@@ -135,7 +143,7 @@ def build_report(reports: Path, *, speed: float = REPORT_SPEED) -> Path:
         if gait_docs.get(gait):
             d = gait_docs[gait]
             lines += [
-                f"## Gait {gait} at {speed} m/s (Figs. {9 if gait == 1 else 10}, "
+                f"## Gait {gait} at {d['speed']:.2f} m/s (Figs. {9 if gait == 1 else 10}, "
                 f"{11 if gait == 1 else 13}, {12 if gait == 1 else 14})",
                 "",
                 f"Cost {d['cost']:.1f} N²·m·s, step length {d['step_length']:.3f} m, step time "
@@ -161,6 +169,17 @@ def build_report(reports: Path, *, speed: float = REPORT_SPEED) -> Path:
         "small\". We keep Eq. (30) and accept impulses below `IMPULSE_TOLERANCE` = 1e-3 N·s",
         "(a 2e-5 m/s change of the robot's velocity) as zero; without that tolerance SQP cannot",
         "converge to the degenerate corner where all impulse constraints are active at once.",
+        "",
+    ]
+    lines += [
+        "## Landing",
+        "",
+        "The paper notes that the landing foot's velocity just before impact is small. Ours is",
+        "small vertically but not horizontally: the optimum swings the foot forward fast and lets",
+        "the inelastic impact of Eqs. (4)-(5) stop it, which costs kinetic energy but no torque,",
+        "and the sthenic criterion counts only torque. Eq. (30) holds for the landing foot's",
+        "impulse (it is mostly vertical). Whether such a landing survives soft contact is exactly",
+        "what the MuJoCo validator checks.",
         "",
     ]
     out = reports / "README.md"
