@@ -55,10 +55,19 @@ def _better(a: SolveResult | None, b: SolveResult) -> bool:
 
 def solve_speed(robot: RobotParameters, gait: int, speed: float, *, options: ProblemOptions,
                 warm: tuple[float, np.ndarray] | None = None, cold: bool = True,
-                layout: GaitLayout | None = None) -> SpeedSolution:
-    """Solve one speed: from ``warm`` = (speed, P) if given, then the cold start points."""
+                layout: GaitLayout | None = None,
+                previous: tuple[float, np.ndarray] | None = None) -> SpeedSolution:
+    """Solve one speed: from ``warm`` = (speed, P) if given, then the cold start points.
+
+    With ``previous`` (the feasible point before ``warm`` along a continuation), the first start
+    is the secant predictor through the two, extrapolated to ``speed``.
+    """
     problem = GaitProblem(robot, gait, speed, layout=layout, options=options)
     starts = []
+    if warm is not None and previous is not None and previous[0] != warm[0]:
+        slope = (warm[1] - previous[1]) / (warm[0] - previous[0])
+        starts.append((f"secant from {previous[0]:.2f}, {warm[0]:.2f} m/s",
+                       warm[1] + slope * (speed - warm[0])))
     if warm is not None:
         starts.append((f"warm from {warm[0]:.2f} m/s",
                        rescale_to_speed(problem.layout, warm[1], warm[0], speed)))
@@ -95,10 +104,10 @@ def sweep_gait(robot: RobotParameters, gait: int, speeds, *, options: ProblemOpt
     total = len(speeds)
     done = 0
 
-    def run(index: int, warm, cold: bool):
+    def run(index: int, warm, cold: bool, previous=None):
         nonlocal done
         sol = solve_speed(robot, gait, speeds[index], options=options, warm=warm, cold=cold,
-                          layout=layout)
+                          layout=layout, previous=previous)
         best[index] = sol
         done += 1
         if progress:
@@ -108,11 +117,13 @@ def sweep_gait(robot: RobotParameters, gait: int, speeds, *, options: ProblemOpt
     first = run(mid, None, True)
     for direction in (range(mid + 1, total), range(mid - 1, -1, -1)):
         warm = (first.speed, first.result.params) if first.result.feasible else None
-        previous_ok = first.result.feasible
+        previous, previous_ok = None, first.result.feasible
         for index in direction:
-            sol = run(index, warm, cold=previous_ok or warm is None)
+            # The secant predictor only through adjacent feasible points.
+            sol = run(index, warm, cold=previous_ok or warm is None,
+                      previous=previous if previous_ok else None)
             if sol.result.feasible:
-                warm = (sol.speed, sol.result.params)
+                previous, warm = warm, (sol.speed, sol.result.params)
             previous_ok = sol.result.feasible
     return [best[i] for i in range(total)]
 
