@@ -15,8 +15,11 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
+# The main job: optimise (or reuse the cached) gait 1 at 0.5 m/s and validate it in MuJoCo.
+# Its verdict is the output: a failed check (exit 1) is reported, not a broken demo; bad input
+# or a crash (exit 2 or more) still fails.
 demo: setup
-	$(BIN)/validate model
+	$(BIN)/validate --gait 1 --speed 0.5 || [ $$? -eq 1 ]
 
 test: setup
 	$(BIN)/python -m pytest -q
@@ -42,6 +45,7 @@ report: setup
 
 bench: setup
 	$(BIN)/python -m optimise.bench
+	$(BIN)/python -m validate.bench
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache

@@ -72,9 +72,19 @@ def speed_range(text: str) -> list[float]:
 
 
 def _problem_options(args):
-    from .problem import ProblemOptions
+    import dataclasses
 
-    return ProblemOptions(split=args.split)
+    from .problem import PROFILES
+
+    return dataclasses.replace(PROFILES[args.profile], split=args.split)
+
+
+def _add_profile(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--profile", choices=("paper", "robust"), default="paper",
+                   help="paper: the paper's constraints only (default); robust: plus design "
+                   "margins for running the plan on a robot (min T_DS 30 ms, 2 cm swing "
+                   "clearance, landing contact under 0.2 m/s, 15 %% friction and 10 %% torque "
+                   "reserve; optimise.problem.ROBUST)")
 
 
 def _solve_parser() -> argparse.ArgumentParser:
@@ -90,6 +100,7 @@ def _solve_parser() -> argparse.ArgumentParser:
     p.add_argument("--split", choices=("closed_form", "constrained"), default="closed_form",
                    help="double-support torque split: the paper's closed form (Eqs. 19, 26) or "
                    "per-sample least squares with the contact constraints (default %(default)s)")
+    _add_profile(p)
     return p
 
 
@@ -105,6 +116,7 @@ def _sweep_parser() -> argparse.ArgumentParser:
     p.add_argument("--split", choices=("closed_form", "constrained"), default="closed_form")
     p.add_argument("--write-seeds", action="store_true",
                    help="also replace the shipped seeds (optimise/seeds/) by the feasible points")
+    _add_profile(p)
     return p
 
 
@@ -179,7 +191,8 @@ def _run_sweep(argv) -> int:
     wall = time.perf_counter() - t0
     speeds = args.speeds
     step = round(speeds[1] - speeds[0], 6) if len(speeds) > 1 else 0.0
-    doc = feasibility_document(results, (speeds[0], speeds[-1], step), extra={"split": args.split})
+    doc = feasibility_document(results, (speeds[0], speeds[-1], step),
+                               extra={"split": args.split, "profile": args.profile})
     write_feasibility(args.out, doc)
     plot_cost_vs_speed(doc, args.figure)
     for gait, sols in results.items():

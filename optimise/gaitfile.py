@@ -13,6 +13,7 @@ at ``t = step_time``, whose landing foot is foot 2.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -21,7 +22,7 @@ import numpy as np
 
 from .impact import point_force_moment
 from .parameters import COORDINATE_NAMES, JOINT_NAMES
-from .problem import FAMILIES, GaitProblem, ProblemOptions
+from .problem import FAMILIES, GaitProblem
 from .solver import SolveResult
 
 SCHEMA = "biped-gait/1"
@@ -38,11 +39,9 @@ def file_problem(problem: GaitProblem, params) -> GaitProblem:
     """The problem on the gait file's sample grid (spacing <= MAX_SAMPLE_SPACING)."""
     ev = problem.evaluate(params)
     t_ds, t_ss = float(ev.trajectory.t_ds), float(ev.trajectory.t_ss)
-    opts = problem.options
-    grid = ProblemOptions(n_ds_samples=_odd_at_least(t_ds / MAX_SAMPLE_SPACING + 1),
-                          n_ss_samples=_odd_at_least(t_ss / MAX_SAMPLE_SPACING + 1),
-                          split=opts.split, min_reach_margin=opts.min_reach_margin,
-                          min_ss_duration=opts.min_ss_duration)
+    grid = dataclasses.replace(problem.options,
+                               n_ds_samples=_odd_at_least(t_ds / MAX_SAMPLE_SPACING + 1),
+                               n_ss_samples=_odd_at_least(t_ss / MAX_SAMPLE_SPACING + 1))
     return problem.with_options(grid)
 
 
@@ -127,6 +126,7 @@ def gait_document(problem: GaitProblem, result: SolveResult) -> dict:
             "binding": list(result.binding),
             "margins": result.margins,
             "split": problem.options.split,
+            "design_margins": problem.options.margins(),
             "n_ss": problem.layout.n_ss,
             "n_ds": problem.layout.n_ds,
             "P_names": list(problem.layout.entry_names),

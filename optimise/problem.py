@@ -37,6 +37,8 @@ phase's uniform sample grid (so each phase needs an odd number of samples).
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -81,6 +83,13 @@ class ProblemOptions:
     split: str = "closed_form"
     min_reach_margin: float = 2e-4
     min_ss_duration: float = 0.1
+    # Design margins beyond the paper (all off by default; ``ROBUST`` sets them). A plan that
+    # sits exactly on its constraints cannot survive soft contact and tracking error.
+    min_ds_duration: float = 0.0       # s: shortest double support
+    swing_clearance: float = 0.0       # m: swing heel and toe above c * sin(pi s) in SS
+    max_landing_speed: float = math.inf  # m/s: each velocity component of the landing contact
+    friction_margin: float = 0.0       # plan with mu * (1 - margin)
+    torque_margin: float = 0.0         # plan with tau_max * (1 - margin)
 
     def __post_init__(self):
         for name in ("n_ds_samples", "n_ss_samples"):
@@ -92,10 +101,14 @@ class ProblemOptions:
 
     def refined(self, factor: int) -> "ProblemOptions":
         """The same options on a grid ``factor`` times finer (for re-checks)."""
-        return ProblemOptions(n_ds_samples=(self.n_ds_samples - 1) * factor + 1,
-                              n_ss_samples=(self.n_ss_samples - 1) * factor + 1,
-                              split=self.split, min_reach_margin=self.min_reach_margin,
-                              min_ss_duration=self.min_ss_duration)
+        return dataclasses.replace(self, n_ds_samples=(self.n_ds_samples - 1) * factor + 1,
+                                   n_ss_samples=(self.n_ss_samples - 1) * factor + 1)
+
+    def margins(self) -> dict:
+        """The design-margin fields and their values (for gait files and reports)."""
+        return {k: getattr(self, k) for k in ("min_ds_duration", "swing_clearance",
+                                              "max_landing_speed", "friction_margin",
+                                              "torque_margin")}
 
 
 @dataclass(frozen=True)
@@ -138,6 +151,16 @@ def _pm(value, limit):
     return np.concatenate([1.0 - ratio, 1.0 + ratio], -1)
 
 
+#: The paper's problem, nothing added.
+PAPER = ProblemOptions()
+#: Design margins for plans meant to run on a (simulated) robot: a double support of at least
+#: 30 ms (six 5 ms contact time constants), 2 cm of swing clearance at mid-swing, the landing
+#: contact arriving at under 0.2 m/s in each direction, 15 % friction and 10 % torque reserve.
+ROBUST = ProblemOptions(min_ds_duration=0.03, swing_clearance=0.02, max_landing_speed=0.2,
+                        friction_margin=0.15, torque_margin=0.10)
+PROFILES = {"paper": PAPER, "robust": ROBUST}
+
+
 class GaitProblem:
     """Cost and constraints of one gait at one speed."""
 
@@ -172,7 +195,9 @@ class GaitProblem:
 
         weight = robot.total_mass * robot.gravity
         impulse_scale = robot.total_mass * IMPULSE_SCALE_SPEED
-        mu, heel, toe = robot.friction, robot.heel_behind_ankle, robot.toe_ahead_of_ankle
+        opts = self.options
+        mu = robot.friction * (1.0 - opts.friction_margin)
+        heel, toe = robot.heel_behind_ankle, robot.toe_ahead_of_ankle
         cons: dict[str, list[np.ndarray]] = {f: [] for f in FAMILIES}
 
         forces = [r1_ds, r2_ds, r1_ss]
@@ -200,8 +225,10 @@ class GaitProblem:
 
         # Clearance and the direction of motion of feet at contact changes.
         inner = slice(1, -1)
+        profile = opts.swing_clearance * np.sin(np.pi * self.s_ss[inner])
         for point in ("heel2", "toe2"):
-            cons["clearance"].append(point_position(robot, ss.q[..., inner, :], point)[..., 1] / HEIGHT_SCALE)
+            height = point_position(robot, ss.q[..., inner, :], point)[..., 1]
+            cons["clearance"].append((height - profile) / HEIGHT_SCALE)
         cons["clearance"].append(point_position(robot, ds.q[..., 1:, :], "heel2")[..., 1] / HEIGHT_SCALE)
         if gait == 2:
             cons["clearance"].append(point_position(robot, ds.q[..., :-1, :], "toe1")[..., 1] / HEIGHT_SCALE)
@@ -212,6 +239,11 @@ class GaitProblem:
             lifts.append(up(ss.q[..., 0, :], ss.dq[..., 0, :], "toe2"))  # rear toe after forefoot
         for v in lifts:
             cons["clearance"].append(v[..., None] / FOOT_SPEED_SCALE)
+        if math.isfinite(opts.max_landing_speed):
+            point = "sole2" if gait == 1 else "heel2"
+            v = np.einsum("...ij,...j->...i", point_jacobian(robot, traj.landing_q, point),
+                          traj.landing_dq_minus)
+            cons["clearance"].append(_pm(v, opts.max_landing_speed))
 
         # Knees and reach.
         min_reach = self.options.min_reach_margin
@@ -223,14 +255,17 @@ class GaitProblem:
 
         # Actuators, Table IV.
         lim = robot.limits
+        torque_limit = lim.torque * (1.0 - opts.torque_margin)
         for tau, q, dq in ((tau_ds, ds.q, ds.dq), (tau_ss, ss.q, ss.dq)):
             rates = joint_rates(dq)
             flat = lambda a: a.reshape(a.shape[:-2] + (-1,))  # noqa: E731
-            cons["torque"].append(flat(_pm(tau, lim.torque)))
+            cons["torque"].append(flat(_pm(tau, torque_limit)))
             cons["velocity"].append(flat(_pm(rates, lim.velocity)))
             cons["power"].append(flat(_pm(tau * rates, lim.power)))
 
-        cons["timing"].append(((traj.t_ss - self.options.min_ss_duration) / TIME_SCALE)[..., None])
+        cons["timing"].append(((traj.t_ss - opts.min_ss_duration) / TIME_SCALE)[..., None])
+        if opts.min_ds_duration > 0:
+            cons["timing"].append(((traj.t_ds - opts.min_ds_duration) / TIME_SCALE)[..., None])
 
         constraints = {f: np.concatenate([np.reshape(a, a.shape[: cost.ndim] + (-1,)) for a in v], -1)
                        for f, v in cons.items()}

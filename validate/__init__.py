@@ -1,0 +1,23 @@
+"""The MuJoCo half of the project: the model, and the validation of optimised gaits in it.
+
+Modules (one responsibility each):
+
+=================  ===========================================================================
+model_builder      writes models/biped_planar.xml from Table I (build time only)
+mujoco_model       loads and checks the MJCF model
+coordinates        paper coordinates <-> MuJoCo qpos
+model_check        the standing check (``validate model``)
+gaitfile           reads and checks a gait file -> GaitPlan
+gait_source        the gait to validate: given file, cache, or optimiser subprocess
+reference          the plan over N steps (legs swapped, x advanced) at any time
+replay             sensors, PD actuators, initial state, one mujoco.rollout -> SimTrace
+events             debounced contact parts, liftoff / touchdown / forefoot events
+checks             every check against the plan -> Validation (CheckResult rows)
+pipeline           validate_plan(): replay + checks (+ recording); the API entry point
+recording          the Rerun recording and its blueprint (the only module that logs)
+report             the printed table and the JSON report
+variants           gait documents made to fail (tests, demonstrations)
+bench              wall time of a 10-step validation, as multiples of real time
+cli                the ``validate`` command
+=================  ===========================================================================
+"""

@@ -1,23 +1,35 @@
 """Command line of the validator: ``validate``.
 
-Subcommands
------------
+``validate --gait {1,2} --speed V [--gait-file FILE] [--steps N] [--rrd FILE] [--spawn]``
+    Replay an optimised gait in MuJoCo for N steps (default 6) under feedforward + PD control,
+    detect the contact events from the simulation and check them against the plan. Without
+    ``--gait-file`` the gait is the cached one, ``.cache/gaits/gait{g}_v{V:.3f}.json`` under the
+    current directory, or else a fresh ``optimise --gait G --speed V --out CACHEFILE`` run (a
+    subprocess; the path is printed). With ``--gait-file``, ``--gait`` and ``--speed`` may be
+    left out and must match the file when given. Prints a table of checks, writes
+    ``reports/validation/gait{g}_v{speed:.2f}.json``, and with ``--rrd`` a Rerun recording
+    (``--spawn`` opens the viewer); ``--ensemble N`` adds a robustness check over N replays
+    from slightly perturbed initial states. Exit 0 if every check passes, 1 if any fails.
+
 ``validate model [--model PATH]``
     Load the MuJoCo model, print its bodies, actuators and contact settings, and check that it
     stands: held in its ``stand`` keyframe by PD servos for 2 s, the floor must carry its weight
-    through the soles only, with no slip. Exit 0 if it stands, 1 if not, 2 on bad input.
+    through the soles only, with no slip. Exit 0 if it stands, 1 if not.
 
-The replay of an optimised gait (``validate --gait G --speed V``) arrives with the optimiser's
-gait files (issues 3 and 4).
+Bad input (unknown gait, bad speed, a missing, corrupt, wrong-schema or infeasible gait file,
+mismatched --gait/--speed) prints one line and exits 2.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
 EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT = 0, 1, 2
+MAX_SPEED = 5.0   # m/s: far beyond any walking speed of this robot; larger is a typo
+MAX_STEPS = 200   # a longer replay is a typo (200 steps is ~2 minutes of walking)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -27,21 +39,114 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see --help)\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _speed(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"speed must be a number of m/s, got {text!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"speed must be a positive number of m/s, got {text!r}")
+    if value > MAX_SPEED:
+        raise argparse.ArgumentTypeError(f"speed {value:g} m/s exceeds {MAX_SPEED:g} m/s")
+    return value
+
+
+def _steps(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"steps must be a whole number, got {text!r}") from None
+    if not 1 <= value <= MAX_STEPS:
+        raise argparse.ArgumentTypeError(f"steps must be between 1 and {MAX_STEPS}, got {value}")
+    return value
+
+
+def _gains(text: str) -> tuple[float, ...]:
+    """One non-negative number for all six joints, or six comma-separated ones."""
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"gains must be numbers, got {text!r}") from None
+    if len(values) not in (1, 6) or not all(math.isfinite(v) and v >= 0 for v in values):
+        raise argparse.ArgumentTypeError(
+            f"gains must be one or six non-negative numbers (ankle1,knee1,hip1,hip2,knee2,ankle2),"
+            f" got {text!r}")
+    return values * 6 if len(values) == 1 else values
+
+
+def _ensemble(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"ensemble must be a whole number, got {text!r}") from None
+    if not 0 <= value <= 64:
+        raise argparse.ArgumentTypeError(f"ensemble must be between 0 and 64, got {value}")
+    return value
+
+
+def _friction(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"friction must be a number, got {text!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"friction must be positive, got {text!r}")
+    return value
+
+
+def _model_parser() -> argparse.ArgumentParser:
     from .mujoco_model import DEFAULT_MODEL_PATH
 
-    parser = _Parser(prog="validate", description="Check the planar biped in MuJoCo: the model "
-                     "itself now, replays of optimised gaits once gait files exist.",
-                     formatter_class=argparse.RawDescriptionHelpFormatter,
-                     epilog="Subcommand help: validate model --help")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    sub.required = True
-    model = sub.add_parser("model", help="describe the MuJoCo model and check that it stands",
-                           description="Load the MJCF model, print a summary, and hold it standing "
-                           "for 2 s: weight on the soles, no slip, no other contact.")
+    # prog "validate": bad usage reads "validate: error: ..." as for the replay command.
+    model = _Parser(prog="validate", usage="validate model [--model PATH]",
+                    description="Load the MJCF model, print a summary, "
+                    "and hold it standing for 2 s: weight on the soles, no slip, no other contact.")
     model.add_argument("--model", type=Path, default=DEFAULT_MODEL_PATH,
                        help="MJCF file (default: %(default)s)")
-    return parser
+    return model
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The replay command's parser (``validate model`` has its own, see ``main``)."""
+    from .mujoco_model import DEFAULT_MODEL_PATH
+    from .replay import DEFAULT_KD, DEFAULT_KP, DEFAULT_STEPS
+
+    p = _Parser(prog="validate", formatter_class=argparse.RawDescriptionHelpFormatter,
+                usage="validate --gait {1,2} --speed V [--gait-file FILE] [--steps N] "
+                      "[--rrd FILE] [--spawn] [options]\n       validate model [--model PATH]",
+                description="Replay an optimised gait in MuJoCo and check that the planned contact "
+                "events happen (impacts, heel/toe rotations, liftoff, no slip, no fall, tracking).",
+                epilog="Subcommand: 'validate model' describes the MuJoCo model and checks that it "
+                "stands (validate model --help).\nExit status: 0 every check passes, 1 a check "
+                "fails, 2 bad input.")
+    p.add_argument("--gait", type=int, choices=(1, 2),
+                   help="1: flat-foot landing; 2: heel landing then forefoot impact")
+    p.add_argument("--speed", type=_speed, help="mean forward speed, m/s")
+    p.add_argument("--gait-file", type=Path, metavar="FILE",
+                   help="gait file to replay (default: the cached optimised gait, "
+                   ".cache/gaits/gait{G}_v{V:.3f}.json here, made by the optimiser if missing)")
+    p.add_argument("--steps", type=_steps, default=DEFAULT_STEPS,
+                   help="steps to replay (default %(default)s)")
+    p.add_argument("--rrd", type=Path, metavar="FILE", help="save a Rerun recording here")
+    p.add_argument("--spawn", action="store_true", help="open the Rerun viewer on the replay")
+    p.add_argument("--kp", type=_gains, default=DEFAULT_KP, metavar="KP",
+                   help="proportional gains, N*m/rad: one value or six (ankle1,knee1,hip1,hip2,"
+                   "knee2,ankle2); default %s" % ",".join(f"{v:g}" for v in DEFAULT_KP))
+    p.add_argument("--kd", type=_gains, default=DEFAULT_KD, metavar="KD",
+                   help="derivative gains, N*m*s/rad: one value or six; default %s"
+                   % ",".join(f"{v:g}" for v in DEFAULT_KD))
+    p.add_argument("--ensemble", type=_ensemble, default=0, metavar="N",
+                   help="also replay N times from initial joint angles perturbed by up to 0.1 mrad "
+                   "and check that every one stays up (default 0: off)")
+    p.add_argument("--report", type=Path, metavar="FILE",
+                   help="JSON report path (default reports/validation/gait{G}_v{V:.2f}.json)")
+    p.add_argument("--model", type=Path, default=DEFAULT_MODEL_PATH,
+                   help="MJCF file (default: %(default)s)")
+    p.add_argument("--friction", type=_friction, metavar="MU",
+                   help="experiment: replace the floor's and feet's friction by MU")
+    p.add_argument("--no-feedforward", action="store_true",
+                   help="experiment: PD feedback only, no planned torques")
+    return p
 
 
 def _describe(model) -> str:
@@ -62,7 +167,8 @@ def _describe(model) -> str:
     return "\n".join(lines)
 
 
-def _run_model(args) -> int:
+def _run_model(argv) -> int:
+    args = _model_parser().parse_args(argv)
     from .model_check import CheckStatus, standing_check
     from .mujoco_model import ModelFileError, load_model
 
@@ -82,9 +188,68 @@ def _run_model(args) -> int:
     return EXIT_OK if report.status is CheckStatus.PASS else EXIT_FAIL
 
 
-def main(argv: list[str] | None = None) -> int:
+def _bad(message: str) -> int:
+    print(f"validate: error: {message}", file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
+def _run_replay(argv) -> int:
     args = build_parser().parse_args(argv)
-    return {"model": _run_model}[args.command](args)
+    from .checks import CheckStatus
+    from .gait_source import GaitSourceError, resolve_gait
+    from .mujoco_model import ModelFileError
+    from .pipeline import validate_plan
+    from .replay import ReplayOptions
+    from .report import report_document, report_path, table, write_report
+
+    try:
+        source = resolve_gait(gait=args.gait, speed=args.speed, gait_file=args.gait_file)
+    except GaitSourceError as exc:
+        return _bad(str(exc))
+    plan = source.plan
+    options = ReplayOptions(steps=args.steps, kp=args.kp, kd=args.kd,
+                            feedforward=not args.no_feedforward, friction=args.friction,
+                            model_path=str(args.model))
+    print(f"gait {plan.gait} at {plan.speed:.3f} m/s from {source.path} ({source.kind}): step "
+          f"{plan.step_length:.4f} m in {plan.step_time:.4f} s, T_DS {plan.t_ds:.4f} s")
+    print(f"replay: {args.steps} steps in {args.model}, torque = tau_ff"
+          f"{'' if options.feedforward else ' (zeroed)'} + Kp (q_ref - q) + Kd (qd_ref - qd), "
+          f"Kp {','.join(f'{v:g}' for v in args.kp)}, Kd {','.join(f'{v:g}' for v in args.kd)}"
+          + (f", friction {args.friction:g}" if args.friction else ""))
+    try:
+        outcome = validate_plan(plan, options, rrd=args.rrd, spawn=args.spawn,
+                                ensemble=args.ensemble)
+    except ModelFileError as exc:
+        return _bad(str(exc))
+    validation = outcome.validation
+    print(table(validation))
+    failed = validation.failed()
+    sim_time = args.steps * plan.step_time
+    print(f"verdict: {validation.status.value.upper()} ({len(validation.checks) - len(failed)}/"
+          f"{len(validation.checks)} checks pass; {sim_time:.2f} s simulated in "
+          f"{outcome.wall_time:.2f} s)")
+    for check in failed:
+        print(f"  FAIL {check.name}: {check.detail or check.measured}")
+    path = args.report or report_path(plan)
+    write_report(path, report_document(plan, validation, options, source=str(source.path),
+                                       wall_time=outcome.wall_time))
+    print(f"wrote {path}" + (f" and {args.rrd}" if args.rrd else ""))
+    return EXIT_OK if validation.status is CheckStatus.PASS else EXIT_FAIL
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv and argv[0] == "model":
+        return _run_model(argv[1:])
+    if not argv:
+        print("validate: error: the following arguments are required: COMMAND (see --help): "
+              "'model', or --gait G --speed V, or --gait-file FILE", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        return _run_replay(argv)
+    except BrokenPipeError:  # output piped into e.g. head: stop quietly
+        sys.stderr.close()
+        return EXIT_OK
 
 
 if __name__ == "__main__":

@@ -1,0 +1,22 @@
+"""Shared fixtures: the optimised gait files the validator's tests replay."""
+
+import pytest
+
+from optimise.gaitfile import gait_document, write_gait_file
+from optimise.parameters import DEFAULT_ROBOT
+from optimise.problem import PAPER, GaitProblem
+from optimise.sweep import solve_speed
+
+#: The issue's speeds: gait 1 at 0.5 m/s, gait 2 at 0.8 m/s.
+VALIDATION_CASES = {1: 0.5, 2: 0.8}
+
+
+@pytest.fixture(scope="session")
+def optimised_gaits(tmp_path_factory):
+    """A directory with gait1_v0.500.json and gait2_v0.800.json, optimised from the shipped seeds."""
+    out = tmp_path_factory.mktemp("optimised_gaits")
+    for gait, speed in VALIDATION_CASES.items():
+        sol = solve_speed(DEFAULT_ROBOT, gait, speed, options=PAPER)
+        problem = GaitProblem(DEFAULT_ROBOT, gait, speed, options=sol.result.options)
+        write_gait_file(out / f"gait{gait}_v{speed:.3f}.json", gait_document(problem, sol.result))
+    return out

@@ -1,0 +1,133 @@
+"""``validate --gait G --speed V ...``: bad input is one pinned line and exit 2; a replay prints
+the table, writes the report and exits 0/1 with the verdict; without --gait-file the cached gait
+is used, or the optimiser is run (as a subprocess) and its gait cached."""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from validate import cli
+from validate.gait_source import resolve_gait
+from validate.variants import mark_infeasible
+
+
+
+@pytest.fixture(scope="module")
+def gait1_file(tmp_path_factory, optimised_gaits):
+    shared = optimised_gaits / "gait1_v0.500.json"
+    copy = tmp_path_factory.mktemp("gait") / "gait1_v0.500.json"
+    if shared.is_file():
+        shutil.copy(shared, copy)
+    else:
+        cache = tmp_path_factory.mktemp("gaits")
+        source = resolve_gait(gait=1, speed=0.5, gait_file=None, cache_dir=cache, log=lambda m: None)
+        shutil.copy(source.path, copy)
+    return copy
+
+
+def _main(capsys, *args):
+    """cli.main in-process: (exit status, stdout, stderr lines)."""
+    try:
+        code = cli.main(list(args))
+    except SystemExit as exc:  # argparse's usage errors
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, out, err.strip().splitlines()
+
+
+def _bad(capsys, message, *args):
+    code, _, err = _main(capsys, *args)
+    assert code == 2 and err == [message], err
+
+
+def test_usage_errors(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    _bad(capsys, "validate: error: argument --gait: invalid choice: 3 (choose from 1, 2) (see --help)",
+         "--gait", "3", "--speed", "0.5")
+    _bad(capsys, "validate: error: argument --speed: speed must be a positive number of m/s, got "
+         "'-0.5' (see --help)", "--gait", "1", "--speed=-0.5")
+    _bad(capsys, "validate: error: argument --speed: speed must be a number of m/s, got 'fast' "
+         "(see --help)", "--gait", "1", "--speed", "fast")
+    _bad(capsys, "validate: error: argument --steps: steps must be between 1 and 200, got 0 "
+         "(see --help)", "--gait", "1", "--speed", "0.5", "--steps", "0")
+    _bad(capsys, "validate: error: give --gait and --speed (or --gait-file FILE)", "--gait", "1")
+
+
+def test_bad_gait_files(capsys, tmp_path, monkeypatch, gait1_file):
+    monkeypatch.chdir(tmp_path)
+    missing = tmp_path / "none.json"
+    _bad(capsys, f"validate: error: gait file not found: {missing}", "--gait-file", str(missing))
+    corrupt = tmp_path / "corrupt.json"
+    corrupt.write_text('{"schema": "biped-gait/1", ')
+    _bad(capsys, f"validate: error: gait file {corrupt} is not valid JSON: Expecting property name "
+         "enclosed in double quotes at line 1 column 28", "--gait-file", str(corrupt))
+    doc = json.loads(gait1_file.read_text())
+    wrong = tmp_path / "wrong.json"
+    wrong.write_text(json.dumps(dict(doc, schema="biped-gait/0")))
+    _bad(capsys, f"validate: error: gait file {wrong}: schema is 'biped-gait/0', expected "
+         "'biped-gait/1'", "--gait-file", str(wrong))
+    infeasible = tmp_path / "infeasible.json"
+    infeasible.write_text(json.dumps(mark_infeasible(doc)))
+    _bad(capsys, f'validate: error: gait file {infeasible} is marked infeasible ("feasible": false): '
+         "the optimiser found no gait meeting every constraint", "--gait-file", str(infeasible))
+    _bad(capsys, f"validate: error: --gait 2 does not match gait file {gait1_file} (gait 1)",
+         "--gait", "2", "--gait-file", str(gait1_file))
+    _bad(capsys, f"validate: error: --speed 0.8 does not match gait file {gait1_file} (speed 0.5 m/s)",
+         "--gait", "1", "--speed", "0.8", "--gait-file", str(gait1_file))
+    assert not (tmp_path / "reports").exists()  # bad input writes nothing
+
+
+def test_bad_input_in_a_subprocess_is_one_line_without_traceback(tmp_path):
+    corrupt = tmp_path / "corrupt.json"
+    corrupt.write_text("[1, 2")
+    result = subprocess.run([sys.executable, "-m", "validate.cli", "--gait-file", str(corrupt)],
+                            capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines() == [
+        f"validate: error: gait file {corrupt} is not valid JSON: Expecting ',' delimiter at line 1 "
+        "column 6"]
+
+
+def test_replay_prints_the_table_and_writes_the_report(capsys, tmp_path, monkeypatch, gait1_file):
+    monkeypatch.chdir(tmp_path)
+    code, out, _ = _main(capsys, "--gait-file", str(gait1_file), "--steps", "2")
+    report = tmp_path / "reports" / "validation" / "gait1_v0.50.json"
+    doc = json.loads(report.read_text())
+    assert code == (0 if doc["verdict"] == "pass" else 1)
+    assert doc["steps"] == 2 and len(doc["events"]) == 2 and doc["gait_file"] == str(gait1_file)
+    for check in doc["checks"]:
+        assert check["status"] in ("pass", "fail")
+        assert f"{check['name']}" in out
+    header = next(line for line in out.splitlines() if line.startswith("check"))
+    assert header.split() == ["check", "measured", "planned", "tolerance", "result"]
+    assert f"verdict: {doc['verdict'].upper()}" in out
+    assert f"wrote {Path('reports/validation/gait1_v0.50.json')}" in out
+
+
+def test_cached_gait_is_used(capsys, tmp_path, monkeypatch, gait1_file):
+    monkeypatch.chdir(tmp_path)
+    cache = tmp_path / ".cache" / "gaits"
+    cache.mkdir(parents=True)
+    shutil.copy(gait1_file, cache / "gait1_v0.500.json")
+    code, out, err = _main(capsys, "--gait", "1", "--speed", "0.5", "--steps", "1")
+    assert code in (0, 1), err
+    assert f"using the cached optimised gait {Path('.cache/gaits/gait1_v0.500.json')}" in out
+    assert "running the optimiser" not in out
+
+
+def test_missing_gait_runs_the_optimiser_and_caches_it(tmp_path):
+    """The real optimiser, as a subprocess of the real console script (tens of seconds)."""
+    result = subprocess.run([sys.executable, "-m", "validate.cli", "--gait", "1", "--speed", "0.5",
+                             "--steps", "1"], capture_output=True, text=True, timeout=900,
+                            cwd=tmp_path)
+    cached = Path(".cache") / "gaits" / "gait1_v0.500.json"
+    assert result.returncode in (0, 1), result.stdout + result.stderr
+    assert f"no cached gait at {cached}" in result.stdout
+    assert "running the optimiser:" in result.stdout and "--out " + str(cached) in result.stdout
+    assert f"cached the optimised gait in {cached}" in result.stdout
+    assert json.loads((tmp_path / cached).read_text())["schema"] == "biped-gait/1"
+    assert (tmp_path / "reports" / "validation" / "gait1_v0.50.json").is_file()

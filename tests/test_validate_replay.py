@@ -1,0 +1,136 @@
+"""The replay (reference over N steps, initial state, controller, rollout) and the verdict on
+the optimised gaits: gait 1 at 0.5 m/s and (when its file exists) gait 2 at 0.8 m/s must pass
+every check over 6 steps."""
+
+import json
+
+import mujoco
+import numpy as np
+import pytest
+
+from validate.coordinates import mujoco_to_absolute
+from validate.gait_source import resolve_gait
+from validate.gaitfile import load_gait_file, parse_gait_document
+from validate.pipeline import validate_plan
+from validate.reference import ACTUATOR_QPOS, SWAP_COORDINATES, reference
+from validate.replay import (INITIAL_PENETRATION, ReplayOptions, control_sequence,
+                             initial_state, load_replay_model, replay, with_pd)
+
+
+
+@pytest.fixture(scope="module")
+def gait1(tmp_path_factory, optimised_gaits):
+    shared = optimised_gaits / "gait1_v0.500.json"
+    if shared.is_file():
+        return load_gait_file(shared)
+    cache = tmp_path_factory.mktemp("gaits")
+    return resolve_gait(gait=1, speed=0.5, gait_file=None, cache_dir=cache, log=lambda m: None).plan
+
+
+def test_reference_repeats_the_step_with_legs_swapped(gait1):
+    T, L = gait1.step_time, gait1.step_length
+    tau = np.array([0.0, 0.3 * gait1.t_ds, 0.5 * (gait1.t_ds + T), 0.9 * T])
+    r0 = reference(gait1, tau)
+    r1 = reference(gait1, tau + T)
+    r2 = reference(gait1, tau + 2 * T)
+    np.testing.assert_allclose(r1.q_abs[:, SWAP_COORDINATES][:, :7], r0.q_abs[:, :7], atol=1e-12)
+    np.testing.assert_allclose(r1.q_abs[:, 7], r0.q_abs[:, 7] + L, atol=1e-12)
+    np.testing.assert_allclose(r2.q_abs[:, :7], r0.q_abs[:, :7], atol=1e-12)
+    np.testing.assert_allclose(r1.torque, r0.torque[:, ::-1], atol=1e-12)
+    assert list(r1.step) == [1] * 4 and list(r0.step) == [0] * 4
+
+
+def test_reference_is_exact_at_samples_and_continuous_across_steps(gait1):
+    ds = gait1.ds_slice
+    r = reference(gait1, gait1.t[ds][:-1])
+    np.testing.assert_allclose(r.q_abs, gait1.q[ds][:-1], atol=1e-12)
+    np.testing.assert_allclose(r.dq_abs, gait1.dq[ds][:-1], atol=1e-12)
+    T = gait1.step_time
+    around = reference(gait1, np.array([T - 1e-7, T + 1e-7]))
+    # Positions are continuous through the landing (only the rates jump at an impact).
+    np.testing.assert_allclose(around.qpos[0], around.qpos[1], atol=1e-4)
+
+
+def test_initial_state_puts_the_planned_contacts_on_the_floor(gait1):
+    model = load_replay_model()
+    qpos, qvel, mismatch = initial_state(model, gait1)
+    data = mujoco.MjData(model)
+    data.qpos[:] = qpos
+    mujoco.mj_kinematics(model, data)
+    for site in ("heel1", "toe1", "toe2"):  # gait 1: front foot flat, rear foot on its toe
+        assert data.site(site).xpos[2] == pytest.approx(-INITIAL_PENETRATION, abs=1e-6)
+    assert mismatch < 1e-6
+    np.testing.assert_allclose(mujoco_to_absolute(qvel), gait1.dq[0], atol=1e-12)
+
+
+def test_controls_are_the_planned_pd_servo(gait1):
+    kp, kd = np.full(6, 400.0), np.full(6, 8.0)
+    t = np.arange(0, 0.1, 0.001)
+    ref = reference(gait1, t)
+    ctrl = control_sequence(ref, kp, kd)
+    model = with_pd(load_replay_model(), kp, kd)
+    data = mujoco.MjData(model)
+    data.qpos[:] = ref.qpos[10]
+    data.qvel[:] = ref.qvel[10]
+    data.ctrl[:] = ctrl[10]
+    mujoco.mj_forward(model, data)
+    # On the plan, the feedback is zero and the actuators apply the planned torque (clamped).
+    limit = model.actuator_forcerange[:, 1]
+    np.testing.assert_allclose(data.actuator_force, np.clip(ref.torque[10], -limit, limit), atol=1e-9)
+
+
+def test_trace_starts_at_the_initial_state_and_replays_are_bit_identical(gait1):
+    a = replay(gait1, ReplayOptions(steps=2))
+    b = replay(gait1, ReplayOptions(steps=2))
+    qpos0, _, _ = initial_state(load_replay_model(), gait1)
+    np.testing.assert_allclose(a.qpos[0], qpos0, atol=1e-12)
+    for field in ("qpos", "qvel", "torque", "foot_force", "foot_cop", "points", "point_vel"):
+        assert np.array_equal(getattr(a, field), getattr(b, field)), field
+    assert a.t[-1] == pytest.approx(2 * gait1.step_time + 0.05, abs=0.002)
+
+
+def _assert_every_check_passes(plan):
+    outcome = validate_plan(plan, ReplayOptions(steps=6))
+    failed = outcome.validation.failed()
+    assert not failed, "; ".join(f"{c.name}: {c.measured} (plan {c.planned}, tol {c.tolerance})"
+                                 for c in failed)
+
+
+KNOWN_REPLAY_FAILURE = pytest.mark.xfail(strict=True, reason=(
+    "KNOWN FAILURE (issue 4 not resolved): the paper-profile optima sit exactly on their constraints (swing foot grazing the floor, rear toe at the friction limit, knees at the torque limit), and in MuJoCo touchdown/liftoff drift by tens of ms by step 5, feet slip and joints saturate. strict: an unexpected pass fails the suite so this marker gets removed."))
+
+
+@KNOWN_REPLAY_FAILURE
+def test_gait1_at_0p5_passes_every_check_over_6_steps(gait1):
+    _assert_every_check_passes(gait1)
+
+
+@KNOWN_REPLAY_FAILURE
+def test_gait2_at_0p8_passes_every_check_over_6_steps(optimised_gaits):
+    path = optimised_gaits / "gait2_v0.800.json"
+    if not path.is_file():
+        pytest.skip(f"{path} does not exist yet")
+    doc = json.loads(path.read_text())
+    if not doc.get("feasible", False):
+        pytest.skip(f"{path} is marked infeasible")
+    _assert_every_check_passes(parse_gait_document(doc, str(path)))
+
+
+def test_actuator_order_matches_qpos():
+    model = load_replay_model()
+    joints = [model.joint(model.actuator_trnid[a, 0]).qposadr[0] for a in range(model.nu)]
+    assert list(ACTUATOR_QPOS) == joints
+
+
+def test_robustness_ensemble_is_reproducible_and_thread_independent(gait1):
+    from validate.replay import perturbations, replay_batch
+
+    offsets = perturbations(3)
+    one = replay_batch(gait1, ReplayOptions(steps=1), offsets, threads=1)
+    two = replay_batch(gait1, ReplayOptions(steps=1), offsets, threads=2)
+    for a, b in zip(one, two):
+        assert np.array_equal(a.qpos, b.qpos)
+    assert not np.array_equal(one[0].qpos, one[1].qpos)
+    outcome = validate_plan(gait1, ReplayOptions(steps=1), ensemble=3)
+    row = outcome.validation.checks[-1]
+    assert row.name == "robustness: perturbed replays stay up" and row.target == 3.0

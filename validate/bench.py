@@ -1,0 +1,70 @@
+"""Benchmark of the validator: ``python -m validate.bench [--gait-file FILE] [--steps N]``.
+
+Times a whole validation of a 10-step replay (replay + checks) without Rerun and with a Rerun
+recording saved to a temporary .rrd, and prints each as a multiple of real time (simulated
+seconds per wall-clock second; targets 100x and 20x). Each is the best of ``--repeat`` runs
+after one warm-up run (so that imports and first-call costs are not counted), and the stages
+(replay, checks, recording) are shown separately. No timing is asserted anywhere.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+from pathlib import Path
+
+TARGET_PLAIN = 100.0   # x real time without Rerun
+TARGET_RECORDED = 20.0  # x real time with a Rerun recording
+DEFAULT_GAIT_FILES = (Path(".cache/gaits/gait1_v0.500.json"), Path("/tmp/gaits/gait1_v0.500.json"))
+
+
+def _best(fn, repeat: int):
+    fn()  # warm-up
+    runs = [fn() for _ in range(repeat)]
+    return min(runs, key=lambda o: o.wall_time)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from .gaitfile import GaitFileError, load_gait_file
+    from .pipeline import validate_plan
+    from .replay import ReplayOptions
+
+    parser = argparse.ArgumentParser(prog="python -m validate.bench", description=__doc__.split("\n")[0])
+    parser.add_argument("--gait-file", type=Path, help="gait file (default: the cached or shared "
+                        "gait 1 at 0.5 m/s)")
+    parser.add_argument("--steps", type=int, default=10)
+    parser.add_argument("--repeat", type=int, default=5)
+    args = parser.parse_args(argv)
+    path = args.gait_file or next((p for p in DEFAULT_GAIT_FILES if p.is_file()), None)
+    if path is None:
+        print("validate.bench: error: no gait file; give --gait-file or run "
+              "'validate --gait 1 --speed 0.5' once to cache one", file=sys.stderr)
+        return 2
+    try:
+        plan = load_gait_file(path)
+    except GaitFileError as exc:
+        print(f"validate.bench: error: {exc}", file=sys.stderr)
+        return 2
+    options = ReplayOptions(steps=args.steps)
+    sim_time = args.steps * plan.step_time
+    print(f"{args.steps}-step validation of gait {plan.gait} at {plan.speed:.3f} m/s ({path}): "
+          f"{sim_time:.2f} s simulated; best of {args.repeat} after a warm-up")
+    plain = _best(lambda: validate_plan(plan, options), args.repeat)
+    with tempfile.TemporaryDirectory() as tmp:
+        rrd = Path(tmp) / "bench.rrd"
+        recorded = _best(lambda: validate_plan(plan, options, rrd=rrd), args.repeat)
+        size = rrd.stat().st_size
+    for name, outcome, target in (("without Rerun", plain, TARGET_PLAIN),
+                                  ("with Rerun", recorded, TARGET_RECORDED)):
+        factor = sim_time / outcome.wall_time
+        print(f"  {name:<14} {outcome.wall_time * 1e3:7.1f} ms = {factor:6.1f}x real time "
+              f"(target {target:g}x: {'met' if factor >= target else 'NOT met'}); replay "
+              f"{outcome.replay_time * 1e3:.1f} ms, checks {outcome.check_time * 1e3:.1f} ms, "
+              f"recording {outcome.record_time * 1e3:.1f} ms")
+    print(f"  recording size {size / 1e6:.1f} MB")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,470 @@
+"""The validation checks: the simulation (``SimTrace`` + ``events``) against the plan (``GaitPlan``).
+
+Every check gives one ``CheckResult``: its measured value (the worst over the replayed steps),
+the planned value, the tolerance and a status. Every threshold is a named constant below with
+the reason for its value. The checks are chosen so that a gait the soft-contact simulation
+really reproduces passes, and each of these fails: low friction (slip), zeroed feedforward
+(tracking, fall), a shifted planned liftoff (liftoff), gait 1 replayed as gait 2 (landing kind).
+
+Groups: impacts (touchdown time, landing kind, forefoot impact, velocity jump, impulse, peak
+force), contact parts and foot pitch in double support and stance, liftoff, slip, no fall
+(non-sole contacts, hip height, trunk pitch, mean speed), joint tracking, torque limits.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .coordinates import ACTUATED_JOINTS
+from .events import (DEBOUNCE_TIME, FLAT, HEEL, IMPACT_WINDOW, PART_NAMES, PRE_IMPACT_TIME, TOE,
+                     FootSignals, StepEvents, foot_signals, impact_mask, step_events)
+from .gaitfile import GaitPlan
+from .model_check import CheckStatus  # the one pass/fail enum of the package
+from .reference import ACTUATOR_QPOS, stance_leg
+from .replay import SimTrace
+
+# --- impacts ---------------------------------------------------------------------------------
+#: Touchdown and forefoot-impact time: two contact time constants (2 x 5 ms). The plan's impact
+#: is instantaneous; a soft contact needs about that long to take the load.
+EVENT_TIME_TOLERANCE = 0.010  # s
+#: Landing kind: one end of the sole carrying the load alone for this long (two 5 ms contact
+#: time constants, long enough for that end to take the impact by itself) is a heel (or toe)
+#: landing; a shorter lag before heel and toe are both loaded is a flat landing. Gait 1 must
+#: land flat, gait 2 on its heel.
+SINGLE_END_LANDING = 0.010  # s
+#: Hip velocity jump over an impact window, simulated vs planned over the same window: the
+#: planned jump is ~0.15-0.3 m/s, a soft contact spreads it over ~10 ms while the joints'
+#: feedback acts; 0.1 m/s is a third of the largest planned jump.
+VELOCITY_JUMP_TOLERANCE = 0.10  # m/s
+#: Vertical ground impulse over the impact window (both feet's normal forces above the plan's
+#: impulse-free forces) vs the planned impulse: +-50 %, since a soft contact delivers part of
+#: it as extra force after the window while the joints' feedback acts.
+IMPULSE_RELATIVE_TOLERANCE = 0.5
+#: An impulse below this is "no impulse" for the relative tolerance (a 1 kg link at 0.1 m/s).
+IMPULSE_FLOOR = 0.1  # N*s
+#: Peak normal force of an impact, as a multiple of the robot's weight. The plan's impacts are
+#: instantaneous, so it sets no peak; ten weights (three to five times a walking human's heel
+#: strike) marks a foot slamming into the floor, where the soft contact is far from the plan's
+#: rigid, inelastic impact.
+PEAK_FORCE_LIMIT = 10.0  # x weight
+
+# --- contact parts and foot pitch -------------------------------------------------------------
+#: Fraction of a phase's judged samples in which the loaded part must be the planned one: the
+#: rest covers the debounced chatter of a soft contact around phase changes.
+PART_AGREEMENT = 0.90
+#: Foot pitch against the plan: 0.05 rad (2.9 deg) lifts the end of a 0.21 m sole by 10 mm,
+#: a hundred times the soft contact's ~0.1 mm penetration: the foot is then visibly rolling
+#: on another part, or at another angle, than planned.
+PITCH_TOLERANCE = 0.05  # rad
+
+# --- liftoff ----------------------------------------------------------------------------------
+#: Liftoff time: as for the impacts, two contact time constants.
+LIFTOFF_TOLERANCE = 0.010  # s
+
+# --- slip -------------------------------------------------------------------------------------
+#: Tangential speed of a loaded contact point outside impact windows. MuJoCo's soft friction
+#: creeps at ~1 mm/s under a steady load (model check: < 0.1 mm in 1.5 s standing); 20 mm/s is
+#: a slide, not creep, and 4 % of the walking speed.
+SLIP_SPEED_TOLERANCE = 0.020  # m/s
+#: Accumulated tangential travel of a loaded point per step outside impact windows: 2 mm,
+#: 1 % of the sole length, would move a foot off its planned place within a few steps.
+SLIP_DISTANCE_TOLERANCE = 0.002  # m
+
+# --- no fall ----------------------------------------------------------------------------------
+#: Hip height against the plan: 30 mm is a crouch or stumble, far beyond the ~0.1 mm contact
+#: penetration and the few-millimetre effect of joint tracking errors.
+HIP_HEIGHT_TOLERANCE = 0.03  # m
+#: Trunk pitch against the plan: 0.1 rad (5.7 deg); the trunk carries 65 % of the mass, so a
+#: larger lean moves the centre of mass 20 mm off the planned path.
+TRUNK_PITCH_TOLERANCE = 0.10  # rad
+#: Mean forward speed over the replayed steps, relative to the planned speed.
+SPEED_RELATIVE_TOLERANCE = 0.05
+
+# --- tracking and torque ----------------------------------------------------------------------
+#: RMS joint tracking error over all six joints and the whole replay: 0.03 rad (1.7 deg).
+TRACKING_RMS_TOLERANCE = 0.03  # rad
+#: Peak joint tracking error: 0.15 rad (8.6 deg) allows the impact transients.
+TRACKING_PEAK_TOLERANCE = 0.15  # rad
+#: A torque counts as at its limit within this fraction of the limit.
+LIMIT_BAND = 0.01
+#: Time with any actuator at its limit may exceed the planned time by 5 % of the replay: at the
+#: limit the controller has no authority left, which the plan's margin must allow for.
+TORQUE_LIMIT_EXTRA = 0.05
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """One row of the validation table. ``value``/``target`` are numeric when meaningful."""
+
+    name: str
+    status: CheckStatus
+    measured: str
+    planned: str
+    tolerance: str
+    detail: str = ""
+    value: float | None = None
+    target: float | None = None
+    worst_step: int | None = None
+
+    @property
+    def passed(self) -> bool:
+        return self.status is CheckStatus.PASS
+
+
+@dataclass(frozen=True)
+class Validation:
+    """All checks of one replay, with the detected events."""
+
+    checks: tuple[CheckResult, ...]
+    events: tuple[StepEvents, ...]
+    signals: FootSignals
+
+    @property
+    def status(self) -> CheckStatus:
+        return CheckStatus.PASS if all(c.passed for c in self.checks) else CheckStatus.FAIL
+
+    def failed(self) -> tuple[CheckResult, ...]:
+        return tuple(c for c in self.checks if not c.passed)
+
+    def check(self, name: str) -> CheckResult:
+        for c in self.checks:
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+
+def _status(ok: bool) -> CheckStatus:
+    return CheckStatus.PASS if ok else CheckStatus.FAIL
+
+
+def _ms(x: float) -> str:
+    return "not found" if not math.isfinite(x) else f"{x * 1e3:+.1f} ms"
+
+
+def _worst(values: list[float]) -> tuple[int, float]:
+    """Index and value of the largest |value|, NaN (event missing) counting as worst."""
+    arr = np.array(values, dtype=float)
+    if np.any(np.isnan(arr)):
+        i = int(np.flatnonzero(np.isnan(arr))[0])
+        return i, float("nan")
+    i = int(np.argmax(np.abs(arr)))
+    return i, float(arr[i])
+
+
+def _timing_check(name: str, errors: list[float], tolerance: float, planned: str) -> CheckResult:
+    k, worst = _worst(errors)
+    ok = math.isfinite(worst) and abs(worst) <= tolerance
+    per = ", ".join(_ms(e) for e in errors)
+    return CheckResult(name=name, status=_status(ok), measured=f"{_ms(worst)} (step {k})",
+                       planned=planned, tolerance=f"+-{tolerance * 1e3:.0f} ms",
+                       detail=f"error per step: {per}", value=worst, target=0.0, worst_step=k)
+
+
+def _impact_rows(label: str, impact, trace: SimTrace, sig: FootSignals,
+                 times: list[tuple[float, float, int]]) -> list[CheckResult]:
+    """Velocity jump, impulse and peak force of one kind of impact, over the replayed steps.
+
+    ``times``: per step (detected time or NaN, planned time, index of the impacting foot).
+    """
+    dt, n = trace.timestep, trace.t.size
+    i_of = lambda t: int(np.clip(round(t / dt), 0, n - 1))  # noqa: E731
+    planned_jump_total = impact.dq_plus[7:9] - impact.dq_minus[7:9]
+    # The ground's total vertical impulse on the robot (both feet, since a soft contact shares
+    # an impact between them) above the plan's impulse-free forces in the window.
+    p_plan = float(impact.impulse1[1] + impact.impulse2[1])
+    jumps, impulses, peaks = [], [], []
+    for detected, planned, foot in times:
+        t0 = detected if math.isfinite(detected) else planned
+        a, b = i_of(t0 - PRE_IMPACT_TIME), i_of(t0 + IMPACT_WINDOW)
+        # The plan over a window of the same length around the planned impact time.
+        pa = i_of(planned - PRE_IMPACT_TIME)
+        pb = min(pa + (b - a), n - 1)
+        sim_jump = trace.qvel[b, :2] - trace.qvel[a, :2]
+        plan_jump = trace.ref.qvel[pb, :2] - trace.ref.qvel[pa, :2]
+        jumps.append(float(np.linalg.norm(sim_jump - plan_jump)))
+        planned_force = trace.ref.grf[pa:pb + 1, :, 1].sum(axis=1)
+        impulses.append(float((sig.normal[a:b + 1].sum() - planned_force.sum()) * dt))
+        peaks.append(float(np.max(sig.normal[a:b + 1, foot]) / trace.weight))
+    rows = []
+    k = int(np.argmax(jumps))
+    rows.append(CheckResult(
+        name=f"impact: {label} hip velocity jump", status=_status(max(jumps) <= VELOCITY_JUMP_TOLERANCE),
+        measured=f"{max(jumps):.3f} m/s off (step {k})",
+        planned=f"jump ({planned_jump_total[0]:+.3f}, {planned_jump_total[1]:+.3f}) m/s",
+        tolerance=f"<= {VELOCITY_JUMP_TOLERANCE:.2f} m/s",
+        detail="|sim - plan| of the hip velocity change over the impact window per step: "
+               + ", ".join(f"{j:.3f}" for j in jumps), value=max(jumps), target=0.0, worst_step=k))
+    rel = [abs(p - p_plan) / max(abs(p_plan), IMPULSE_FLOOR) for p in impulses]
+    k = int(np.argmax(rel))
+    rows.append(CheckResult(
+        name=f"impact: {label} impulse", status=_status(max(rel) <= IMPULSE_RELATIVE_TOLERANCE),
+        measured=f"{impulses[k]:.2f} N*s (step {k})", planned=f"{p_plan:.2f} N*s",
+        tolerance=f"+-{IMPULSE_RELATIVE_TOLERANCE:.0%}",
+        detail="vertical ground impulse above the planned forces in the impact window per step: "
+               + ", ".join(f"{p:.2f}" for p in impulses), value=impulses[k], target=p_plan,
+        worst_step=k))
+    k = int(np.argmax(peaks))
+    rows.append(CheckResult(
+        name=f"impact: {label} peak force", status=_status(max(peaks) <= PEAK_FORCE_LIMIT),
+        measured=f"{max(peaks):.1f} x weight (step {k})",
+        planned=f"impulse {p_plan:.2f} N*s", tolerance=f"<= {PEAK_FORCE_LIMIT:.0f} x weight",
+        detail="peak normal force of the impacting foot per step (x weight): "
+               + ", ".join(f"{p:.1f}" for p in peaks), value=max(peaks) * trace.weight,
+        worst_step=k))
+    return rows
+
+
+def _impact_checks(plan: GaitPlan, trace: SimTrace, sig: FootSignals,
+                   events: tuple[StepEvents, ...]) -> list[CheckResult]:
+    """The landing closing every step and, for gait 2, the forefoot impact ending its DS."""
+    by_kind = {i.kind: i for i in plan.impacts}
+    landing = plan.impacts[-1]
+    rows = _impact_rows("landing", landing, trace, sig,
+                        [(e.touchdown, e.planned_touchdown, e.swing_leg - 1) for e in events])
+    if "forefoot" in by_kind:
+        rows += _impact_rows("forefoot", by_kind["forefoot"], trace, sig,
+                             [(e.forefoot, e.planned_forefoot, e.stance_leg - 1) for e in events])
+    return rows
+
+
+def _landing_kind_check(plan: GaitPlan, events: tuple[StepEvents, ...]) -> CheckResult:
+    kinds = []
+    for ev in events:
+        if ev.landing_part == "none":
+            kinds.append((False, "no touchdown"))
+        elif plan.gait == 1:
+            ok = ev.landing_part == "flat" or (math.isfinite(ev.flat_delay)
+                                               and ev.flat_delay < SINGLE_END_LANDING)
+            kinds.append((ok, f"{ev.landing_part}, flat after {_ms(ev.flat_delay)}"))
+        else:
+            heel_time = ev.flat_delay if math.isfinite(ev.flat_delay) else float("inf")
+            ok = ev.landing_part == "heel" and heel_time >= SINGLE_END_LANDING
+            kinds.append((ok, f"{ev.landing_part}, heel only for {_ms(heel_time)}"))
+    bad = [i for i, (ok, _) in enumerate(kinds) if not ok]
+    k = bad[0] if bad else 0
+    planned = "flat (heel and toe together)" if plan.gait == 1 else "heel first"
+    tol = (f"flat within {SINGLE_END_LANDING * 1e3:.0f} ms" if plan.gait == 1
+           else f"heel alone >= {SINGLE_END_LANDING * 1e3:.0f} ms")
+    return CheckResult(name="impact: landing kind", status=_status(not bad),
+                       measured=f"{kinds[k][1]} (step {k})", planned=planned, tolerance=tol,
+                       detail="per step: " + "; ".join(d for _, d in kinds), worst_step=k)
+
+
+def _phase_masks(plan: GaitPlan, trace: SimTrace, impacts: np.ndarray):
+    """(n,) masks of the judged DS and SS samples (inside the replayed steps, outside impacts)."""
+    inside = trace.t < trace.steps * plan.step_time
+    ds = inside & trace.ref.ds & ~impacts
+    ss = inside & ~trace.ref.ds & ~impacts
+    return ds, ss
+
+
+def _part_checks(plan: GaitPlan, trace: SimTrace, sig: FootSignals,
+                 impacts: np.ndarray) -> list[CheckResult]:
+    ds, ss = _phase_masks(plan, trace, impacts)
+    st = (stance_leg(trace.ref.step) - 1).astype(int)
+    rows = np.arange(trace.t.size)
+    planned_part = trace.ref.contact  # (n, 2) MuJoCo feet
+    plan_pitch = trace.ref.q_abs[:, :2]
+    results = []
+    roles = (("DS front foot", ds, st), ("DS rear foot", ds, 1 - st), ("SS stance foot", ss, st))
+    for role, mask, foot in roles:
+        got = sig.part[rows, foot]
+        want = planned_part[rows, foot]
+        steps = trace.ref.step
+        per_step = []
+        for k in range(trace.steps):
+            m = mask & (steps == k)
+            per_step.append(float(np.mean(got[m] == want[m])) if np.any(m) else 1.0)
+        k = int(np.argmin(per_step))
+        wanted = sorted({PART_NAMES[int(w)] for w in want[mask]}) or ["-"]
+        # The most common wrong part in the worst step says what happened instead.
+        m = mask & (steps == k)
+        wrong = got[m][got[m] != want[m]]
+        instead = PART_NAMES[int(np.bincount(wrong).argmax())] if wrong.size else "-"
+        results.append(CheckResult(
+            name=f"{role}: loaded part", status=_status(min(per_step) >= PART_AGREEMENT),
+            measured=f"{min(per_step):.0%} as planned (step {k}; else {instead})",
+            planned="/".join(wanted), tolerance=f">= {PART_AGREEMENT:.0%} of the phase",
+            detail="agreement per step: " + ", ".join(f"{p:.0%}" for p in per_step),
+            value=min(per_step), target=1.0, worst_step=k))
+        err = np.abs(sig.pitch[rows, foot] - plan_pitch[rows, foot])
+        per_step = [float(np.max(err[mask & (steps == j)])) if np.any(mask & (steps == j)) else 0.0
+                    for j in range(trace.steps)]
+        k = int(np.argmax(per_step))
+        results.append(CheckResult(
+            name=f"{role}: pitch", status=_status(max(per_step) <= PITCH_TOLERANCE),
+            measured=f"{max(per_step):.3f} rad off (step {k})",
+            planned=(f"{np.min(plan_pitch[mask, foot[mask]]):+.3f}..{np.max(plan_pitch[mask, foot[mask]]):+.3f} rad"
+                     if np.any(mask) else "no samples outside impact windows"),
+            tolerance=f"<= {PITCH_TOLERANCE:.2f} rad",
+            detail="max |pitch - plan| per step: " + ", ".join(f"{p:.3f}" for p in per_step),
+            value=max(per_step), target=0.0, worst_step=k))
+    return results
+
+
+def _slip_checks(plan: GaitPlan, trace: SimTrace, sig: FootSignals,
+                 impacts: np.ndarray) -> list[CheckResult]:
+    """Tangential velocity of the loaded heel/toe points outside impact windows, per foot role.
+
+    The front/stance foot is the step's stance leg (flat or on its heel); the rear/swing foot
+    is the other one: on its toe in DS, and any ground contact it keeps after liftoff.
+    """
+    inside = trace.t < trace.steps * plan.step_time
+    judged = inside & ~impacts
+    speed = np.linalg.norm(trace.point_vel[..., :2], axis=-1)  # (n, 2 feet, 2 points) heel, toe
+    part = sig.part
+    loaded = np.stack([(part == HEEL) | (part == FLAT), (part == TOE) | (part == FLAT)], axis=-1)
+    slip = np.where(loaded & judged[:, None, None], speed, 0.0)  # (n, 2, 2)
+    # A slip is tangential motion that lasts: average over the debounce time, like the phases.
+    w = max(1, int(round(DEBOUNCE_TIME / trace.timestep)))
+    kernel = np.ones(w) / w
+    slip_avg = np.apply_along_axis(lambda x: np.convolve(x, kernel, mode="same"), 0, slip)
+    st = (stance_leg(trace.ref.step) - 1).astype(int)
+    rows = np.arange(trace.t.size)
+    results = []
+    for role, foot in (("front/stance foot", st), ("rear/swing foot", 1 - st)):
+        s_role = slip_avg[rows, foot]  # (n, 2 points), debounced speed
+        d_role = slip[rows, foot]
+        speeds, dists = [], []
+        for k in range(trace.steps):
+            m = trace.ref.step == k
+            speeds.append(float(np.max(s_role[m])) if np.any(m) else 0.0)
+            dists.append(float(np.max(np.sum(d_role[m], axis=0)) * trace.timestep) if np.any(m) else 0.0)
+        k = int(np.argmax(speeds))
+        i = int(np.argmax(np.max(s_role, axis=1)))
+        point = ("heel", "toe")[int(np.argmax(s_role[i]))]
+        results.append(CheckResult(
+            name=f"slip: {role} speed", status=_status(max(speeds) <= SLIP_SPEED_TOLERANCE),
+            measured=f"{max(speeds) * 1e3:.1f} mm/s (step {k}, {point}{foot[i] + 1} at "
+                     f"{trace.t[i]:.3f} s)",
+            planned="0 (no slip)", tolerance=f"<= {SLIP_SPEED_TOLERANCE * 1e3:.0f} mm/s",
+            detail="max per step (mm/s): " + ", ".join(f"{v * 1e3:.1f}" for v in speeds),
+            value=max(speeds), target=0.0, worst_step=k))
+        k = int(np.argmax(dists))
+        results.append(CheckResult(
+            name=f"slip: {role} distance", status=_status(max(dists) <= SLIP_DISTANCE_TOLERANCE),
+            measured=f"{max(dists) * 1e3:.2f} mm in step {k}", planned="0 (no slip)",
+            tolerance=f"<= {SLIP_DISTANCE_TOLERANCE * 1e3:.0f} mm per step",
+            detail="per step (mm): " + ", ".join(f"{d * 1e3:.2f}" for d in dists),
+            value=max(dists), target=0.0, worst_step=k))
+    return results
+
+
+def _fall_checks(plan: GaitPlan, trace: SimTrace) -> list[CheckResult]:
+    inside = trace.t < trace.steps * plan.step_time
+    other = trace.floor_contacts - trace.foot_contacts.sum(axis=1)
+    bad = int(np.count_nonzero(other[inside] > 0))
+    first = float(trace.t[np.argmax(other > 0)]) if bad else float("nan")
+    rows = [CheckResult(
+        name="no fall: only soles touch", status=_status(bad == 0),
+        measured=f"{bad} samples" + (f" (first at {first:.3f} s)" if bad else ""),
+        planned="0", tolerance="0", value=float(bad), target=0.0)]
+    dz = trace.qpos[inside, 1] - trace.ref.qpos[inside, 1]
+    i = int(np.argmax(np.abs(dz)))
+    rows.append(CheckResult(
+        name="no fall: hip height", status=_status(abs(dz[i]) <= HIP_HEIGHT_TOLERANCE),
+        measured=f"{dz[i] * 1e3:+.1f} mm off at {trace.t[inside][i]:.3f} s",
+        planned=f"{trace.ref.qpos[inside, 1].min():.3f}..{trace.ref.qpos[inside, 1].max():.3f} m",
+        tolerance=f"+-{HIP_HEIGHT_TOLERANCE * 1e3:.0f} mm", value=float(dz[i]), target=0.0))
+    dp = trace.qpos[inside, 2] - trace.ref.qpos[inside, 2]
+    i = int(np.argmax(np.abs(dp)))
+    rows.append(CheckResult(
+        name="no fall: trunk pitch", status=_status(abs(dp[i]) <= TRUNK_PITCH_TOLERANCE),
+        measured=f"{dp[i]:+.3f} rad off at {trace.t[inside][i]:.3f} s",
+        planned=f"{trace.ref.qpos[inside, 2].min():+.3f}..{trace.ref.qpos[inside, 2].max():+.3f} rad",
+        tolerance=f"+-{TRUNK_PITCH_TOLERANCE:.2f} rad", value=float(dp[i]), target=0.0))
+    end = int(round(trace.steps * plan.step_time / trace.timestep))
+    end = min(end, trace.t.size - 1)
+    speed = (trace.qpos[end, 0] - trace.qpos[0, 0]) / trace.t[end]
+    rel = (speed - plan.speed) / plan.speed
+    rows.append(CheckResult(
+        name="no fall: mean speed", status=_status(abs(rel) <= SPEED_RELATIVE_TOLERANCE),
+        measured=f"{speed:.3f} m/s ({rel:+.1%})", planned=f"{plan.speed:.3f} m/s",
+        tolerance=f"+-{SPEED_RELATIVE_TOLERANCE:.0%}", value=float(speed), target=plan.speed))
+    return rows
+
+
+def _tracking_checks(plan: GaitPlan, trace: SimTrace) -> list[CheckResult]:
+    inside = trace.t < trace.steps * plan.step_time
+    err = trace.qpos[inside][:, ACTUATOR_QPOS] - trace.ref.joint_q[inside]
+    rms_joint = np.sqrt(np.mean(err ** 2, axis=0))
+    rms = float(np.sqrt(np.mean(err ** 2)))
+    peak = np.max(np.abs(err), axis=0)
+    j = int(np.argmax(peak))
+    i = int(np.argmax(np.abs(err[:, j])))
+    rows = [CheckResult(
+        name="tracking: joint RMS error", status=_status(rms <= TRACKING_RMS_TOLERANCE),
+        measured=f"{rms:.4f} rad (worst {ACTUATED_JOINTS[int(np.argmax(rms_joint))]} "
+                 f"{rms_joint.max():.4f})",
+        planned="0", tolerance=f"<= {TRACKING_RMS_TOLERANCE:.2f} rad",
+        detail="RMS per joint (rad): " + ", ".join(f"{n} {v:.4f}" for n, v in zip(ACTUATED_JOINTS, rms_joint)),
+        value=rms, target=0.0),
+        CheckResult(
+        name="tracking: joint peak error", status=_status(peak.max() <= TRACKING_PEAK_TOLERANCE),
+        measured=f"{peak.max():.3f} rad ({ACTUATED_JOINTS[j]} at {trace.t[inside][i]:.3f} s)",
+        planned="0", tolerance=f"<= {TRACKING_PEAK_TOLERANCE:.2f} rad",
+        detail="peak per joint (rad): " + ", ".join(f"{n} {v:.3f}" for n, v in zip(ACTUATED_JOINTS, peak)),
+        value=float(peak.max()), target=0.0)]
+    limit = trace.torque_limit
+    at_limit = np.abs(trace.torque[inside]) >= limit * (1 - 1e-9)
+    planned_at = np.abs(trace.ref.torque[inside]) >= limit * (1 - LIMIT_BAND)
+    frac = float(np.mean(np.any(at_limit, axis=1)))
+    planned_frac = float(np.mean(np.any(planned_at, axis=1)))
+    per = np.mean(at_limit, axis=0)
+    rows.append(CheckResult(
+        name="torque: time at a limit", status=_status(frac <= planned_frac + TORQUE_LIMIT_EXTRA),
+        measured=f"{frac:.1%} (most: {ACTUATED_JOINTS[int(np.argmax(per))]} {per.max():.1%})",
+        planned=f"{planned_frac:.1%}", tolerance=f"<= plan + {TORQUE_LIMIT_EXTRA:.0%}",
+        detail="per joint: " + ", ".join(f"{n} {v:.1%}" for n, v in zip(ACTUATED_JOINTS, per)),
+        value=frac, target=planned_frac))
+    return rows
+
+
+FALL_CHECKS = ("no fall: only soles touch", "no fall: hip height", "no fall: trunk pitch")
+
+
+def robustness_check(plan: GaitPlan, traces: list[SimTrace], *, perturbation: float) -> CheckResult:
+    """Whether replays from slightly perturbed initial joint angles stay up (no fall check
+    fails): a plan whose replay falls for some of them is balanced on a knife edge."""
+    fell = []
+    for i, trace in enumerate(traces):
+        rows = [c for c in _fall_checks(plan, trace) if c.name in FALL_CHECKS and not c.passed]
+        if rows:
+            fell.append(f"#{i}: {rows[0].name} {rows[0].measured}")
+    up = len(traces) - len(fell)
+    return CheckResult(
+        name="robustness: perturbed replays stay up", status=_status(not fell),
+        measured=f"{up}/{len(traces)} stay up", planned=f"{len(traces)}/{len(traces)}",
+        tolerance=f"all, joints +-{perturbation * 1e3:.2f} mrad at t=0",
+        detail=("fell: " + "; ".join(fell)) if fell else "every perturbed replay stays up",
+        value=float(up), target=float(len(traces)))
+
+
+def validate_trace(plan: GaitPlan, trace: SimTrace) -> Validation:
+    """Every check of one replay."""
+    sig = foot_signals(trace, weight=trace.weight)
+    events = step_events(plan, trace, sig)
+    impacts = impact_mask(trace, events)
+    checks = [
+        _timing_check("impact: touchdown time", [e.touchdown - e.planned_touchdown for e in events],
+                      EVENT_TIME_TOLERANCE, f"step_time {plan.step_time:.4f} s into each step"),
+        _landing_kind_check(plan, events),
+    ]
+    if plan.gait == 2:
+        checks.append(_timing_check("impact: forefoot time",
+                                    [e.forefoot - e.planned_forefoot for e in events],
+                                    EVENT_TIME_TOLERANCE, f"t_ds {plan.t_ds:.4f} s into each step"))
+    checks += _impact_checks(plan, trace, sig, events)
+    checks += _part_checks(plan, trace, sig, impacts)
+    checks.append(_timing_check("liftoff: rear toe leaves", [e.liftoff - e.planned_liftoff for e in events],
+                                LIFTOFF_TOLERANCE, f"t_ds {plan.t_ds:.4f} s into each step"))
+    checks += _slip_checks(plan, trace, sig, impacts)
+    checks += _fall_checks(plan, trace)
+    checks += _tracking_checks(plan, trace)
+    return Validation(checks=tuple(checks), events=events, signals=sig)
+
+
+__all__ = ["CheckResult", "CheckStatus", "Validation", "validate_trace"]

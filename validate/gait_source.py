@@ -1,0 +1,106 @@
+"""Where the gait to validate comes from: a given file, the cache, or the optimiser (subprocess).
+
+``validate`` never imports ``optimise``: without ``--gait-file`` it looks for the cached gait
+``.cache/gaits/gait{g}_v{V:.3f}.json`` under the current directory and, if it is missing, runs
+
+    optimise --gait G --speed V --out CACHEFILE
+
+as a child process (the console script next to this Python, else ``python -m optimise.cli``),
+which writes the file there. Problems raise ``GaitSourceError`` with a one-line message.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from .gaitfile import GaitFileError, GaitPlan, load_gait_file
+
+DEFAULT_CACHE_DIR = Path(".cache") / "gaits"
+#: Two speeds that format alike at 3 decimals (the cache key and the optimiser's file name) are
+#: the same gait; a file must match the requested speed to that precision.
+SPEED_MATCH = 5e-4  # m/s
+OPTIMISER_TIMEOUT = 1800.0  # s: a single speed solves in seconds to minutes; beyond this it hangs
+
+
+class GaitSourceError(ValueError):
+    """The requested gait cannot be provided (bad request, bad file, optimiser failure)."""
+
+
+@dataclass(frozen=True)
+class GaitSource:
+    """The plan and how it was obtained: ``kind`` is "file", "cache" or "optimiser"."""
+
+    plan: GaitPlan
+    path: Path
+    kind: str
+
+
+def cache_path(gait: int, speed: float, *, cache_dir: Path = DEFAULT_CACHE_DIR) -> Path:
+    return Path(cache_dir) / f"gait{gait}_v{speed:.3f}.json"
+
+
+def optimiser_command(gait: int, speed: float, out: Path) -> list[str]:
+    """The optimiser's command line (console script if installed beside this Python)."""
+    script = shutil.which("optimise", path=str(Path(sys.executable).parent))
+    base = [script] if script else [sys.executable, "-m", "optimise.cli"]
+    return base + ["--gait", str(gait), "--speed", f"{speed:.3f}", "--out", str(out)]
+
+
+def _check_match(plan: GaitPlan, gait: int | None, speed: float | None, path: Path) -> None:
+    if gait is not None and gait != plan.gait:
+        raise GaitSourceError(f"--gait {gait} does not match gait file {path} (gait {plan.gait})")
+    if speed is not None and abs(speed - plan.speed) > SPEED_MATCH:
+        raise GaitSourceError(f"--speed {speed:g} does not match gait file {path} "
+                              f"(speed {plan.speed:g} m/s)")
+
+
+def _load(path: Path) -> GaitPlan:
+    try:
+        return load_gait_file(path)
+    except GaitFileError as exc:
+        raise GaitSourceError(str(exc)) from None
+
+
+def run_optimiser(gait: int, speed: float, out: Path, *, log=print) -> None:
+    """Run the optimiser into ``out``; raise ``GaitSourceError`` if it writes no gait file."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    cmd = optimiser_command(gait, speed, out)
+    log(f"running the optimiser: {' '.join(cmd)}")
+    try:
+        result = subprocess.run(cmd, capture_output=True, text=True, timeout=OPTIMISER_TIMEOUT)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise GaitSourceError(f"could not run the optimiser: {exc}") from None
+    for line in result.stdout.strip().splitlines():
+        log(f"  optimise: {line}")
+    if not out.is_file():
+        last = (result.stderr.strip().splitlines() or ["no message"])[-1]
+        raise GaitSourceError(f"the optimiser wrote no gait file (exit {result.returncode}): {last}")
+
+
+def resolve_gait(*, gait: int | None, speed: float | None, gait_file: Path | None,
+                 cache_dir: Path = DEFAULT_CACHE_DIR, log=print) -> GaitSource:
+    """The gait to validate: ``gait_file`` if given (and matching ``gait``/``speed``), else the
+    cached optimised gait, else a fresh optimiser run cached for next time."""
+    if gait_file is not None:
+        path = Path(gait_file)
+        plan = _load(path)
+        _check_match(plan, gait, speed, path)
+        return GaitSource(plan=plan, path=path, kind="file")
+    if gait is None or speed is None:
+        raise GaitSourceError("give --gait and --speed (or --gait-file FILE)")
+    path = cache_path(gait, speed, cache_dir=cache_dir)
+    if path.is_file():
+        log(f"using the cached optimised gait {path}")
+        plan = _load(path)
+        _check_match(plan, gait, speed, path)
+        return GaitSource(plan=plan, path=path, kind="cache")
+    log(f"no cached gait at {path}")
+    run_optimiser(gait, speed, path, log=log)
+    plan = _load(path)
+    _check_match(plan, gait, speed, path)
+    log(f"cached the optimised gait in {path}")
+    return GaitSource(plan=plan, path=path, kind="optimiser")

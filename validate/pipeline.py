@@ -1,0 +1,66 @@
+"""One validation run: replay the plan, judge it, optionally record it. The API entry point.
+
+    from validate.gaitfile import load_gait_file
+    from validate.pipeline import validate_plan
+    from validate.replay import ReplayOptions
+
+    outcome = validate_plan(load_gait_file("gait1_v0.500.json"), ReplayOptions(steps=6))
+    outcome.validation.status        # CheckStatus.PASS / FAIL
+    outcome.validation.checks        # tuple of CheckResult
+    validate_plan(plan, ensemble=8)  # + robustness: 8 perturbed replays must stay up
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from dataclasses import replace
+
+from .checks import Validation, robustness_check, validate_trace
+from .gaitfile import GaitPlan
+from .replay import ENSEMBLE_PERTURBATION, ReplayOptions, SimTrace, perturbations, replay, replay_batch
+
+#: Threads for the robustness ensemble: the machine's two cores.
+ENSEMBLE_THREADS = 2
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """A replay, its checks and the wall times of each stage (s)."""
+
+    trace: SimTrace
+    validation: Validation
+    replay_time: float
+    check_time: float
+    record_time: float
+
+    @property
+    def wall_time(self) -> float:
+        return self.replay_time + self.check_time + self.record_time
+
+
+def validate_plan(plan: GaitPlan, options: ReplayOptions = ReplayOptions(), *,
+                  rrd: str | Path | None = None, spawn: bool = False, ensemble: int = 0) -> Outcome:
+    """Replay ``plan`` with ``options``, run every check, and record to ``rrd`` / a viewer.
+
+    ``ensemble`` > 0 adds the robustness check: that many more replays from initial joint
+    angles perturbed by up to ``ENSEMBLE_PERTURBATION`` must all stay up.
+    """
+    t0 = time.perf_counter()
+    trace = replay(plan, options)
+    t1 = time.perf_counter()
+    validation = validate_trace(plan, trace)
+    if ensemble > 0:
+        traces = replay_batch(plan, options, perturbations(ensemble), threads=ENSEMBLE_THREADS)
+        row = robustness_check(plan, traces, perturbation=ENSEMBLE_PERTURBATION)
+        validation = replace(validation, checks=validation.checks + (row,))
+    t2 = time.perf_counter()
+    if rrd is not None or spawn:
+        from .recording import record  # Rerun is imported only when a recording is wanted
+
+        record(plan, trace, validation, rrd=rrd, spawn=spawn)
+    t3 = time.perf_counter()
+    return Outcome(trace=trace, validation=validation, replay_time=t1 - t0, check_time=t2 - t1,
+                   record_time=t3 - t2)

@@ -1,0 +1,79 @@
+"""The validation's outputs: the printed table and the JSON report.
+
+The JSON report (``reports/validation/gait{g}_v{speed:.2f}.json`` by default) holds the verdict,
+every check (measured, planned, tolerance, status, per-step detail), the detected events per
+step, the controller and the replay settings, and the gait file it came from.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict
+from pathlib import Path
+
+from .checks import Validation
+from .gaitfile import GaitPlan
+from .replay import ReplayOptions
+
+REPORT_SCHEMA = "biped-validation/1"
+DEFAULT_REPORT_DIR = Path("reports") / "validation"
+COLUMNS = ("check", "measured", "planned", "tolerance", "result")
+
+
+def report_path(plan: GaitPlan, *, report_dir: Path = DEFAULT_REPORT_DIR) -> Path:
+    return Path(report_dir) / f"gait{plan.gait}_v{plan.speed:.2f}.json"
+
+
+def table(validation: Validation) -> str:
+    """The checks as a fixed-width text table, one row per check."""
+    rows = [(c.name, c.measured, c.planned, c.tolerance, c.status.value.upper())
+            for c in validation.checks]
+    widths = [max(len(str(r[i])) for r in rows + [COLUMNS]) for i in range(len(COLUMNS))]
+    line = lambda r: "  ".join(str(v).ljust(w) for v, w in zip(r, widths)).rstrip()  # noqa: E731
+    out = [line(COLUMNS), line(["-" * w for w in widths])]
+    out += [line(r) for r in rows]
+    return "\n".join(out)
+
+
+def _clean(obj):
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if hasattr(obj, "value") and hasattr(obj, "name"):  # enums
+        return obj.value
+    if hasattr(obj, "tolist"):
+        return _clean(obj.tolist())
+    return obj
+
+
+def report_document(plan: GaitPlan, validation: Validation, options: ReplayOptions, *,
+                    source: str, wall_time: float | None = None) -> dict:
+    kp, kd = options.gains()
+    return _clean({
+        "schema": REPORT_SCHEMA,
+        "verdict": validation.status.value,
+        "gait": plan.gait,
+        "speed": plan.speed,
+        "gait_file": str(plan.path),
+        "source": source,
+        "steps": options.steps,
+        "controller": {"kp": kp, "kd": kd, "feedforward": options.feedforward,
+                       "friction_override": options.friction,
+                       "joints": ["ankle1", "knee1", "hip1", "hip2", "knee2", "ankle2"]},
+        "model": str(options.model_path),
+        "wall_time": wall_time,
+        "failed": [c.name for c in validation.failed()],
+        "checks": [asdict(c) for c in validation.checks],
+        "events": [asdict(e) for e in validation.events],
+    })
+
+
+def write_report(path: Path, document: dict) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(document, indent=1) + "\n")
+    return path
