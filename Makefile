@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test model check-model sweep seeds report bench clean
+.PHONY: setup demo test model check-model sweep seeds golden report bench clean
 
 setup: $(STAMP)
 
@@ -34,10 +34,21 @@ check-model: setup
 sweep: setup
 	$(BIN)/optimise sweep --gait 1 2 --speeds 0.1:1.2:0.02
 
-# Re-derive the shipped seeds (optimise/seeds/) from a sweep on the 0.05 m/s grid.
+# Re-derive the shipped seeds (optimise/seeds/): a continuation sweep on the 0.05 m/s grid, then
+# every grid speed re-solved cold from those seeds, whose solutions (and solve grids) are shipped.
 seeds: setup
 	$(BIN)/optimise sweep --gait 1 2 --speeds 0.1:1.2:0.05 --write-seeds \
 		--out build/seeds_feasibility.json --figure build/seeds_cost.png
+	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --write-seeds \
+		--out build/seeds_table.json
+
+# The golden feasibility table of the regression tests (reports/feasibility.json, committed):
+# every 0.05 m/s grid speed solved cold from the shipped seeds, then each feasible row replayed
+# in MuJoCo for 6 steps. Deterministic: running it twice gives no diff.
+golden: setup
+	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --out reports/feasibility.json \
+		--gait-files build/golden_gaits
+	$(BIN)/validate table --feasibility reports/feasibility.json --gait-files build/golden_gaits
 
 # The reproduction report, reports/README.md (needs reports/feasibility.json).
 report: setup

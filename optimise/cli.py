@@ -11,6 +11,13 @@
     Map each gait's feasible speeds by continuation, in parallel, with a progress bar; write
     ``reports/feasibility.json`` and ``reports/figures/cost_vs_speed.png`` (the paper's Fig. 8).
 
+``optimise table [--speeds START:STOP:STEP] [--out F] [--gait-files DIR]``
+    Solve every grid speed cold from the shipped seeds (reproducible row by row): the golden
+    feasibility table of the regression tests (``make golden``).
+
+``optimise figure [--feasibility F] [--out PNG]``
+    Redraw Fig. 8 from a feasibility table (with validated points when it has them).
+
 ``optimise robot [--json]``
     Print the robot (Table I, Table IV, mu) and its analytic model at the standing pose.
 
@@ -30,7 +37,7 @@ import numpy as np
 
 EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT = 0, 1, 2
 MAX_SPEED = 5.0  # m/s: far beyond any walking speed of this robot; larger is a typo
-SUBCOMMANDS = ("sweep", "robot")
+SUBCOMMANDS = ("sweep", "table", "figure", "robot")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -90,7 +97,8 @@ def _add_profile(p: argparse.ArgumentParser) -> None:
 def _solve_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="optimise", description="Optimal periodic gaits of the seven-link planar "
                 "biped with feet (the paper's method, analytic model, no MuJoCo).",
-                epilog="Other commands: 'optimise sweep --help', 'optimise robot --help'.")
+                epilog="Other commands: 'optimise sweep --help', 'optimise table --help', "
+                "'optimise figure --help', 'optimise robot --help'.")
     p.add_argument("--gait", type=int, choices=(1, 2), required=True,
                    help="1: flat-foot landing, rear foot on its toe; 2: heel landing, both feet "
                    "rotating, then a forefoot impact")
@@ -117,6 +125,31 @@ def _sweep_parser() -> argparse.ArgumentParser:
     p.add_argument("--write-seeds", action="store_true",
                    help="also replace the shipped seeds (optimise/seeds/) by the feasible points")
     _add_profile(p)
+    return p
+
+
+def _table_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="optimise table", description="Solve every grid speed cold from the shipped "
+                "seeds (reproducible, row by row) and write the feasibility table; the golden "
+                "table of the regression tests (make golden).")
+    p.add_argument("--gait", type=int, nargs="+", choices=(1, 2), default=[1, 2])
+    p.add_argument("--speeds", type=speed_range, default=speed_range("0.1:1.2:0.05"),
+                   help="START:STOP:STEP in m/s (default 0.1:1.2:0.05)")
+    p.add_argument("--out", type=Path, default=Path("reports/feasibility.json"))
+    p.add_argument("--gait-files", type=Path, help="also write a gait file per feasible row here")
+    p.add_argument("--write-seeds", action="store_true",
+                   help="also replace the shipped seeds (optimise/seeds/) by the feasible rows")
+    p.add_argument("--processes", type=int, default=2)
+    p.add_argument("--split", choices=("closed_form", "constrained"), default="closed_form")
+    _add_profile(p)
+    return p
+
+
+def _figure_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="optimise figure", description="Draw Fig. 8 (cost against speed, feasible "
+                "and validated points) from a feasibility table.")
+    p.add_argument("--feasibility", type=Path, default=Path("reports/feasibility.json"))
+    p.add_argument("--out", type=Path, default=Path("reports/figures/cost_vs_speed.png"))
     return p
 
 
@@ -172,13 +205,22 @@ def _run_solve(argv) -> int:
     return EXIT_OK
 
 
+def _write_seeds(results) -> None:
+    from .layout import GaitLayout
+    from .seeds import write_seeds
+
+    for gait, sols in results.items():
+        ok = [s for s in sols if s.result.feasible]
+        seeds = {s.speed: s.result.params for s in ok}
+        grids = {s.speed: (s.result.options.n_ds_samples, s.result.options.n_ss_samples) for s in ok}
+        print(f"  wrote {write_seeds(gait, GaitLayout.for_gait(gait), seeds, grids=grids)}")
+
+
 def _run_sweep(argv) -> int:
     args = _sweep_parser().parse_args(argv)
     from .feasibility import feasibility_document, write_feasibility
-    from .layout import GaitLayout
     from .parameters import DEFAULT_ROBOT
     from .report import plot_cost_vs_speed
-    from .seeds import write_seeds
     from .sweep import feasible_range, sweep
     import time
 
@@ -199,10 +241,54 @@ def _run_sweep(argv) -> int:
         rng = feasible_range(sols)
         text = f"{rng[0]:.2f}-{rng[1]:.2f} m/s" if rng else "none"
         print(f"gait {gait}: feasible {text} ({sum(s.result.feasible for s in sols)}/{len(sols)} speeds)")
-        if args.write_seeds:
-            seeds = {s.speed: s.result.params for s in sols if s.result.feasible}
-            print(f"  wrote {write_seeds(gait, GaitLayout.for_gait(gait), seeds)}")
+    if args.write_seeds:
+        _write_seeds(results)
     print(f"wrote {args.out} and {args.figure} in {wall:.1f} s")
+    return EXIT_OK
+
+
+def _run_table(argv) -> int:
+    args = _table_parser().parse_args(argv)
+    from .feasibility import feasibility_document, write_feasibility
+    from .sweep import feasible_range
+    from .table import solve_grid, write_gait_files
+    import time
+
+    if args.processes < 1:
+        print("optimise table: error: --processes must be at least 1", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    t0 = time.perf_counter()
+    results = solve_grid(sorted(set(args.gait)), args.speeds, options=_problem_options(args),
+                         processes=args.processes, progress=True)
+    speeds = args.speeds
+    step = round(speeds[1] - speeds[0], 6) if len(speeds) > 1 else 0.0
+    doc = feasibility_document(results, (speeds[0], speeds[-1], step),
+                               extra={"split": args.split, "profile": args.profile,
+                                      "method": "cold solve per speed from the shipped seeds"})
+    write_feasibility(args.out, doc)
+    if args.gait_files:
+        write_gait_files(results, args.gait_files)
+    if args.write_seeds:
+        _write_seeds(results)
+    for gait, sols in results.items():
+        rng = feasible_range(sols)
+        print(f"gait {gait}: feasible {f'{rng[0]:.2f}-{rng[1]:.2f} m/s' if rng else 'none'} "
+              f"({sum(s.result.feasible for s in sols)}/{len(sols)} speeds)")
+    print(f"wrote {args.out} in {time.perf_counter() - t0:.1f} s")
+    return EXIT_OK
+
+
+def _run_figure(argv) -> int:
+    args = _figure_parser().parse_args(argv)
+    from .feasibility import read_feasibility
+    from .report import plot_cost_vs_speed
+
+    try:
+        doc = read_feasibility(args.feasibility)
+    except (OSError, ValueError) as exc:
+        print(f"optimise figure: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(f"wrote {plot_cost_vs_speed(doc, args.out)}")
     return EXIT_OK
 
 
@@ -241,7 +327,8 @@ def _run_robot(argv) -> int:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv and argv[0] in SUBCOMMANDS:
-        return {"sweep": _run_sweep, "robot": _run_robot}[argv[0]](argv[1:])
+        return {"sweep": _run_sweep, "table": _run_table, "figure": _run_figure,
+                "robot": _run_robot}[argv[0]](argv[1:])
     return _run_solve(argv)
 
 

@@ -127,6 +127,7 @@ def gait_document(problem: GaitProblem, result: SolveResult) -> dict:
             "margins": result.margins,
             "split": problem.options.split,
             "design_margins": problem.options.margins(),
+            "grid": [result.options.n_ds_samples, result.options.n_ss_samples],
             "n_ss": problem.layout.n_ss,
             "n_ds": problem.layout.n_ds,
             "P_names": list(problem.layout.entry_names),

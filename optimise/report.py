@@ -34,7 +34,8 @@ def plot_cost_vs_speed(doc: dict, path: str | Path) -> Path:
             v, c = zip(*val)
             ax.plot(v, c, "s", mfc="none", mec="k", ms=8, label=f"gait {g}: validated in MuJoCo")
         if bad:
-            ax.plot(bad, [0] * len(bad), "|", color=colour, ms=10, mew=1.5,
+            # ticks just above (gait 1) or below (gait 2) the axis, so that they do not overlap
+            ax.plot(bad, [40.0 * (1.5 - g)] * len(bad), "|", color=colour, ms=10, mew=1.5,
                     label=f"gait {g}: no feasible converged solution")
     ax.set_xlabel("mean hip speed (m/s)")
     ax.set_ylabel(r"sthenic cost $C_W$ (N$^2\cdot$m$\cdot$s)")

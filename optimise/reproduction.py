@@ -132,6 +132,11 @@ def build_report(reports: Path, *, speed: float = REPORT_SPEED) -> Path:
         f"0.22–1.0 m/s), gait 2 {_fmt_range(feas['gaits']['2']['feasible_range'])} (paper 0.5–0.94 m/s), "
         f"on the grid {feas['grid']['start']}:{feas['grid']['stop']}:{feas['grid']['step']} m/s.",
         "",
+        *([f"Validated in MuJoCo (every check passes over {feas['validation_steps']} steps): gait 1 "
+           f"{_fmt_range(feas['gaits']['1'].get('validated_range'))}, gait 2 "
+           f"{_fmt_range(feas['gaits']['2'].get('validated_range'))}. The paper reports no validation; "
+           "the validator's findings are in the top-level README (\"The validator\").", ""]
+          if "validation_steps" in feas else []),
         "## The paper's claims beside ours",
         "",
         "| claim | paper | ours | note |",

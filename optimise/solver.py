@@ -35,6 +35,7 @@ FEASIBILITY_TOL = 1e-4    # scaled constraint units: what "holds" means (e.g. 0.
 RECHECK_FACTOR = 4        # the bar: re-check on a grid at least four times finer
 RECHECK_TOL = 1e-2        # scaled: between solve samples a limit may be exceeded by at most 1 %
 MAX_ITER = 400
+FEASIBILITY_MAX_ITER = 150  # a start this far from feasible after 150 SQP steps is abandoned
 FTOL = 1e-6               # on the scaled cost (~1): 1e-6 of a typical 1000 N^2*m*s is 0.001
 MAX_RESTARTS = 3          # SLSQP restarts from the best feasible point after a failed run
 RESTART_MIN_GAIN = 1e-4   # relative cost gain that makes another restart worth it
@@ -218,7 +219,7 @@ def _solve_on_grid(problem: GaitProblem, start_params, *, max_iter: int,
     if not skip_feasibility:
         worst = float(np.min(problem.evaluate(x * layout.scale).stacked()))
         if worst < 0.0:
-            res, cached = _run(problem, x, "feasibility", max_iter)
+            res, cached = _run(problem, x, "feasibility", min(max_iter, FEASIBILITY_MAX_ITER))
             x, iterations, evaluations = res.x, iterations + res.nit, evaluations + cached.evaluations
             if float(np.min(cached.all_constraints(res.x))) < -FEASIBILITY_TOL:
                 # No feasible point near this start: the minimax point is the answer, and the

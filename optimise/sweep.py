@@ -18,6 +18,7 @@ continuation is sequential and deterministic).
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -67,15 +68,20 @@ def solve_speed(robot: RobotParameters, gait: int, speed: float, *, options: Pro
     if warm is not None and previous is not None and previous[0] != warm[0]:
         slope = (warm[1] - previous[1]) / (warm[0] - previous[0])
         starts.append((f"secant from {previous[0]:.2f}, {warm[0]:.2f} m/s",
-                       warm[1] + slope * (speed - warm[0])))
+                       warm[1] + slope * (speed - warm[0]), None))
     if warm is not None:
         starts.append((f"warm from {warm[0]:.2f} m/s",
-                       rescale_to_speed(problem.layout, warm[1], warm[0], speed)))
+                       rescale_to_speed(problem.layout, warm[1], warm[0], speed), None))
     if cold or warm is None:
         starts += start_points(robot, problem.layout, speed)
     best, label = None, ""
-    for name, start in starts:
-        result = solve(problem, start)
+    for name, start, grid in starts:
+        start_problem = problem
+        if grid is not None and grid[1] > options.n_ss_samples:
+            # Start on the finer grid the seed converged on (refinement already found necessary).
+            start_problem = problem.with_options(dataclasses.replace(
+                options, n_ds_samples=grid[0], n_ss_samples=grid[1]))
+        result = solve(start_problem, start)
         if _better(best, result):
             best, label = result, name
         if result.feasible:

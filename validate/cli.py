@@ -237,10 +237,33 @@ def _run_replay(argv) -> int:
     return EXIT_OK if validation.status is CheckStatus.PASS else EXIT_FAIL
 
 
+def _run_table(argv) -> int:
+    from .table import DEFAULT_STEPS, run
+
+    parser = _Parser(prog="validate table", description="Replay every feasible row of a "
+                     "feasibility table in MuJoCo and record the verdicts in it (make golden).")
+    parser.add_argument("--feasibility", type=Path, default=Path("reports/feasibility.json"))
+    parser.add_argument("--gait-files", type=Path, required=True,
+                        help="directory of gait{G}_v{V:.3f}.json files (optimise table --gait-files)")
+    parser.add_argument("--steps", type=int, default=DEFAULT_STEPS)
+    parser.add_argument("--figure", type=Path, default=Path("reports/figures/cost_vs_speed.png"))
+    args = parser.parse_args(argv)
+    if not args.feasibility.is_file():
+        print(f"validate table: error: {args.feasibility} not found", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        return run(args.feasibility, args.gait_files, steps=args.steps, figure=args.figure)
+    except (OSError, ValueError) as exc:
+        print(f"validate table: error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv and argv[0] == "model":
         return _run_model(argv[1:])
+    if argv and argv[0] == "table":
+        return _run_table(argv[1:])
     if not argv:
         print("validate: error: the following arguments are required: COMMAND (see --help): "
               "'model', or --gait G --speed V, or --gait-file FILE", file=sys.stderr)

@@ -1,0 +1,110 @@
+"""The feasibility table: every grid speed solved cold from the shipped seeds, in parallel.
+
+Unlike the continuation sweep (``optimise.sweep``), each speed here is solved independently, from
+the start points any user gets (``optimise.seeds``), so the table is exactly reproducible and a
+regression test can re-derive any row on its own. ``make golden`` writes it to
+``reports/feasibility.json`` (then ``validate table`` adds the MuJoCo verdicts); the regression
+tests re-solve every row and compare.
+"""
+
+from __future__ import annotations
+
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from .gaitfile import gait_document, write_gait_file
+from .parameters import DEFAULT_ROBOT, RobotParameters
+from .problem import GaitProblem, ProblemOptions
+from .sweep import SpeedSolution, solve_speed
+
+
+def gait_file_name(gait: int, speed: float) -> str:
+    return f"gait{gait}_v{speed:.3f}.json"
+
+
+def _solve_job(job) -> SpeedSolution:
+    robot, gait, speed, options = job
+    return solve_speed(robot, gait, speed, options=options)
+
+
+def solve_grid(gaits, speeds, *, robot: RobotParameters = DEFAULT_ROBOT,
+               options: ProblemOptions = ProblemOptions(), processes: int = 2,
+               progress: bool = False) -> dict[int, list[SpeedSolution]]:
+    """Cold solves of every (gait, speed), over ``processes`` worker processes; deterministic."""
+    jobs = [(robot, g, float(v), options) for g in gaits for v in speeds]
+    sols = []
+    with ProcessPoolExecutor(max_workers=max(1, processes)) as pool:
+        for k, sol in enumerate(pool.map(_solve_job, jobs), 1):
+            sols.append(sol)
+            if progress:
+                print(f"[{k:3d}/{len(jobs)}] gait {sol.gait} v={sol.speed:.2f} "
+                      f"{sol.result.status.value:<14} C={sol.result.cost:8.1f} "
+                      f"{sol.result.wall_time:5.1f}s", file=sys.stderr, flush=True)
+    out: dict[int, list[SpeedSolution]] = {g: [] for g in gaits}
+    for s in sols:
+        out[s.gait].append(s)
+    return out
+
+
+def write_gait_files(results: dict[int, list[SpeedSolution]], directory: Path, *,
+                     robot: RobotParameters = DEFAULT_ROBOT) -> list[Path]:
+    """A gait file for every feasible row, named by ``gait_file_name``."""
+    paths = []
+    for gait, sols in results.items():
+        for s in sols:
+            if s.result.feasible:
+                problem = GaitProblem(robot, gait, s.speed, options=s.result.options)
+                paths.append(write_gait_file(Path(directory) / gait_file_name(gait, s.speed),
+                                             gait_document(problem, s.result)))
+    return paths
+
+
+#: Regression tolerances against the golden table.
+COST_RELATIVE_TOLERANCE = 0.01   # the issue's bar: cost within 1 %
+STEP_LENGTH_TOLERANCE = 0.002    # m: 2 mm, well above rounding (0.1 mm), far below a real change
+T_DS_TOLERANCE = 0.002           # s: 2 ms, a quarter of the file's sample spacing
+
+
+def compare_with_golden(golden: dict, results: dict[int, list[SpeedSolution]]) -> list[str]:
+    """What moved between a golden feasibility table and fresh results, one message per change.
+
+    Each message names the gait, the speed and what moved, old value and new; the feasible
+    range of each gait over the compared speeds is compared too.
+    """
+    from .feasibility import speed_entry, speed_key
+    from .sweep import feasible_range
+
+    messages = []
+    for gait, sols in sorted(results.items()):
+        rows = golden["gaits"][str(gait)]["speeds"]
+        compared_old = []
+        for sol in sols:
+            key = speed_key(sol.speed)
+            if key not in rows:
+                messages.append(f"gait {gait} at {key} m/s: not in the golden table")
+                continue
+            old, new = rows[key], speed_entry(sol)
+            if old["feasible"]:
+                compared_old.append(sol.speed)
+            where = f"gait {gait} at {key} m/s"
+            if old["feasible"] != new["feasible"]:
+                verdict = lambda r: "feasible" if r["feasible"] else f"{r['status']} (binding {', '.join(r['binding'])})"  # noqa: E731
+                messages.append(f"{where}: verdict moved {verdict(old)} -> {verdict(new)}")
+                continue
+            if not new["feasible"]:
+                continue
+            if abs(new["cost"] - old["cost"]) > COST_RELATIVE_TOLERANCE * abs(old["cost"]):
+                messages.append(f"{where}: cost moved {old['cost']:.1f} -> {new['cost']:.1f} "
+                                f"({100 * (new['cost'] / old['cost'] - 1):+.1f} %)")
+            if abs(new["step_length"] - old["step_length"]) > STEP_LENGTH_TOLERANCE:
+                messages.append(f"{where}: step length moved {old['step_length']:.4f} -> "
+                                f"{new['step_length']:.4f} m")
+            if abs(new["t_ds"] - old["t_ds"]) > T_DS_TOLERANCE:
+                messages.append(f"{where}: T_DS moved {old['t_ds']:.4f} -> {new['t_ds']:.4f} s")
+        new_range = feasible_range(sols)
+        old_range = (min(compared_old), max(compared_old)) if compared_old else None
+        if new_range != old_range:
+            fmt = lambda r: f"{r[0]:.2f}-{r[1]:.2f} m/s" if r else "none"  # noqa: E731
+            messages.append(f"gait {gait}: feasible frontier moved {fmt(old_range)} -> {fmt(new_range)}")
+    return messages

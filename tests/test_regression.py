@@ -1,0 +1,81 @@
+"""Feasibility regression against the committed golden table (reports/feasibility.json).
+
+Every grid speed of both gaits is re-optimised from the shipped seeds (both cores) and compared
+with the table: the same verdict, cost within 1 %, step length and T_DS within the tolerances of
+optimise.table; the slowest, middle and fastest feasible speeds of each gait are replayed in
+MuJoCo again and must give the golden verdict. A deliberately perturbed problem must be caught.
+"""
+
+import dataclasses
+import json
+from pathlib import Path
+
+import pytest
+
+from optimise.feasibility import read_feasibility
+from optimise.parameters import DEFAULT_ROBOT, ActuatorLimits
+from optimise.table import compare_with_golden, solve_grid, write_gait_files
+from validate.table import gait_file_name, validate_row
+
+GOLDEN = Path(__file__).resolve().parents[1] / "reports" / "feasibility.json"
+
+
+@pytest.fixture(scope="module")
+def golden():
+    return read_feasibility(GOLDEN)
+
+
+@pytest.fixture(scope="module")
+def fresh(golden):
+    speeds = [float(v) for v in golden["gaits"]["1"]["speeds"]]
+    return solve_grid([1, 2], sorted(speeds), processes=2)
+
+
+def test_golden_table_is_complete(golden):
+    assert golden["method"] == "cold solve per speed from the shipped seeds"
+    for gait in ("1", "2"):
+        rows = golden["gaits"][gait]["speeds"]
+        assert len(rows) >= 20 and min(map(float, rows)) <= 0.1 and max(map(float, rows)) >= 1.2
+        assert any(r["feasible"] for r in rows.values()) and not all(r["feasible"] for r in rows.values())
+        assert all("validated" in r for r in rows.values())
+
+
+def test_every_grid_speed_reproduces_the_golden_table(golden, fresh):
+    moved = compare_with_golden(golden, fresh)
+    assert not moved, "\n".join(moved)
+
+
+def representative(golden, gait):
+    ok = sorted(float(v) for v, r in golden["gaits"][str(gait)]["speeds"].items() if r["feasible"])
+    return sorted({ok[0], ok[len(ok) // 2], ok[-1]})
+
+
+@pytest.mark.parametrize("gait", [1, 2])
+def test_representative_speeds_revalidate_as_in_the_golden_table(golden, fresh, gait, tmp_path):
+    write_gait_files({gait: fresh[gait]}, tmp_path)
+    for speed in representative(golden, gait):
+        old = golden["gaits"][str(gait)]["speeds"][f"{speed:.2f}"]
+        new = validate_row(tmp_path / gait_file_name(gait, speed), golden["validation_steps"])
+        assert new["validated"] == old["validated"], (
+            f"gait {gait} at {speed:.2f} m/s: MuJoCo verdict moved {old['validated']} -> {new['validated']}")
+        assert abs(new["checks_passed"] - old["checks_passed"]) <= 1, (
+            f"gait {gait} at {speed:.2f} m/s: checks passed moved {old['checks_passed']} -> {new['checks_passed']}")
+
+
+def test_the_net_catches_a_weaker_knee(golden):
+    """Table IV's knee limit lowered to 5 N*m must move gait 1's frontier, and be named."""
+    weak = dataclasses.replace(DEFAULT_ROBOT, limits=ActuatorLimits(knee_torque=5.0))
+    speeds = representative(golden, 1)
+    results = solve_grid([1], speeds, robot=weak, processes=2)
+    moved = compare_with_golden(golden, results)
+    assert any(m.startswith("gait 1: feasible frontier moved") for m in moved), moved
+    assert any(m.startswith(f"gait 1 at {speeds[-1]:.2f} m/s:") for m in moved), moved
+
+
+def test_compare_names_gait_speed_and_old_and_new_values(golden, fresh):
+    doctored = json.loads(json.dumps(golden))
+    row = next(r for r in doctored["gaits"]["2"]["speeds"].values() if r["feasible"])
+    key = next(k for k, r in doctored["gaits"]["2"]["speeds"].items() if r is row)
+    row["cost"] *= 1.05
+    moved = compare_with_golden(doctored, {2: fresh[2]})
+    assert any(m.startswith(f"gait 2 at {key} m/s: cost moved {row['cost']:.1f} -> ") for m in moved), moved
