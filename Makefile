@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test model check-model sweep seeds golden report bench clean
+.PHONY: setup demo test model check-model sweep seeds golden split-table report bench clean
 
 setup: $(STAMP)
 
@@ -49,6 +49,11 @@ golden: setup
 	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --out reports/feasibility.json \
 		--gait-files build/golden_gaits
 	$(BIN)/validate table --feasibility reports/feasibility.json --gait-files build/golden_gaits
+
+# The same table with the constrained double-support split (the report compares the two; ~13 min).
+split-table: setup
+	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --split constrained \
+		--out reports/feasibility_constrained.json
 
 # The reproduction report, reports/README.md (needs reports/feasibility.json).
 report: setup

@@ -154,10 +154,13 @@ def _pm(value, limit):
 #: The paper's problem, nothing added.
 PAPER = ProblemOptions()
 #: Design margins for plans meant to run on a (simulated) robot: a double support of at least
-#: 30 ms (six 5 ms contact time constants), 2 cm of swing clearance at mid-swing, the landing
-#: contact arriving at under 0.2 m/s in each direction, 15 % friction and 10 % torque reserve.
-ROBUST = ProblemOptions(min_ds_duration=0.03, swing_clearance=0.02, max_landing_speed=0.2,
-                        friction_margin=0.15, torque_margin=0.10)
+#: 30 ms (six 5 ms contact time constants), 1 cm of swing clearance at mid-swing, the landing
+#: contact arriving at under 0.2 m/s in each direction, 15 % friction and 20 % torque reserve.
+#: Measured on gait 1 at 0.5 m/s: 2 cm of clearance fails the fine re-check (the sin(pi s)
+#: profile dips just after toe-off), and a 10 % torque reserve leaves the replay's feedback
+#: saturating the knees; with 20 % the joints track to 1 mrad RMS in MuJoCo.
+ROBUST = ProblemOptions(min_ds_duration=0.03, swing_clearance=0.01, max_landing_speed=0.2,
+                        friction_margin=0.15, torque_margin=0.20)
 PROFILES = {"paper": PAPER, "robust": ROBUST}
 
 

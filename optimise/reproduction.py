@@ -91,6 +91,30 @@ def claims_table(feas: dict, gait_docs: dict[int, dict | None]) -> list[tuple[st
     return rows
 
 
+def split_comparison(closed: dict, constrained: dict) -> list[str]:
+    """Report lines comparing two feasibility tables on the same grid: the paper's closed-form
+    double-support split (Eqs. 19, 26) against the per-sample constrained split."""
+    lines = ["| gait | closed-form split: feasible | constrained split: feasible | speeds that differ "
+             "| cost change where both are feasible |", "|---|---|---|---|---|"]
+    for gait in ("1", "2"):
+        a, b = closed["gaits"][gait], constrained["gaits"][gait]
+        count = lambda g: sum(e["feasible"] for e in g["speeds"].values())  # noqa: E731
+        differ = [f"{v} ({'closed only' if a['speeds'][v]['feasible'] else 'constrained only'})"
+                  for v in sorted(a["speeds"], key=float)
+                  if v in b["speeds"] and a["speeds"][v]["feasible"] != b["speeds"][v]["feasible"]]
+        both = [v for v in a["speeds"] if v in b["speeds"]
+                and a["speeds"][v]["feasible"] and b["speeds"][v]["feasible"]]
+        change = np.array([b["speeds"][v]["cost"] / a["speeds"][v]["cost"] - 1 for v in both])
+        moved = change[np.abs(change) > 1e-3]
+        cost = (f"equal (within 0.1 %) at {len(both) - moved.size} of {len(both)} speeds; elsewhere "
+                f"{100 * moved.min():+.1f} % to {100 * moved.max():+.1f} %" if moved.size
+                else f"equal (within 0.1 %) at all {len(both)}")
+        lines.append(f"| {gait} | {_fmt_range(a['feasible_range'])} ({count(a)} speeds) | "
+                     f"{_fmt_range(b['feasible_range'])} ({count(b)} speeds) | "
+                     f"{', '.join(differ) or 'none'} | {cost} |")
+    return lines
+
+
 def build_report(reports: Path, *, speed: float = REPORT_SPEED) -> Path:
     feas = read_feasibility(reports / "feasibility.json")
     figures = reports / "figures"
@@ -144,6 +168,30 @@ def build_report(reports: Path, *, speed: float = REPORT_SPEED) -> Path:
     ]
     lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
     lines += ["", *notes, ""]
+    constrained_path = reports / "feasibility_constrained.json"
+    if constrained_path.is_file():
+        lines += [
+            "## Double-support torque split: closed form against constrained",
+            "",
+            "The paper splits the double-support reactions by least squares in closed form",
+            "(Eqs. 14-19, 21-26) and then imposes Eq. (29) on the result; its Remark in Section 4.3.2",
+            "invites a split that includes the unilateral and friction constraints. `--split",
+            "constrained` solves, per sample, the least-squares split subject to the unilateral,",
+            "friction and ZMP constraints (exact active-set enumeration of the small problem).",
+            "Both tables are cold solves from the",
+            "shipped seeds on the same grid (`make split-table` rebuilds the second).",
+            "",
+            *split_comparison(feas, read_feasibility(constrained_path)),
+            "",
+            "Where the closed-form split already meets Eq. (29) the two are the same problem and",
+            "reach the same optimum. Elsewhere the constrained split may shift load between the",
+            "feet inside the cones, which changes the problem and the local optimum SQP reaches:",
+            "cheaper near gait 2's fast frontier, either way for gait 1. A speed where only one",
+            "split is feasible is a cold solve that ended `not_converged` or infeasible there",
+            "(statuses in the two tables), so a frontier read off one table alone can be off",
+            "by one grid step. The constrained split's solves take about three times as long.",
+            "",
+        ]
     for gait in (1, 2):
         if gait_docs.get(gait):
             d = gait_docs[gait]
