@@ -16,6 +16,15 @@ import numpy as np  # noqa: E402
 GAIT_COLOURS = {1: "tab:green", 2: "tab:red"}  # the paper's Fig. 8: gait 1 green, gait 2 red
 
 
+def _save(fig, path: str | Path) -> Path:
+    """Lay out, write (creating the folder) and close ``fig``."""
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
 def plot_cost_vs_speed(doc: dict, path: str | Path) -> Path:
     """Fig. 8: sthenic cost against speed for each gait; feasible points filled, validated points
     (where the document has them) ringed, infeasible speeds ticked along the axis."""
@@ -42,12 +51,7 @@ def plot_cost_vs_speed(doc: dict, path: str | Path) -> Path:
     ax.set_title("Cost against speed (paper Fig. 8)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def _limb_points(robot, q):
@@ -80,12 +84,7 @@ def plot_stick_diagram(robot, doc: dict, path: str | Path, *, frames: int = 12) 
     ax.set_ylabel("y (m)")
     ax.set_title(f"Gait {doc['gait']} at {doc['speed']:.2f} m/s: one step "
                  f"(leg 1 orange = stance, leg 2 blue = swing)")
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_foot_orientations(doc: dict, path: str | Path) -> Path:
@@ -101,12 +100,7 @@ def plot_foot_orientations(doc: dict, path: str | Path) -> Path:
     ax.set_title(f"Gait {doc['gait']} at {doc['speed']:.2f} m/s: foot orientations")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_torques(doc: dict, path: str | Path) -> Path:
@@ -126,9 +120,4 @@ def plot_torques(doc: dict, path: str | Path) -> Path:
     ax.set_title(f"Gait {doc['gait']} at {doc['speed']:.2f} m/s: torques (grey: limits)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=3)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _save(fig, path)

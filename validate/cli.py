@@ -51,14 +51,17 @@ def _speed(text: str) -> float:
     return value
 
 
-def _steps(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"steps must be a whole number, got {text!r}") from None
-    if not 1 <= value <= MAX_STEPS:
-        raise argparse.ArgumentTypeError(f"steps must be between 1 and {MAX_STEPS}, got {value}")
-    return value
+def _whole_number(name: str, low: int, high: int):
+    """An argparse type: a whole number in [low, high], else a one-line error naming ``name``."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a whole number, got {text!r}") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"{name} must be between {low} and {high}, got {value}")
+        return value
+    return parse
 
 
 def _gains(text: str) -> tuple[float, ...]:
@@ -72,16 +75,6 @@ def _gains(text: str) -> tuple[float, ...]:
             f"gains must be one or six non-negative numbers (ankle1,knee1,hip1,hip2,knee2,ankle2),"
             f" got {text!r}")
     return values * 6 if len(values) == 1 else values
-
-
-def _ensemble(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"ensemble must be a whole number, got {text!r}") from None
-    if not 0 <= value <= 64:
-        raise argparse.ArgumentTypeError(f"ensemble must be between 0 and 64, got {value}")
-    return value
 
 
 def _friction(text: str) -> float:
@@ -125,7 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gait-file", type=Path, metavar="FILE",
                    help="gait file to replay (default: the cached optimised gait, "
                    ".cache/gaits/gait{G}_v{V:.3f}.json here, made by the optimiser if missing)")
-    p.add_argument("--steps", type=_steps, default=DEFAULT_STEPS,
+    p.add_argument("--steps", type=_whole_number("steps", 1, MAX_STEPS), default=DEFAULT_STEPS,
                    help="steps to replay (default %(default)s)")
     p.add_argument("--rrd", type=Path, metavar="FILE", help="save a Rerun recording here")
     p.add_argument("--spawn", action="store_true", help="open the Rerun viewer on the replay")
@@ -135,7 +128,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--kd", type=_gains, default=DEFAULT_KD, metavar="KD",
                    help="derivative gains, N*m*s/rad: one value or six; default %s"
                    % ",".join(f"{v:g}" for v in DEFAULT_KD))
-    p.add_argument("--ensemble", type=_ensemble, default=0, metavar="N",
+    p.add_argument("--ensemble", type=_whole_number("ensemble", 0, 64), default=0, metavar="N",
                    help="also replay N times from initial joint angles perturbed by up to 0.1 mrad "
                    "and check that every one stays up (default 0: off)")
     p.add_argument("--report", type=Path, metavar="FILE",
