@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from validate import cli
-from validate.gait_source import resolve_gait
+from validate.gait_source import cache_path, optimiser_command, resolve_gait
 from validate.variants import mark_infeasible
 
 
@@ -55,6 +55,28 @@ def test_usage_errors(capsys, tmp_path, monkeypatch):
     _bad(capsys, "validate: error: argument --steps: steps must be between 1 and 200, got 0 "
          "(see --help)", "--gait", "1", "--speed", "0.5", "--steps", "0")
     _bad(capsys, "validate: error: give --gait and --speed (or --gait-file FILE)", "--gait", "1")
+
+
+def test_profile_chooses_the_optimiser_run_and_its_cache(capsys, tmp_path, monkeypatch, gait1_file):
+    monkeypatch.chdir(tmp_path)
+    assert cache_path(1, 0.5, cache_dir=tmp_path).name == "gait1_v0.500.json"
+    assert cache_path(1, 0.5, profile="robust", cache_dir=tmp_path).name == "gait1_v0.500_robust.json"
+    cmd = optimiser_command(2, 0.8, tmp_path / "g.json", profile="robust")
+    assert cmd[-6:] == ["--speed", "0.800", "--profile", "robust", "--out", str(tmp_path / "g.json")]
+    # A robust-profile cache entry is used for --profile robust, and never for the paper profile.
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    shutil.copy(gait1_file, cache / "gait1_v0.500_robust.json")
+    source = resolve_gait(gait=1, speed=0.5, gait_file=None, profile="robust", cache_dir=cache,
+                          log=lambda m: None)
+    assert source.kind == "cache" and source.path.name == "gait1_v0.500_robust.json"
+    assert not cache_path(1, 0.5, cache_dir=cache).exists()
+    _bad(capsys, "validate: error: --profile chooses how the optimiser makes the gait; it cannot be "
+         "combined with --gait-file", "--gait-file", str(gait1_file), "--profile", "robust")
+    # argparse quotes the choices differently across Python versions: pin the start of the line.
+    code, _, err = _main(capsys, "--gait", "1", "--speed", "0.5", "--profile", "safe")
+    assert code == 2 and len(err) == 1
+    assert err[0].startswith("validate: error: argument --profile: invalid choice: 'safe'")
 
 
 def test_bad_gait_files(capsys, tmp_path, monkeypatch, gait1_file):

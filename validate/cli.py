@@ -105,7 +105,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .replay import DEFAULT_KD, DEFAULT_KP, DEFAULT_STEPS
 
     p = _Parser(prog="validate", formatter_class=argparse.RawDescriptionHelpFormatter,
-                usage="validate --gait {1,2} --speed V [--gait-file FILE] [--steps N] "
+                usage="validate --gait {1,2} --speed V [--profile P] [--gait-file FILE] [--steps N] "
                       "[--rrd FILE] [--spawn] [options]\n       validate model [--model PATH]",
                 description="Replay an optimised gait in MuJoCo and check that the planned contact "
                 "events happen (impacts, heel/toe rotations, liftoff, no slip, no fall, tracking).",
@@ -118,6 +118,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gait-file", type=Path, metavar="FILE",
                    help="gait file to replay (default: the cached optimised gait, "
                    ".cache/gaits/gait{G}_v{V:.3f}.json here, made by the optimiser if missing)")
+    p.add_argument("--profile", choices=("paper", "robust"),
+                   help="how the optimiser makes the gait when no --gait-file is given: paper "
+                   "(default, the paper's constraints) or robust (plus design margins; cached as "
+                   ".cache/gaits/gait{G}_v{V:.3f}_robust.json)")
     p.add_argument("--steps", type=_whole_number("steps", 1, MAX_STEPS), default=DEFAULT_STEPS,
                    help="steps to replay (default %(default)s)")
     p.add_argument("--rrd", type=Path, metavar="FILE", help="save a Rerun recording here")
@@ -196,7 +200,8 @@ def _run_replay(argv) -> int:
     from .report import report_document, report_path, table, write_report
 
     try:
-        source = resolve_gait(gait=args.gait, speed=args.speed, gait_file=args.gait_file)
+        source = resolve_gait(gait=args.gait, speed=args.speed, gait_file=args.gait_file,
+                              profile=args.profile)
     except GaitSourceError as exc:
         return _bad(str(exc))
     plan = source.plan
@@ -223,7 +228,7 @@ def _run_replay(argv) -> int:
           f"{outcome.wall_time:.2f} s)")
     for check in failed:
         print(f"  FAIL {check.name}: {check.detail or check.measured}")
-    path = args.report or report_path(plan)
+    path = args.report or report_path(plan, profile=args.profile or "paper")
     write_report(path, report_document(plan, validation, options, source=str(source.path),
                                        wall_time=outcome.wall_time))
     print(f"wrote {path}" + (f" and {args.rrd}" if args.rrd else ""))

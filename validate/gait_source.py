@@ -1,9 +1,10 @@
 """Where the gait to validate comes from: a given file, the cache, or the optimiser (subprocess).
 
 ``validate`` never imports ``optimise``: without ``--gait-file`` it looks for the cached gait
-``.cache/gaits/gait{g}_v{V:.3f}.json`` under the current directory and, if it is missing, runs
+``.cache/gaits/gait{g}_v{V:.3f}.json`` (``..._robust.json`` for the robust profile) under the
+current directory and, if it is missing, runs
 
-    optimise --gait G --speed V --out CACHEFILE
+    optimise --gait G --speed V [--profile robust] --out CACHEFILE
 
 as a child process (the console script next to this Python, else ``python -m optimise.cli``),
 which writes the file there. Problems raise ``GaitSourceError`` with a one-line message.
@@ -23,6 +24,8 @@ DEFAULT_CACHE_DIR = Path(".cache") / "gaits"
 #: Two speeds that format alike at 3 decimals (the cache key and the optimiser's file name) are
 #: the same gait; a file must match the requested speed to that precision.
 SPEED_MATCH = 5e-4  # m/s
+#: The optimiser's design-margin profiles (``optimise --profile``); "paper" adds none.
+PROFILES = ("paper", "robust")
 OPTIMISER_TIMEOUT = 1800.0  # s: a single speed solves in seconds to minutes; beyond this it hangs
 
 
@@ -39,15 +42,25 @@ class GaitSource:
     kind: str
 
 
-def cache_path(gait: int, speed: float, *, cache_dir: Path = DEFAULT_CACHE_DIR) -> Path:
-    return Path(cache_dir) / f"gait{gait}_v{speed:.3f}.json"
+def _check_profile(profile: str) -> None:
+    if profile not in PROFILES:
+        raise GaitSourceError(f"profile must be one of {', '.join(PROFILES)}, got {profile!r}")
 
 
-def optimiser_command(gait: int, speed: float, out: Path) -> list[str]:
+def cache_path(gait: int, speed: float, *, profile: str = "paper",
+               cache_dir: Path = DEFAULT_CACHE_DIR) -> Path:
+    _check_profile(profile)
+    suffix = "" if profile == "paper" else f"_{profile}"
+    return Path(cache_dir) / f"gait{gait}_v{speed:.3f}{suffix}.json"
+
+
+def optimiser_command(gait: int, speed: float, out: Path, *, profile: str = "paper") -> list[str]:
     """The optimiser's command line (console script if installed beside this Python)."""
+    _check_profile(profile)
     script = shutil.which("optimise", path=str(Path(sys.executable).parent))
     base = [script] if script else [sys.executable, "-m", "optimise.cli"]
-    return base + ["--gait", str(gait), "--speed", f"{speed:.3f}", "--out", str(out)]
+    return base + ["--gait", str(gait), "--speed", f"{speed:.3f}", "--profile", profile,
+                   "--out", str(out)]
 
 
 def _check_match(plan: GaitPlan, gait: int | None, speed: float | None, path: Path) -> None:
@@ -65,10 +78,10 @@ def _load(path: Path) -> GaitPlan:
         raise GaitSourceError(str(exc)) from None
 
 
-def run_optimiser(gait: int, speed: float, out: Path, *, log=print) -> None:
+def run_optimiser(gait: int, speed: float, out: Path, *, profile: str = "paper", log=print) -> None:
     """Run the optimiser into ``out``; raise ``GaitSourceError`` if it writes no gait file."""
     out.parent.mkdir(parents=True, exist_ok=True)
-    cmd = optimiser_command(gait, speed, out)
+    cmd = optimiser_command(gait, speed, out, profile=profile)
     log(f"running the optimiser: {' '.join(cmd)}")
     try:
         result = subprocess.run(cmd, capture_output=True, text=True, timeout=OPTIMISER_TIMEOUT)
@@ -82,9 +95,15 @@ def run_optimiser(gait: int, speed: float, out: Path, *, log=print) -> None:
 
 
 def resolve_gait(*, gait: int | None, speed: float | None, gait_file: Path | None,
-                 cache_dir: Path = DEFAULT_CACHE_DIR, log=print) -> GaitSource:
+                 profile: str | None = None, cache_dir: Path = DEFAULT_CACHE_DIR,
+                 log=print) -> GaitSource:
     """The gait to validate: ``gait_file`` if given (and matching ``gait``/``speed``), else the
-    cached optimised gait, else a fresh optimiser run cached for next time."""
+    cached optimised gait of ``profile`` (default "paper"), else a fresh optimiser run cached for
+    next time. A profile chooses how the optimiser is run, so it cannot go with a gait file."""
+    if gait_file is not None and profile is not None:
+        raise GaitSourceError("--profile chooses how the optimiser makes the gait; it cannot be "
+                              "combined with --gait-file")
+    profile = profile or "paper"
     if gait_file is not None:
         path = Path(gait_file)
         plan = _load(path)
@@ -92,14 +111,14 @@ def resolve_gait(*, gait: int | None, speed: float | None, gait_file: Path | Non
         return GaitSource(plan=plan, path=path, kind="file")
     if gait is None or speed is None:
         raise GaitSourceError("give --gait and --speed (or --gait-file FILE)")
-    path = cache_path(gait, speed, cache_dir=cache_dir)
+    path = cache_path(gait, speed, profile=profile, cache_dir=cache_dir)
     if path.is_file():
         log(f"using the cached optimised gait {path}")
         plan = _load(path)
         _check_match(plan, gait, speed, path)
         return GaitSource(plan=plan, path=path, kind="cache")
     log(f"no cached gait at {path}")
-    run_optimiser(gait, speed, path, log=log)
+    run_optimiser(gait, speed, path, profile=profile, log=log)
     plan = _load(path)
     _check_match(plan, gait, speed, path)
     log(f"cached the optimised gait in {path}")

@@ -21,8 +21,10 @@ DEFAULT_REPORT_DIR = Path("reports") / "validation"
 COLUMNS = ("check", "measured", "planned", "tolerance", "result")
 
 
-def report_path(plan: GaitPlan, *, report_dir: Path = DEFAULT_REPORT_DIR) -> Path:
-    return Path(report_dir) / f"gait{plan.gait}_v{plan.speed:.2f}.json"
+def report_path(plan: GaitPlan, *, profile: str = "paper",
+                report_dir: Path = DEFAULT_REPORT_DIR) -> Path:
+    suffix = "" if profile == "paper" else f"_{profile}"
+    return Path(report_dir) / f"gait{plan.gait}_v{plan.speed:.2f}{suffix}.json"
 
 
 def table(validation: Validation) -> str:
