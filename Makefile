@@ -30,7 +30,8 @@ model: setup
 check-model: setup
 	$(BIN)/python -m validate.model_builder --check
 
-# Feasible-speed map of both gaits (reports/feasibility.json, Fig. 8).
+# Feasible-speed map of both gaits by continuation (reports/sweep.json and its Fig. 8; the golden
+# table reports/feasibility.json is made by `make golden` only).
 sweep: setup
 	$(BIN)/optimise sweep --gait 1 2 --speeds 0.1:1.2:0.02
 
