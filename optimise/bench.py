@@ -74,7 +74,7 @@ def main(argv=None) -> int:
         # One process per gait, as ``optimise sweep`` runs them; each gait's time is printed as it
         # finishes, so a slow gait does not hide the other's figure.
         with ProcessPoolExecutor(max_workers=2) as pool:
-            jobs = {pool.submit(_timed_sweep, gait, speeds, options): gait for gait in (1, 2)}
+            jobs = [pool.submit(_timed_sweep, gait, speeds, options) for gait in (1, 2)]
             for job in as_completed(jobs):
                 gait, seconds, feasible = job.result()
                 print(f"sweep of gait {gait} alone: {seconds:.0f} s, {feasible}/{len(speeds)} speeds "

@@ -25,6 +25,7 @@ def _save(fig, path: str | Path) -> Path:
     plt.close(fig)
     return path
 
+
 def plot_cost_vs_speed(doc: dict, path: str | Path) -> Path:
     """Fig. 8: sthenic cost against speed for each gait; feasible points filled, validated points
     (where the document has them) ringed, infeasible speeds ticked along the axis."""

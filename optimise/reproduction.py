@@ -2,7 +2,8 @@
 
 Reads ``reports/feasibility.json`` (the golden table, ``make golden``), solves both gaits at
 0.9 m/s from the shipped seeds, writes their gait files under ``reports/gaits/``, draws
-Figs. 8-14 under ``reports/figures/`` and writes the table of the paper's claims (errata item 10) beside ours.
+Figs. 8-14 under ``reports/figures/`` and writes the table of the paper's claims (errata
+item 10) beside ours.
 """
 
 from __future__ import annotations
@@ -96,9 +97,9 @@ def split_comparison(closed: dict, constrained: dict) -> list[str]:
     double-support split (Eqs. 19, 26) against the per-sample constrained split."""
     lines = ["| gait | closed-form split: feasible | constrained split: feasible | speeds that differ "
              "| cost change where both are feasible |", "|---|---|---|---|---|"]
+    count = lambda g: sum(e["feasible"] for e in g["speeds"].values())  # noqa: E731
     for gait in ("1", "2"):
         a, b = closed["gaits"][gait], constrained["gaits"][gait]
-        count = lambda g: sum(e["feasible"] for e in g["speeds"].values())  # noqa: E731
         differ = [f"{v} ({'closed only' if a['speeds'][v]['feasible'] else 'constrained only'})"
                   for v in sorted(a["speeds"], key=float)
                   if v in b["speeds"] and a["speeds"][v]["feasible"] != b["speeds"][v]["feasible"]]
@@ -179,16 +180,16 @@ def build_report(reports: Path, *, speed: float = REPORT_SPEED) -> Path:
             "invites a split that includes the unilateral and friction constraints. `--split",
             "constrained` solves, per sample, the least-squares split subject to the unilateral,",
             "friction and ZMP constraints (exact active-set enumeration of the small problem).",
-            "Both tables are cold solves from the",
-            "shipped seeds on the same grid (`make split-table` rebuilds the second).",
+            "Both tables are cold solves from the shipped seeds on the same grid (`make split-table`",
+            "rebuilds the second).",
             "",
             *split_comparison(feas, read_feasibility(constrained_path)),
             "",
             "Where the closed-form split already meets Eq. (29) the two are the same problem and",
             "reach the same optimum. Elsewhere the constrained split may shift load between the",
-            "feet inside the cones, which changes the problem and the local optimum SQP reaches:",
-            "cheaper near gait 2's fast frontier, either way for gait 1. A speed where only one",
-            "split is feasible is a cold solve that ended `not_converged` or infeasible there",
+            "feet inside the cones, which changes the problem and the local optimum SQP reaches",
+            "(the table gives the range of the change). A speed where only one split is",
+            "feasible is a cold solve that ended `not_converged` or infeasible there",
             "(statuses in the two tables), so a frontier read off one table alone can be off",
             "by one grid step. The constrained split's solves take about three times as long.",
             "",

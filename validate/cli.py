@@ -101,6 +101,7 @@ def _model_parser() -> argparse.ArgumentParser:
 
 def build_parser() -> argparse.ArgumentParser:
     """The replay command's parser (``validate model`` has its own, see ``main``)."""
+    from .gait_source import PROFILES
     from .mujoco_model import DEFAULT_MODEL_PATH
     from .replay import DEFAULT_KD, DEFAULT_KP, DEFAULT_STEPS
 
@@ -118,7 +119,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gait-file", type=Path, metavar="FILE",
                    help="gait file to replay (default: the cached optimised gait, "
                    ".cache/gaits/gait{G}_v{V:.3f}.json here, made by the optimiser if missing)")
-    p.add_argument("--profile", choices=("paper", "robust"),
+    p.add_argument("--profile", choices=PROFILES,
                    help="how the optimiser makes the gait when no --gait-file is given: paper "
                    "(default, the paper's constraints) or robust (plus design margins; cached as "
                    ".cache/gaits/gait{G}_v{V:.3f}_robust.json)")

@@ -47,11 +47,15 @@ def _check_profile(profile: str) -> None:
         raise GaitSourceError(f"profile must be one of {', '.join(PROFILES)}, got {profile!r}")
 
 
+def profile_suffix(profile: str) -> str:
+    """The file-name suffix of a profile's cached gaits and reports: none for the paper's."""
+    _check_profile(profile)
+    return "" if profile == "paper" else f"_{profile}"
+
+
 def cache_path(gait: int, speed: float, *, profile: str = "paper",
                cache_dir: Path = DEFAULT_CACHE_DIR) -> Path:
-    _check_profile(profile)
-    suffix = "" if profile == "paper" else f"_{profile}"
-    return Path(cache_dir) / f"gait{gait}_v{speed:.3f}{suffix}.json"
+    return Path(cache_dir) / f"gait{gait}_v{speed:.3f}{profile_suffix(profile)}.json"
 
 
 def optimiser_command(gait: int, speed: float, out: Path, *, profile: str = "paper") -> list[str]:

@@ -13,6 +13,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 from .checks import Validation
+from .gait_source import profile_suffix
 from .gaitfile import GaitPlan
 from .replay import ReplayOptions
 
@@ -23,8 +24,7 @@ COLUMNS = ("check", "measured", "planned", "tolerance", "result")
 
 def report_path(plan: GaitPlan, *, profile: str = "paper",
                 report_dir: Path = DEFAULT_REPORT_DIR) -> Path:
-    suffix = "" if profile == "paper" else f"_{profile}"
-    return Path(report_dir) / f"gait{plan.gait}_v{plan.speed:.2f}{suffix}.json"
+    return Path(report_dir) / f"gait{plan.gait}_v{plan.speed:.2f}{profile_suffix(profile)}.json"
 
 
 def table(validation: Validation) -> str:
