@@ -89,11 +89,16 @@ def _problem_options(args):
 
 
 def _add_profile(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--profile", choices=("paper", "robust"), default="paper",
+    from .problem import PROFILES, ROBUST
+
+    # Said from ROBUST itself, so the help cannot drift from the profile.
+    p.add_argument("--profile", choices=tuple(PROFILES), default="paper",
                    help="paper: the paper's constraints only (default); robust: plus design "
-                   "margins for running the plan on a robot (min T_DS 30 ms, 2 cm swing "
-                   "clearance, landing contact under 0.2 m/s, 15 %% friction and 10 %% torque "
-                   "reserve; optimise.problem.ROBUST)")
+                   f"margins for running the plan on a robot (min T_DS "
+                   f"{ROBUST.min_ds_duration * 1e3:g} ms, {ROBUST.swing_clearance * 1e2:g} cm "
+                   f"swing clearance, landing contact under {ROBUST.max_landing_speed:g} m/s, "
+                   f"{ROBUST.friction_margin * 100:g} %% friction and "
+                   f"{ROBUST.torque_margin * 100:g} %% torque reserve; optimise.problem.ROBUST)")
 
 
 def _solve_parser() -> argparse.ArgumentParser:
@@ -182,7 +187,9 @@ def summary_lines(sol) -> list[str]:
         "  tightest margins (scaled, fine grid): " + ", ".join(f"{k} {v:+.4f}" for k, v in tight),
         f"  binding: {', '.join(r.binding) or 'none'}",
         f"  solve: {r.iterations} SLSQP iterations, {r.evaluations} batched evaluations, "
-        f"{r.wall_time:.2f} s, grid {r.options.n_ds_samples}/{r.options.n_ss_samples} samples (DS/SS)",
+        f"{r.wall_time:.2f} s, grid {r.options.n_ds_samples}/{r.options.n_ss_samples} samples (DS/SS)"
+        + (f"; {sol.starts_tried} starts tried, {sol.wall_time:.2f} s in all"
+           if sol.starts_tried > 1 else ""),
     ]
 
 

@@ -3,10 +3,14 @@
 Variables are scaled, ``z = P / layout.scale``, so that every entry is of order one; the cost is
 divided by ``problem.COST_SCALE``; constraints are already scaled (``optimise.problem``).
 
-Gradients are forward differences in z, but all n + 1 points are evaluated in **one** vectorised
-call of ``GaitProblem.evaluate`` (P with a leading batch axis), which costs a few single
-evaluations instead of n + 1. Every quantity inside an evaluation is exact to rounding (closed
-forms throughout, no nested differences), so a step of ``FD_STEP`` gives clean derivatives.
+Gradients are central differences in z, but all 2n + 1 points are evaluated in **one**
+vectorised call of ``GaitProblem.evaluate`` (P with a leading batch axis), which costs a few
+single evaluations instead of 2n + 1. Every quantity inside an evaluation is exact to rounding
+(closed forms throughout, no nested differences), so a step of ``FD_STEP`` gives clean
+derivatives. Forward differences (n + 1 points) were measured and not adopted: 1.3-1.5x faster
+solves and the same closed-form golden table, but the cost's curvature reaches ~1e5 in some
+scaled variables, so their gradient error is ~6e-4 even at h = 1e-8 (central: ~1e-6), and with
+the constrained split, which is only piecewise smooth, they lost five of gait 1's feasible speeds.
 
 Strategy (optimiser-notes.md, "Feasibility first"):
 

@@ -34,12 +34,18 @@ from .solver import SolveResult, SolveStatus, solve
 
 @dataclass(frozen=True)
 class SpeedSolution:
-    """The best solve found at one speed, and where it started from."""
+    """The best solve found at one speed, and where it started from.
+
+    wall_time: s, every start tried at this speed (``result.wall_time`` is the best one's only);
+    starts_tried: how many start points were solved from.
+    """
 
     gait: int
     speed: float
     result: SolveResult
     start: str
+    wall_time: float = 0.0
+    starts_tried: int = 1
 
 
 def _better(a: SolveResult | None, b: SolveResult) -> bool:
@@ -74,7 +80,7 @@ def solve_speed(robot: RobotParameters, gait: int, speed: float, *, options: Pro
                        rescale_to_speed(problem.layout, warm[1], warm[0], speed), None))
     if cold or warm is None:
         starts += start_points(robot, problem.layout, speed)
-    best, label = None, ""
+    best, label, wall, tried = None, "", 0.0, 0
     for name, start, grid in starts:
         start_problem = problem
         if grid is not None and grid[1] > options.n_ss_samples:
@@ -82,11 +88,13 @@ def solve_speed(robot: RobotParameters, gait: int, speed: float, *, options: Pro
             start_problem = problem.with_options(dataclasses.replace(
                 options, n_ds_samples=grid[0], n_ss_samples=grid[1]))
         result = solve(start_problem, start)
+        wall, tried = wall + result.wall_time, tried + 1
         if _better(best, result):
             best, label = result, name
         if result.feasible:
             break
-    return SpeedSolution(gait=gait, speed=speed, result=best, start=label)
+    return SpeedSolution(gait=gait, speed=speed, result=best, start=label, wall_time=wall,
+                         starts_tried=tried)
 
 
 def _progress(gait: int, done: int, total: int, sol: SpeedSolution) -> None:
@@ -94,7 +102,8 @@ def _progress(gait: int, done: int, total: int, sol: SpeedSolution) -> None:
     filled = int(round(width * done / total))
     r = sol.result
     print(f"gait {gait} [{'#' * filled}{'.' * (width - filled)}] {done:3d}/{total} "
-          f"v={sol.speed:.2f} {r.status.value:<14} C={r.cost:9.1f} {r.wall_time:5.1f}s",
+          f"v={sol.speed:.2f} {r.status.value:<14} C={r.cost:9.1f} {sol.wall_time:5.1f}s "
+          f"({sol.starts_tried} start{'s' if sol.starts_tried > 1 else ''})",
           file=sys.stderr, flush=True)
 
 
