@@ -88,6 +88,14 @@ def _problem_options(args):
     return dataclasses.replace(PROFILES[args.profile], split=args.split)
 
 
+def _add_split(p: argparse.ArgumentParser) -> None:
+    from .torques import SPLITS
+
+    p.add_argument("--split", choices=SPLITS, default="closed_form",
+                   help="double-support torque split: the paper's closed form (Eqs. 19, 26) or "
+                   "per-sample least squares with the contact constraints (default %(default)s)")
+
+
 def _add_profile(p: argparse.ArgumentParser) -> None:
     from .problem import PROFILES, ROBUST
 
@@ -112,9 +120,7 @@ def _solve_parser() -> argparse.ArgumentParser:
     p.add_argument("--speed", type=speed_value, required=True, help="mean forward hip speed, m/s")
     p.add_argument("--out", type=Path, help="gait file to write (default gait{G}_v{V}.json here; "
                    "an infeasible gait is written only when --out is given)")
-    p.add_argument("--split", choices=("closed_form", "constrained"), default="closed_form",
-                   help="double-support torque split: the paper's closed form (Eqs. 19, 26) or "
-                   "per-sample least squares with the contact constraints (default %(default)s)")
+    _add_split(p)
     _add_profile(p)
     return p
 
@@ -130,7 +136,7 @@ def _sweep_parser() -> argparse.ArgumentParser:
                    "is the golden table of make golden)")
     p.add_argument("--figure", type=Path, default=Path("reports/figures/cost_vs_speed_sweep.png"))
     p.add_argument("--processes", type=int, default=2, help="worker processes (default 2)")
-    p.add_argument("--split", choices=("closed_form", "constrained"), default="closed_form")
+    _add_split(p)
     p.add_argument("--write-seeds", action="store_true",
                    help="also replace the shipped seeds (optimise/seeds/) by the feasible points")
     _add_profile(p)
@@ -149,7 +155,7 @@ def _table_parser() -> argparse.ArgumentParser:
     p.add_argument("--write-seeds", action="store_true",
                    help="also replace the shipped seeds (optimise/seeds/) by the feasible rows")
     p.add_argument("--processes", type=int, default=2)
-    p.add_argument("--split", choices=("closed_form", "constrained"), default="closed_form")
+    _add_split(p)
     _add_profile(p)
     return p
 

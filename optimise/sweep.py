@@ -44,8 +44,13 @@ class SpeedSolution:
     speed: float
     result: SolveResult
     start: str
-    wall_time: float = 0.0
-    starts_tried: int = 1
+    wall_time: float
+    starts_tried: int
+
+    @property
+    def starts_text(self) -> str:
+        """How many starts were tried, in words ("1 start", "3 starts"), for progress lines."""
+        return f"{self.starts_tried} start{'s' if self.starts_tried > 1 else ''}"
 
 
 def _better(a: SolveResult | None, b: SolveResult) -> bool:
@@ -103,7 +108,7 @@ def _progress(gait: int, done: int, total: int, sol: SpeedSolution) -> None:
     r = sol.result
     print(f"gait {gait} [{'#' * filled}{'.' * (width - filled)}] {done:3d}/{total} "
           f"v={sol.speed:.2f} {r.status.value:<14} C={r.cost:9.1f} {sol.wall_time:5.1f}s "
-          f"({sol.starts_tried} start{'s' if sol.starts_tried > 1 else ''})",
+          f"({sol.starts_text})",
           file=sys.stderr, flush=True)
 
 

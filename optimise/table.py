@@ -38,10 +38,9 @@ def solve_grid(gaits, speeds, *, robot: RobotParameters = DEFAULT_ROBOT,
         for k, sol in enumerate(pool.map(_solve_job, jobs), 1):
             sols.append(sol)
             if progress:
-                plural = "s" if sol.starts_tried > 1 else ""
                 print(f"[{k:3d}/{len(jobs)}] gait {sol.gait} v={sol.speed:.2f} "
                       f"{sol.result.status.value:<14} C={sol.result.cost:8.1f} "
-                      f"{sol.wall_time:5.1f}s ({sol.starts_tried} start{plural})", file=sys.stderr,
+                      f"{sol.wall_time:5.1f}s ({sol.starts_text})", file=sys.stderr,
                       flush=True)
     out: dict[int, list[SpeedSolution]] = {g: [] for g in gaits}
     for s in sols:

@@ -25,36 +25,29 @@ def _seeded_problem(gait, speed):
     return problem, seeds[min(seeds, key=lambda v: abs(v - speed))] / problem.layout.scale
 
 
-def _reference_gradient(problem, z):
-    def cost(x):
-        return float(problem.evaluate(x * problem.layout.scale).cost) / COST_SCALE
-
-    def central(h):
-        steps = h * np.eye(len(z))
-        return np.array([(cost(z + e) - cost(z - e)) / (2 * h) for e in steps])
-
-    return (4 * central(REFERENCE_STEP / 2) - central(REFERENCE_STEP)) / 3
+def _richardson_column(fun, z, j):
+    """d fun / d z_j by (4 D(h/2) - D(h)) / 3, D(h) the central difference of step h."""
+    e = np.zeros(len(z))
+    e[j] = REFERENCE_STEP
+    central = lambda step: (fun(z + step) - fun(z - step)) / (2 * np.max(step))  # noqa: E731
+    return (4 * central(e / 2) - central(e)) / 3
 
 
 @pytest.mark.parametrize("gait, speed", [(1, 0.5), (2, 0.8)])
 def test_batched_cost_gradient_matches_a_richardson_reference(gait, speed):
     problem, z = _seeded_problem(gait, speed)
     cached = _Cached(problem, "cost", np.ones(1, bool))
-    np.testing.assert_allclose(cached.grad(z), _reference_gradient(problem, z),
-                               rtol=0, atol=GRADIENT_TOLERANCE)
+    cost = lambda x: float(problem.evaluate(x * problem.layout.scale).cost) / COST_SCALE  # noqa: E731
+    reference = np.array([_richardson_column(cost, z, j) for j in range(len(z))])
+    np.testing.assert_allclose(cached.grad(z), reference, rtol=0, atol=GRADIENT_TOLERANCE)
 
 
 @pytest.mark.parametrize("gait, speed", [(1, 0.5), (2, 0.8)])
 def test_batched_constraint_jacobian_matches_one_point_differences(gait, speed):
     problem, z = _seeded_problem(gait, speed)
-    g0 = problem.evaluate(z * problem.layout.scale).stacked()
-    cached = _Cached(problem, "cost", np.ones(g0.shape, bool))  # every constraint
-    jac = cached.cons_jac(z)
     g = lambda x: problem.evaluate(x * problem.layout.scale).stacked()  # noqa: E731
-    h = REFERENCE_STEP
+    cached = _Cached(problem, "cost", np.ones(g(z).shape, bool))  # every constraint
+    jac = cached.cons_jac(z)
     for j in (0, len(z) // 2, len(z) - 1):  # first, middle and last parameter
-        e = np.zeros(len(z))
-        e[j] = h
-        reference = (4 * (g(z + e / 2) - g(z - e / 2)) / h - (g(z + e) - g(z - e)) / (2 * h)) / 3
-        np.testing.assert_allclose(jac[:, j], reference, rtol=0, atol=GRADIENT_TOLERANCE,
-                                   err_msg=f"column {j}")
+        np.testing.assert_allclose(jac[:, j], _richardson_column(g, z, j), rtol=0,
+                                   atol=GRADIENT_TOLERANCE, err_msg=f"column {j}")
