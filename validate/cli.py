@@ -103,7 +103,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The replay command's parser (``validate model`` has its own, see ``main``)."""
     from .gait_source import PROFILES
     from .mujoco_model import DEFAULT_MODEL_PATH
-    from .replay import DEFAULT_KD, DEFAULT_KP, DEFAULT_STEPS
+    from .replay import CONTACT_VARIANT_NAMES, DEFAULT_KD, DEFAULT_KP, DEFAULT_STEPS
 
     p = _Parser(prog="validate", formatter_class=argparse.RawDescriptionHelpFormatter,
                 usage="validate --gait {1,2} --speed V [--profile P] [--gait-file FILE] [--steps N] "
@@ -144,6 +144,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="experiment: replace the floor's and feet's friction by MU")
     p.add_argument("--no-feedforward", action="store_true",
                    help="experiment: PD feedback only, no planned torques")
+    p.add_argument("--contact", choices=CONTACT_VARIANT_NAMES, default="model",
+                   help="experiment: replay under this contact variant (default: the model's own "
+                        "settings; see --contact-sensitivity)")
+    p.add_argument("--contact-sensitivity", action="store_true",
+                   help="also judge the plan under every contact variant and print each verdict "
+                        "(the exit status stays that of --contact)")
     return p
 
 
@@ -208,13 +214,14 @@ def _run_replay(argv) -> int:
     plan = source.plan
     options = ReplayOptions(steps=args.steps, kp=args.kp, kd=args.kd,
                             feedforward=not args.no_feedforward, friction=args.friction,
-                            model_path=str(args.model))
+                            model_path=str(args.model), contact=args.contact)
     print(f"gait {plan.gait} at {plan.speed:.3f} m/s from {source.path} ({source.kind}): step "
           f"{plan.step_length:.4f} m in {plan.step_time:.4f} s, T_DS {plan.t_ds:.4f} s")
     print(f"replay: {args.steps} steps in {args.model}, torque = tau_ff"
           f"{'' if options.feedforward else ' (zeroed)'} + Kp (q_ref - q) + Kd (qd_ref - qd), "
           f"Kp {','.join(f'{v:g}' for v in args.kp)}, Kd {','.join(f'{v:g}' for v in args.kd)}"
-          + (f", friction {args.friction:g}" if args.friction else ""))
+          + (f", friction {args.friction:g}" if args.friction else "")
+          + (f", contact variant {args.contact}" if args.contact != "model" else ""))
     try:
         outcome = validate_plan(plan, options, rrd=args.rrd, spawn=args.spawn,
                                 ensemble=args.ensemble)
@@ -229,9 +236,16 @@ def _run_replay(argv) -> int:
           f"{outcome.wall_time:.2f} s)")
     for check in failed:
         print(f"  FAIL {check.name}: {check.detail or check.measured}")
+    sensitivity = ()
+    if args.contact_sensitivity:
+        from .pipeline import contact_sensitivity
+        from .report import sensitivity_table
+
+        sensitivity = contact_sensitivity(plan, options)
+        print(sensitivity_table(sensitivity))
     path = args.report or report_path(plan, profile=args.profile or "paper")
     write_report(path, report_document(plan, validation, options, source=str(source.path),
-                                       wall_time=outcome.wall_time))
+                                       wall_time=outcome.wall_time, sensitivity=sensitivity))
     print(f"wrote {path}" + (f" and {args.rrd}" if args.rrd else ""))
     return EXIT_OK if validation.status is CheckStatus.PASS else EXIT_FAIL
 

@@ -8,19 +8,19 @@
     outcome.validation.status        # CheckStatus.PASS / FAIL
     outcome.validation.checks        # tuple of CheckResult
     validate_plan(plan, ensemble=8)  # + robustness: 8 perturbed replays must stay up
+    contact_sensitivity(plan)        # the verdict under each of replay.CONTACT_VARIANTS
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
-
-from dataclasses import replace
 
 from .checks import Validation, robustness_check, validate_trace
 from .gaitfile import GaitPlan
-from .replay import ENSEMBLE_PERTURBATION, ReplayOptions, SimTrace, perturbations, replay, replay_batch
+from .replay import (CONTACT_VARIANTS, ENSEMBLE_PERTURBATION, ReplayOptions, SimTrace,
+                     perturbations, replay, replay_batch)
 
 #: Threads for the robustness ensemble: the machine's two cores.
 ENSEMBLE_THREADS = 2
@@ -64,3 +64,27 @@ def validate_plan(plan: GaitPlan, options: ReplayOptions = ReplayOptions(), *,
     t3 = time.perf_counter()
     return Outcome(trace=trace, validation=validation, replay_time=t1 - t0, check_time=t2 - t1,
                    record_time=t3 - t2)
+
+
+@dataclass(frozen=True)
+class SensitivityRow:
+    """The verdict of one contact variant: ``validation`` of the same plan and options."""
+
+    variant: str
+    reason: str
+    validation: Validation
+
+
+def contact_sensitivity(plan: GaitPlan, options: ReplayOptions = ReplayOptions()
+                        ) -> tuple[SensitivityRow, ...]:
+    """Judge ``plan`` again under every ``CONTACT_VARIANTS`` entry (``options.contact`` ignored).
+
+    A check whose result differs between rows depends on the soft-contact model's free choices;
+    one that fails in every row does not.
+    """
+    rows = []
+    for variant in CONTACT_VARIANTS:
+        trace = replay(plan, replace(options, contact=variant.name))
+        rows.append(SensitivityRow(variant=variant.name, reason=variant.reason,
+                                   validation=validate_trace(plan, trace)))
+    return tuple(rows)

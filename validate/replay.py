@@ -1,8 +1,9 @@
 """Replaying a gait file in MuJoCo: model variant, initial state, controller, one C rollout.
 
 Model. ``models/biped_planar.xml`` is loaded with ``mujoco.MjSpec`` and, at load time only (the
-file is never edited), given the sensors the checks need (``_sensor_plan``) and optionally a friction
-override (for the failure cases). Its six actuators become PD servos about the plan:
+file is never edited), given the sensors the checks need (``_sensor_plan``), optionally a friction
+override (for the failure cases) and the contact settings of a ``CONTACT_VARIANTS`` entry (for the
+contact-sensitivity study). Its six actuators become PD servos about the plan:
 
     torque = clamp(tau_ff(t) + Kp (q_ref(t) - q) + Kd (qd_ref(t) - qd), +-Table IV limit)
 
@@ -111,6 +112,44 @@ def _sensor_plan() -> list[tuple]:
     return sensors
 
 
+@dataclass(frozen=True)
+class ContactVariant:
+    """A variation of the model's contact settings, for the contact-sensitivity study.
+
+    solimp: (dmin, dmax, width m, midpoint, power), set on the floor and both soles (MuJoCo
+    mixes the two geoms' values, so both);
+    timestep: s. None keeps the model's value.
+    """
+
+    name: str
+    reason: str
+    solimp: tuple[float, float, float, float, float] | None = None
+    timestep: float | None = None
+
+
+#: The contact models a verdict is re-judged under by ``--contact-sensitivity``. A plan's
+#: verdict that changes between them depends on the soft-contact model's free choices, not only
+#: on the plan.
+CONTACT_VARIANTS = (
+    ContactVariant("model", "the model file's own contact settings (the built model: solimp "
+                   "0.95 0.99 0.001, 1 ms steps)"),
+    ContactVariant("soft-onset", "impedance 0.5 at zero penetration, 0.99 at 1 mm: a corner's "
+                   "force fades as it emerges instead of stepping to zero (standing sink 0.38 mm "
+                   "against 0.03 mm)", solimp=(0.5, 0.99, 0.001, 0.5, 2.0)),
+    ContactVariant("half-step", "0.5 ms steps: a foot freed of a contact travels half as far "
+                   "before the next contact solve", timestep=0.0005),
+)
+CONTACT_VARIANT_NAMES = tuple(v.name for v in CONTACT_VARIANTS)
+
+
+def contact_variant(name: str) -> ContactVariant:
+    """The CONTACT_VARIANTS entry called ``name``."""
+    for v in CONTACT_VARIANTS:
+        if v.name == name:
+            return v
+    raise ValueError(f"contact variant must be one of {CONTACT_VARIANT_NAMES}, got {name!r}")
+
+
 @dataclass(frozen=True, kw_only=True)
 class ReplayOptions:
     """How to replay. Gains per joint in the actuator order (or one number for all six)."""
@@ -121,6 +160,10 @@ class ReplayOptions:
     feedforward: bool = True          # False: the "zeroed feedforward" failure case
     friction: float | None = None     # override mu on the floor and both feet (failure case)
     model_path: str = str(DEFAULT_MODEL_PATH)
+    contact: str = "model"            # a CONTACT_VARIANTS name
+
+    def __post_init__(self):
+        contact_variant(self.contact)
 
     def gains(self) -> tuple[np.ndarray, np.ndarray]:
         kp = np.broadcast_to(np.asarray(self.kp, dtype=float), (6,)).copy()
@@ -163,8 +206,10 @@ class SimTrace:
 
 
 def load_replay_model(*, model_path: str | Path = DEFAULT_MODEL_PATH,
-                      friction: float | None = None) -> mujoco.MjModel:
-    """The biped with the validator's sensors (and optionally friction mu on floor and feet)."""
+                      friction: float | None = None, contact: str = "model") -> mujoco.MjModel:
+    """The biped with the validator's sensors (and optionally friction mu on floor and feet, and
+    the contact settings of a ``CONTACT_VARIANTS`` entry)."""
+    variant = contact_variant(contact)
     path = Path(model_path)
     if not path.is_file():
         raise ModelFileError(f"model file not found: {path}")
@@ -185,6 +230,12 @@ def load_replay_model(*, model_path: str | Path = DEFAULT_MODEL_PATH,
         for g in spec.geoms:
             if g.name in ("floor", "foot1_sole", "foot2_sole"):
                 g.friction = [friction, g.friction[1], g.friction[2]]
+    if variant.solimp is not None:
+        for g in spec.geoms:
+            if g.name in ("floor", "foot1_sole", "foot2_sole"):
+                g.solimp = list(variant.solimp)
+    if variant.timestep is not None:
+        spec.option.timestep = variant.timestep
     try:
         model = spec.compile()
     except ValueError as exc:
@@ -259,7 +310,8 @@ def replay_batch(plan: GaitPlan, options: ReplayOptions, joint_offsets: np.ndarr
     ``threads`` threads (the results do not depend on the thread count)."""
     if options.steps < 1:
         raise ValueError(f"steps must be at least 1, got {options.steps}")
-    base = load_replay_model(model_path=options.model_path, friction=options.friction)
+    base = load_replay_model(model_path=options.model_path, friction=options.friction,
+                             contact=options.contact)
     kp, kd = options.gains()
     model = with_pd(base, kp, kd)
     dt = float(model.opt.timestep)
@@ -306,5 +358,6 @@ def replay_batch(plan: GaitPlan, options: ReplayOptions, joint_offsets: np.ndarr
     return traces
 
 
-__all__ = ["DEFAULT_KD", "DEFAULT_KP", "DEFAULT_STEPS", "ReplayOptions", "SimTrace",
+__all__ = ["CONTACT_VARIANTS", "CONTACT_VARIANT_NAMES", "ContactVariant", "DEFAULT_KD",
+           "DEFAULT_KP", "DEFAULT_STEPS", "ReplayOptions", "SimTrace", "contact_variant",
            "load_replay_model", "perturbations", "replay", "replay_batch"]

@@ -38,6 +38,38 @@ def table(validation: Validation) -> str:
     return "\n".join(out)
 
 
+#: A sensitivity row lists measured values for this many failed checks at most (names beyond).
+SENSITIVITY_DETAIL_MAX = 3
+
+
+def _failed_text(validation: Validation) -> str:
+    failed = validation.failed()
+    if len(failed) > SENSITIVITY_DETAIL_MAX:
+        return ", ".join(c.name for c in failed)
+    return "; ".join(f"{c.name}: {c.measured}" for c in failed) or "-"
+
+
+def sensitivity_table(rows) -> str:
+    """``pipeline.contact_sensitivity`` rows as text: a verdict per contact variant, then the
+    checks whose result depends on the variant."""
+    head = ("variant", "verdict", "checks", "failed checks (measured)")
+    body = [(r.variant, r.validation.status.value.upper(),
+             f"{len(r.validation.checks) - len(r.validation.failed())}/{len(r.validation.checks)}",
+             _failed_text(r.validation)) for r in rows]
+    widths = [max(len(x[i]) for x in body + [head]) for i in range(3)]
+    line = lambda r: "  ".join([v.ljust(w) for v, w in zip(r[:3], widths)] + [r[3]])  # noqa: E731
+    out = ["contact sensitivity: the same plan and controller under each contact variant",
+           line(head), line(["-" * w for w in widths] + ["-" * len(head[3])])]
+    out += [line(b) for b in body]
+    failed_sets = [{c.name for c in r.validation.failed()} for r in rows]
+    varying = sorted(set.union(*failed_sets) - set.intersection(*failed_sets)) if rows else []
+    always = sorted(set.intersection(*failed_sets)) if rows else []
+    out.append("depends on the contact variant: " + (", ".join(varying) or "none"))
+    out.append("fails under every variant: " + (", ".join(always) or "none"))
+    out += [f"  {r.variant}: {r.reason}" for r in rows]
+    return "\n".join(out)
+
+
 def _clean(obj):
     if isinstance(obj, dict):
         return {k: _clean(v) for k, v in obj.items()}
@@ -53,7 +85,8 @@ def _clean(obj):
 
 
 def report_document(plan: GaitPlan, validation: Validation, options: ReplayOptions, *,
-                    source: str, wall_time: float | None = None) -> dict:
+                    source: str, wall_time: float | None = None, sensitivity=()) -> dict:
+    """The JSON report; ``sensitivity``: ``pipeline.contact_sensitivity`` rows, if it ran."""
     kp, kd = options.gains()
     return _clean({
         "schema": REPORT_SCHEMA,
@@ -67,10 +100,16 @@ def report_document(plan: GaitPlan, validation: Validation, options: ReplayOptio
                        "friction_override": options.friction,
                        "joints": ["ankle1", "knee1", "hip1", "hip2", "knee2", "ankle2"]},
         "model": str(options.model_path),
+        "contact_variant": options.contact,
         "wall_time": wall_time,
         "failed": [c.name for c in validation.failed()],
         "checks": [asdict(c) for c in validation.checks],
         "events": [asdict(e) for e in validation.events],
+        "contact_sensitivity": [
+            {"variant": r.variant, "verdict": r.validation.status.value,
+             "passed": len(r.validation.checks) - len(r.validation.failed()),
+             "checks": len(r.validation.checks), "failed": [c.name for c in r.validation.failed()]}
+            for r in sensitivity],
     })
 
 
