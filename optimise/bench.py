@@ -1,6 +1,7 @@
 """``make bench``: wall times of the optimiser on this machine (medians; the machine is shared).
 
-- warm solve: from the converged neighbour 0.02 m/s away (the sweep's continuation step);
+- warm solve: from the converged neighbour 0.02 m/s away (the sweep's continuation step), on
+  the solve grid the neighbour converged on (as the sweep starts it);
 - cold solve: from the shipped seeds alone, at speeds between two seeds;
 - full sweep: both gaits over 0.1:1.2:0.02 m/s, two processes (``--no-sweep`` skips it);
 - gradient: one batched central-difference Jacobian against n + 1 single evaluations.
@@ -48,11 +49,12 @@ def main(argv=None) -> int:
     options = ProblemOptions()
     for gait, (v0, v1) in CASES.items():
         base = solve_speed(DEFAULT_ROBOT, gait, v0, options=options)
-        problem = GaitProblem(DEFAULT_ROBOT, gait, v1, options=options)
+        problem = GaitProblem(DEFAULT_ROBOT, gait, v1, options=base.result.options)
         start = rescale_to_speed(problem.layout, base.result.params, v0, v1)
         warm, outs = _median_time(lambda: solve(problem, start), args.repeats)
-        print(f"gait {gait}: warm solve {v0:.2f} -> {v1:.2f} m/s: median {warm:.2f} s "
-              f"(target 1 s), {outs[0].iterations} iterations, {outs[0].status.value}")
+        grid = f"{problem.options.n_ds_samples}/{problem.options.n_ss_samples}"
+        print(f"gait {gait}: warm solve {v0:.2f} -> {v1:.2f} m/s on the {grid} grid: median "
+              f"{warm:.2f} s (target 1 s), {outs[0].iterations} iterations, {outs[0].status.value}")
         cold_times = []
         for v in COLD_SPEEDS[gait]:
             t, outs = _median_time(lambda: solve_speed(DEFAULT_ROBOT, gait, v, options=options), 1)

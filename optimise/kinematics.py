@@ -183,8 +183,9 @@ def lever_positions(levers: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Positions of P lever-defined points: (..., 9) -> (..., P, 2)."""
     c, s = np.cos(q[..., :N_ANGLES]), np.sin(q[..., :N_ANGLES])
     lx, ly = levers[..., 0], levers[..., 1]
-    px = q[..., None, X] + np.einsum("...k,pk->...p", c, lx) - np.einsum("...k,pk->...p", s, ly)
-    py = q[..., None, Y] + np.einsum("...k,pk->...p", s, lx) + np.einsum("...k,pk->...p", c, ly)
+    lxt, lyt = lx.T, ly.T   # (..., k) @ (k, p) -> (..., p)
+    px = q[..., None, X] + c @ lxt - s @ lyt
+    py = q[..., None, Y] + s @ lxt + c @ lyt
     return np.stack([px, py], axis=-1)
 
 
@@ -210,8 +211,9 @@ def lever_jdot_qdot(levers: np.ndarray, q: np.ndarray, dq: np.ndarray) -> np.nda
     c, s = np.cos(q[..., :N_ANGLES]), np.sin(q[..., :N_ANGLES])
     w2 = dq[..., :N_ANGLES] ** 2
     lx, ly = levers[..., 0], levers[..., 1]
-    ax = -(np.einsum("...k,pk->...p", c * w2, lx) - np.einsum("...k,pk->...p", s * w2, ly))
-    ay = -(np.einsum("...k,pk->...p", s * w2, lx) + np.einsum("...k,pk->...p", c * w2, ly))
+    cw, sw, lxt, lyt = c * w2, s * w2, lx.T, ly.T
+    ax = -(cw @ lxt - sw @ lyt)
+    ay = -(sw @ lxt + cw @ lyt)
     return np.stack([ax, ay], axis=-1)
 
 

@@ -5,7 +5,8 @@ for the current velocity from the previous velocity, starting from the lower or 
 allowable speed"):
 
 from the grid speed nearest the middle of the shipped seeds' range, up to the top of the grid and
-down to the bottom, each speed warm-started from the last feasible neighbour. Where the warm start
+down to the bottom, each speed warm-started from the last feasible neighbour, on the solve grid
+that neighbour converged on (then, if that fails, from the default grid). Where the warm start
 fails just past a feasible speed, the speed is retried from every cold start point
 (``optimise.seeds``: the shipped seeds nearest in speed, then the nominal walk) before it is
 called infeasible; further out, after a failure, only the warm start is tried. An inward pass from
@@ -68,21 +69,33 @@ def _better(a: SolveResult | None, b: SolveResult) -> bool:
 def solve_speed(robot: RobotParameters, gait: int, speed: float, *, options: ProblemOptions,
                 warm: tuple[float, np.ndarray] | None = None, cold: bool = True,
                 layout: GaitLayout | None = None,
-                previous: tuple[float, np.ndarray] | None = None) -> SpeedSolution:
+                previous: tuple[float, np.ndarray] | None = None,
+                warm_grid: tuple[int, int] | None = None) -> SpeedSolution:
     """Solve one speed: from ``warm`` = (speed, P) if given, then the cold start points.
 
     With ``previous`` (the feasible point before ``warm`` along a continuation), the first start
-    is the secant predictor through the two, extrapolated to ``speed``.
+    is the secant predictor through the two, extrapolated to ``speed``. ``warm_grid``: the
+    (N_ds, N_ss) solve grid ``warm`` converged on; the warm and secant starts begin on it when it
+    is finer than ``options``' (the neighbour's re-check already found the coarser grid too coarse,
+    and re-learning that costs a solve per grid: gait 2 at 0.36-0.42 m/s took 6-7 s per speed
+    starting coarse, against 2 s on the neighbour's grid). If both fail there, they are tried
+    again from ``options``' grid before the cold starts: the path through the coarse grids
+    reaches other local optima (gait 2's collapsed double support from 0.66 m/s on).
     """
     problem = GaitProblem(robot, gait, speed, layout=layout, options=options)
-    starts = []
+    continued = []
     if warm is not None and previous is not None and previous[0] != warm[0]:
         slope = (warm[1] - previous[1]) / (warm[0] - previous[0])
-        starts.append((f"secant from {previous[0]:.2f}, {warm[0]:.2f} m/s",
-                       warm[1] + slope * (speed - warm[0]), None))
+        continued.append((f"secant from {previous[0]:.2f}, {warm[0]:.2f} m/s",
+                          warm[1] + slope * (speed - warm[0])))
     if warm is not None:
-        starts.append((f"warm from {warm[0]:.2f} m/s",
-                       rescale_to_speed(problem.layout, warm[1], warm[0], speed), None))
+        continued.append((f"warm from {warm[0]:.2f} m/s",
+                          rescale_to_speed(problem.layout, warm[1], warm[0], speed)))
+    finer = warm_grid is not None and warm_grid[1] > options.n_ss_samples
+    starts = [(name, p, warm_grid if finer else None) for name, p in continued]
+    if finer:
+        grid = f"{options.n_ds_samples}/{options.n_ss_samples}"
+        starts += [(f"{name}, from the {grid} grid", p, None) for name, p in continued]
     if cold or warm is None:
         starts += start_points(robot, problem.layout, speed)
     best, label, wall, tried = None, "", 0.0, 0
@@ -124,10 +137,15 @@ def sweep_gait(robot: RobotParameters, gait: int, speeds, *, options: ProblemOpt
     total = len(speeds)
     done = 0
 
+    grids: dict[float, tuple[int, int]] = {}   # speed -> the grid its feasible solve ended on
+
     def run(index: int, warm, cold: bool, previous=None):
         nonlocal done
         sol = solve_speed(robot, gait, speeds[index], options=options, warm=warm, cold=cold,
-                          layout=layout, previous=previous)
+                          layout=layout, previous=previous,
+                          warm_grid=grids.get(warm[0]) if warm is not None else None)
+        if sol.result.feasible:
+            grids[sol.speed] = (sol.result.options.n_ds_samples, sol.result.options.n_ss_samples)
         best[index] = sol
         done += 1
         if progress:

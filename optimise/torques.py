@@ -60,14 +60,13 @@ def _split_terms(rhs, j_fixed_t, j_free_t):
     j_fixed_t: (..., 9, 3) columns of the reactions fixed by B_perp; j_free_t: (..., 9, k).
     """
     b_perp, b_plus = _b_perp_and_plus()
-    bj = np.einsum("ij,...jk->...ik", b_perp, j_fixed_t)       # (..., 3, 3)
-    inv_bj = np.linalg.inv(bj)
-    # Projector P = I - J^T (B_perp J^T)^-1 B_perp, applied to rhs and to the free columns.
-    proj = np.eye(9) - np.einsum("...ij,...jk,kl->...il", j_fixed_t, inv_bj, b_perp)
-    m = np.einsum("ij,...jk,...k->...i", b_plus, proj, rhs)
-    k = np.einsum("ij,...jk,...kl->...il", b_plus, proj, j_free_t)
-    f = np.einsum("...ij,jk,...k->...i", inv_bj, b_perp, rhs)
-    g = np.einsum("...ij,jk,...kl->...il", inv_bj, b_perp, j_free_t)
+    inv_bj = np.linalg.inv(b_perp @ j_fixed_t)                 # (..., 3, 3): (B_perp J^T)^-1
+    f = (inv_bj @ (b_perp @ rhs[..., None]))[..., 0]          # F = (B_perp J^T)^-1 B_perp rhs
+    g = inv_bj @ (b_perp @ j_free_t)                           # G, likewise for the free columns
+    # With the projector P = I - J^T (B_perp J^T)^-1 B_perp: M = B_plus P rhs and
+    # K = B_plus P J_free^T, applied without forming P (9 x 9 per sample).
+    m = (b_plus @ (rhs - (j_fixed_t @ f[..., None])[..., 0])[..., None])[..., 0]
+    k = b_plus @ (j_free_t - j_fixed_t @ g)
     return m, k, f, g
 
 

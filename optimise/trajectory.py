@@ -75,7 +75,7 @@ def _spline_samples(n_knots: int, s: np.ndarray, knots, slopes, duration):
     n = n_knots
 
     def apply(mat, y, yd):
-        return np.einsum("nk,...km->...nm", mat[:, :n], y), np.einsum("nk,...km->...nm", mat[:, n:], yd)
+        return mat[:, :n] @ y, mat[:, n:] @ yd   # (N, k) @ (..., k, m) -> (..., N, m)
 
     v_y, v_d = apply(basis.value, knots, slopes)
     r_y, r_d = apply(basis.rate, knots, slopes)

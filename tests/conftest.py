@@ -1,5 +1,6 @@
 """Shared fixtures: the optimised gait files the validator's tests replay."""
 
+import optimise  # noqa: F401  (first: it limits BLAS to one thread before numpy loads)
 import pytest
 
 from optimise.gaitfile import gait_document, write_gait_file

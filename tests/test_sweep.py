@@ -1,0 +1,44 @@
+"""The continuation sweep: each speed warm-started from its converged neighbour, on the solve grid
+that neighbour needed, reaches the optimum a cold solve from the shipped seeds reaches."""
+
+import pytest
+
+from optimise.parameters import DEFAULT_ROBOT
+from optimise.problem import PAPER
+from optimise.sweep import solve_speed, sweep_gait
+
+SPEEDS = [0.40, 0.42, 0.44]   # gait 2: the seed at 0.45 converged on a refined grid
+SAME_OPTIMUM = 0.01           # relative cost: the issue's "same cost within 1 %"
+
+
+@pytest.fixture(scope="module")
+def continuation():
+    return sweep_gait(DEFAULT_ROBOT, 2, SPEEDS, options=PAPER, progress=False)
+
+
+def _grid(sol):
+    return (sol.result.options.n_ds_samples, sol.result.options.n_ss_samples)
+
+
+def test_every_speed_is_feasible_and_warm_started_from_a_neighbour(continuation):
+    assert [s.speed for s in continuation] == SPEEDS
+    assert all(s.result.feasible for s in continuation), [s.result.status for s in continuation]
+    # 0.44 is nearest the seeds' centre and starts cold; the others continue from it, downward.
+    assert continuation[2].start.startswith("shipped seed")
+    assert continuation[1].start == "warm from 0.44 m/s"
+    assert continuation[0].start in ("secant from 0.44, 0.42 m/s", "warm from 0.42 m/s")
+    assert all(s.starts_tried == 1 for s in continuation[:2])
+
+
+def test_warm_starts_begin_on_the_neighbours_grid(continuation):
+    # A grid never gets coarser along the continuation: each solve starts on its neighbour's.
+    assert _grid(continuation[1]) >= _grid(continuation[2])
+    assert _grid(continuation[0]) >= _grid(continuation[1])
+    assert _grid(continuation[2]) > (PAPER.n_ds_samples, PAPER.n_ss_samples)
+
+
+def test_continuation_reaches_the_cold_solves_optimum(continuation):
+    cold = solve_speed(DEFAULT_ROBOT, 2, SPEEDS[0], options=PAPER)
+    assert cold.result.feasible
+    warm = continuation[0].result
+    assert warm.cost == pytest.approx(cold.result.cost, rel=SAME_OPTIMUM)
