@@ -3,7 +3,8 @@
 - warm solve: from the converged neighbour 0.02 m/s away (the sweep's continuation step), on
   the solve grid the neighbour converged on (as the sweep starts it);
 - cold solve: from the shipped seeds alone, at speeds between two seeds;
-- full sweep: both gaits over 0.1:1.2:0.02 m/s, two processes (``--no-sweep`` skips it);
+- full sweep: both gaits over 0.1:1.2:0.02 m/s, two processes, as ``optimise sweep`` runs it
+  (``--no-sweep`` skips it);
 - gradient: one batched central-difference Jacobian against n + 1 single evaluations.
 """
 
@@ -12,7 +13,6 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 
 import numpy as np
 
@@ -20,7 +20,7 @@ from .parameters import DEFAULT_ROBOT
 from .problem import GaitProblem, ProblemOptions
 from .seeds import rescale_to_speed
 from .solver import FD_STEP, solve
-from .sweep import solve_speed, sweep_gait
+from .sweep import solve_speed, sweep
 
 CASES = {1: (0.50, 0.52), 2: (0.80, 0.82)}   # (converged speed, neighbour speed)
 COLD_SPEEDS = {1: (0.52, 0.63, 0.77), 2: (0.62, 0.73, 0.87)}
@@ -33,12 +33,6 @@ def _median_time(fn, repeats: int) -> tuple[float, list]:
         outs.append(fn())
         times.append(time.perf_counter() - t0)
     return statistics.median(times), outs
-
-
-def _timed_sweep(gait: int, speeds: list[float], options: ProblemOptions) -> tuple[int, float, int]:
-    t0 = time.perf_counter()
-    solutions = sweep_gait(DEFAULT_ROBOT, gait, speeds, options=options, progress=False)
-    return gait, time.perf_counter() - t0, sum(s.result.feasible for s in solutions)
 
 
 def main(argv=None) -> int:
@@ -73,16 +67,16 @@ def main(argv=None) -> int:
     if not args.no_sweep:
         speeds = [round(0.1 + 0.02 * k, 2) for k in range(56)]
         t0 = time.perf_counter()
-        # One process per gait, as ``optimise sweep`` runs them; each gait's time is printed as it
-        # finishes, so a slow gait does not hide the other's figure.
-        with ProcessPoolExecutor(max_workers=2) as pool:
-            jobs = [pool.submit(_timed_sweep, gait, speeds, options) for gait in (1, 2)]
-            for job in as_completed(jobs):
-                gait, seconds, feasible = job.result()
-                print(f"sweep of gait {gait} alone: {seconds:.0f} s, {feasible}/{len(speeds)} speeds "
-                      f"feasible", flush=True)
-        print(f"full sweep, both gaits, 0.1:1.2:0.02 m/s on 2 processes: "
-              f"{time.perf_counter() - t0:.0f} s (target 120 s)")
+        # As ``optimise sweep`` runs it: each gait's two directions as jobs on two processes.
+        results = sweep(DEFAULT_ROBOT, (1, 2), speeds, options=options, processes=2,
+                        progress=False)
+        wall = time.perf_counter() - t0
+        for gait, sols in results.items():
+            cpu = sum(s.wall_time for s in sols)
+            print(f"sweep of gait {gait}: {sum(s.result.feasible for s in sols)}/{len(speeds)} "
+                  f"speeds feasible, {cpu:.0f} s of solves")
+        print(f"full sweep, both gaits, 0.1:1.2:0.02 m/s on 2 processes: {wall:.0f} s "
+              f"(target 120 s)")
     return 0
 
 

@@ -13,8 +13,8 @@ called infeasible; further out, after a failure, only the warm start is tried. A
 the grid's ends, as the paper also ran, would start from those same cold points, so it would
 repeat solves already made.
 
-Gaits run in parallel processes; the result does not depend on scheduling (each gait's
-continuation is sequential and deterministic).
+Each gait's upward and downward continuations run as parallel jobs; the result does not depend
+on scheduling (each continuation is sequential and deterministic).
 """
 
 from __future__ import annotations
@@ -93,7 +93,7 @@ def solve_speed(robot: RobotParameters, gait: int, speed: float, *, options: Pro
                           rescale_to_speed(problem.layout, warm[1], warm[0], speed)))
     finer = warm_grid is not None and warm_grid[1] > options.n_ss_samples
     starts = [(name, p, warm_grid if finer else None) for name, p in continued]
-    if finer:
+    if finer and cold:  # past a failure (cold=False) one start only, as for the cold points
         grid = f"{options.n_ds_samples}/{options.n_ss_samples}"
         starts += [(f"{name}, from the {grid} grid", p, None) for name, p in continued]
     if cold or warm is None:
@@ -115,28 +115,32 @@ def solve_speed(robot: RobotParameters, gait: int, speed: float, *, options: Pro
                          starts_tried=tried)
 
 
-def _progress(gait: int, done: int, total: int, sol: SpeedSolution) -> None:
+def _progress(label: str, done: int, total: int, sol: SpeedSolution) -> None:
     width = 30
     filled = int(round(width * done / total))
     r = sol.result
-    print(f"gait {gait} [{'#' * filled}{'.' * (width - filled)}] {done:3d}/{total} "
+    print(f"{label} [{'#' * filled}{'.' * (width - filled)}] {done:3d}/{total} "
           f"v={sol.speed:.2f} {r.status.value:<14} C={r.cost:9.1f} {sol.wall_time:5.1f}s "
           f"({sol.starts_text})",
           file=sys.stderr, flush=True)
 
 
-def sweep_gait(robot: RobotParameters, gait: int, speeds, *, options: ProblemOptions = ProblemOptions(),
-               progress: bool = True) -> list[SpeedSolution]:
-    """Continuation over ``speeds`` (ascending) for one gait; one SpeedSolution per speed."""
-    speeds = [float(v) for v in speeds]
+DIRECTIONS = ("up", "down")
+
+
+def _continuation(robot: RobotParameters, gait: int, speeds: list[float], *,
+                  options: ProblemOptions, progress: bool,
+                  directions: tuple[str, ...] = DIRECTIONS) -> dict[int, SpeedSolution]:
+    """The start speed, then the continuation in each of ``directions``: {index: solution}."""
     layout = GaitLayout.for_gait(gait)
     seeds = load_seeds(layout)
     centre = 0.5 * (min(seeds) + max(seeds)) if seeds else 0.5 * (speeds[0] + speeds[-1])
     mid = int(np.argmin([abs(v - centre) for v in speeds]))
+    runs = {"up": range(mid + 1, len(speeds)), "down": range(mid - 1, -1, -1)}
     best: dict[int, SpeedSolution] = {}
-    total = len(speeds)
+    total = 1 + sum(len(runs[d]) for d in directions)
+    label = f"gait {gait}" + ("" if len(directions) > 1 else f" {directions[0]}")
     done = 0
-
     grids: dict[float, tuple[int, int]] = {}   # speed -> the grid its feasible solve ended on
 
     def run(index: int, warm, cold: bool, previous=None):
@@ -149,37 +153,62 @@ def sweep_gait(robot: RobotParameters, gait: int, speeds, *, options: ProblemOpt
         best[index] = sol
         done += 1
         if progress:
-            _progress(gait, done, total, sol)
+            _progress(label, done, total, sol)
         return sol
 
     first = run(mid, None, True)
-    for direction in (range(mid + 1, total), range(mid - 1, -1, -1)):
+    for direction in directions:
         warm = (first.speed, first.result.params) if first.result.feasible else None
         previous, previous_ok = None, first.result.feasible
-        for index in direction:
+        for index in runs[direction]:
             # The secant predictor only through adjacent feasible points.
             sol = run(index, warm, cold=previous_ok or warm is None,
                       previous=previous if previous_ok else None)
             if sol.result.feasible:
                 previous, warm = warm, (sol.speed, sol.result.params)
             previous_ok = sol.result.feasible
-    return [best[i] for i in range(total)]
+    return best
+
+
+def sweep_gait(robot: RobotParameters, gait: int, speeds, *, options: ProblemOptions = ProblemOptions(),
+               progress: bool = True) -> list[SpeedSolution]:
+    """Continuation over ``speeds`` (ascending) for one gait; one SpeedSolution per speed."""
+    speeds = [float(v) for v in speeds]
+    best = _continuation(robot, gait, speeds, options=options, progress=progress)
+    return [best[i] for i in range(len(speeds))]
 
 
 def _sweep_worker(args):
-    robot, gait, speeds, options = args
-    return sweep_gait(robot, gait, speeds, options=options)
+    robot, gait, speeds, options, direction, progress = args
+    return _continuation(robot, gait, speeds, options=options, progress=progress,
+                         directions=(direction,))
 
 
 def sweep(robot: RobotParameters, gaits, speeds, *, options: ProblemOptions = ProblemOptions(),
-          processes: int = 2) -> dict[int, list[SpeedSolution]]:
-    """Sweep several gaits in parallel processes. Returns {gait: [SpeedSolution per speed]}."""
+          processes: int = 2, progress: bool = True) -> dict[int, list[SpeedSolution]]:
+    """Sweep several gaits. Returns {gait: [SpeedSolution per speed]}.
+
+    Each gait's two directions from its start speed are independent continuations, so they run
+    as separate jobs (the start speed is solved in both, identically): four jobs for two gaits
+    keep both processes busy until near the end, where one job per gait would leave a core idle
+    while the slower gait finishes. The result does not depend on the number of processes.
+    """
     gaits = list(gaits)
-    jobs = [(robot, g, list(speeds), options) for g in gaits]
-    if processes <= 1 or len(gaits) == 1:
-        return {g: _sweep_worker(job) for g, job in zip(gaits, jobs)}
-    with ProcessPoolExecutor(max_workers=min(processes, len(gaits))) as pool:
-        return dict(zip(gaits, pool.map(_sweep_worker, jobs)))
+    speeds = [float(v) for v in speeds]
+    jobs = [(robot, g, speeds, options, d, progress) for d in DIRECTIONS for g in gaits]
+    if processes <= 1:
+        parts = [_sweep_worker(job) for job in jobs]
+    else:
+        with ProcessPoolExecutor(max_workers=min(processes, len(jobs))) as pool:
+            parts = list(pool.map(_sweep_worker, jobs))
+    out = {}
+    for g in gaits:
+        merged: dict[int, SpeedSolution] = {}
+        for job, part in zip(jobs, parts):
+            if job[1] == g:
+                merged.update({i: sol for i, sol in part.items() if i not in merged})
+        out[g] = [merged[i] for i in range(len(speeds))]
+    return out
 
 
 def feasible_range(solutions: list[SpeedSolution]) -> tuple[float, float] | None:

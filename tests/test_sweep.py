@@ -5,7 +5,7 @@ import pytest
 
 from optimise.parameters import DEFAULT_ROBOT
 from optimise.problem import PAPER
-from optimise.sweep import solve_speed, sweep_gait
+from optimise.sweep import solve_speed, sweep, sweep_gait
 
 SPEEDS = [0.40, 0.42, 0.44]   # gait 2: the seed at 0.45 converged on a refined grid
 SAME_OPTIMUM = 0.01           # relative cost: the issue's "same cost within 1 %"
@@ -42,3 +42,14 @@ def test_continuation_reaches_the_cold_solves_optimum(continuation):
     assert cold.result.feasible
     warm = continuation[0].result
     assert warm.cost == pytest.approx(cold.result.cost, rel=SAME_OPTIMUM)
+
+
+def test_parallel_directions_give_the_sequential_continuation():
+    # Gait 1's seeds span 0.10-0.85 m/s, centre 0.475: 0.48 starts, one speed on each side, each
+    # direction its own job in sweep().
+    speeds = [0.46, 0.48, 0.50]
+    sequential = sweep_gait(DEFAULT_ROBOT, 1, speeds, options=PAPER, progress=False)
+    parallel = sweep(DEFAULT_ROBOT, [1], speeds, options=PAPER, processes=2, progress=False)[1]
+    assert [s.start for s in parallel] == [s.start for s in sequential]
+    assert [s.result.cost for s in parallel] == [s.result.cost for s in sequential]
+    assert sequential[0].start == sequential[2].start == "warm from 0.48 m/s"
