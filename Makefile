@@ -51,7 +51,7 @@ golden: setup
 		--gait-files build/golden_gaits
 	$(BIN)/validate table --feasibility reports/feasibility.json --gait-files build/golden_gaits
 
-# The same table with the constrained double-support split (the report compares the two; ~13 min).
+# The same table with the constrained double-support split (the report compares the two; ~5 min).
 split-table: setup
 	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --split constrained \
 		--out reports/feasibility_constrained.json
