@@ -92,7 +92,7 @@ def solve_speed(robot: RobotParameters, gait: int, speed: float, *, options: Pro
         continued.append((f"warm from {warm[0]:.2f} m/s",
                           rescale_to_speed(problem.layout, warm[1], warm[0], speed)))
     finer = warm_grid is not None and warm_grid[1] > options.n_ss_samples
-    starts = [(name, p, warm_grid if finer else None) for name, p in continued]
+    starts = [(name, p, warm_grid) for name, p in continued]
     if finer and cold:  # past a failure (cold=False) one start only, as for the cold points
         grid = f"{options.n_ds_samples}/{options.n_ss_samples}"
         starts += [(f"{name}, from the {grid} grid", p, None) for name, p in continued]
@@ -201,14 +201,10 @@ def sweep(robot: RobotParameters, gaits, speeds, *, options: ProblemOptions = Pr
     else:
         with ProcessPoolExecutor(max_workers=min(processes, len(jobs))) as pool:
             parts = list(pool.map(_sweep_worker, jobs))
-    out = {}
-    for g in gaits:
-        merged: dict[int, SpeedSolution] = {}
-        for job, part in zip(jobs, parts):
-            if job[1] == g:
-                merged.update({i: sol for i, sol in part.items() if i not in merged})
-        out[g] = [merged[i] for i in range(len(speeds))]
-    return out
+    merged: dict[int, dict[int, SpeedSolution]] = {g: {} for g in gaits}
+    for job, part in zip(jobs, parts):
+        merged[job[1]].update(part)   # the start speed's two solves are identical
+    return {g: [merged[g][i] for i in range(len(speeds))] for g in gaits}
 
 
 def feasible_range(solutions: list[SpeedSolution]) -> tuple[float, float] | None:

@@ -129,6 +129,10 @@ class Validation:
     def failed(self) -> tuple[CheckResult, ...]:
         return tuple(c for c in self.checks if not c.passed)
 
+    @property
+    def passed_count(self) -> int:
+        return sum(c.passed for c in self.checks)
+
     def check(self, name: str) -> CheckResult:
         for c in self.checks:
             if c.name == name:

@@ -231,7 +231,7 @@ def _run_replay(argv) -> int:
     print(table(validation))
     failed = validation.failed()
     sim_time = args.steps * plan.step_time
-    print(f"verdict: {validation.status.value.upper()} ({len(validation.checks) - len(failed)}/"
+    print(f"verdict: {validation.status.value.upper()} ({validation.passed_count}/"
           f"{len(validation.checks)} checks pass; {sim_time:.2f} s simulated in "
           f"{outcome.wall_time:.2f} s)")
     for check in failed:

@@ -112,6 +112,10 @@ def _sensor_plan() -> list[tuple]:
     return sensors
 
 
+#: The geoms of every intended contact: the floor and the two soles.
+CONTACT_GEOMS = ("floor", "foot1_sole", "foot2_sole")
+
+
 @dataclass(frozen=True)
 class ContactVariant:
     """A variation of the model's contact settings, for the contact-sensitivity study.
@@ -225,14 +229,13 @@ def load_replay_model(*, model_path: str | Path = DEFAULT_MODEL_PATH,
         if intprm is not None:
             kwargs["intprm"] = intprm
         spec.add_sensor(**kwargs)
-    if friction is not None:
-        # MuJoCo uses the larger of the two geoms' friction, so both must change.
-        for g in spec.geoms:
-            if g.name in ("floor", "foot1_sole", "foot2_sole"):
+    # MuJoCo takes the larger friction and mixes solimp between the two geoms of a contact, so
+    # an override is set on both the floor and the soles.
+    for g in spec.geoms:
+        if g.name in CONTACT_GEOMS:
+            if friction is not None:
                 g.friction = [friction, g.friction[1], g.friction[2]]
-    if variant.solimp is not None:
-        for g in spec.geoms:
-            if g.name in ("floor", "foot1_sole", "foot2_sole"):
+            if variant.solimp is not None:
                 g.solimp = list(variant.solimp)
     if variant.timestep is not None:
         spec.option.timestep = variant.timestep

@@ -54,7 +54,7 @@ def sensitivity_table(rows) -> str:
     checks whose result depends on the variant."""
     head = ("variant", "verdict", "checks", "failed checks (measured)")
     body = [(r.variant, r.validation.status.value.upper(),
-             f"{len(r.validation.checks) - len(r.validation.failed())}/{len(r.validation.checks)}",
+             f"{r.validation.passed_count}/{len(r.validation.checks)}",
              _failed_text(r.validation)) for r in rows]
     widths = [max(len(x[i]) for x in body + [head]) for i in range(3)]
     line = lambda r: "  ".join([v.ljust(w) for v, w in zip(r[:3], widths)] + [r[3]])  # noqa: E731
@@ -107,7 +107,7 @@ def report_document(plan: GaitPlan, validation: Validation, options: ReplayOptio
         "events": [asdict(e) for e in validation.events],
         "contact_sensitivity": [
             {"variant": r.variant, "verdict": r.validation.status.value,
-             "passed": len(r.validation.checks) - len(r.validation.failed()),
+             "passed": r.validation.passed_count,
              "checks": len(r.validation.checks), "failed": [c.name for c in r.validation.failed()]}
             for r in sensitivity],
     })

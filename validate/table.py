@@ -30,10 +30,10 @@ def gait_file_name(gait: int, speed: float) -> str:
 def validate_row(path: Path, steps: int) -> dict:
     """The validation fields of one table row."""
     outcome = validate_plan(load_gait_file(path), ReplayOptions(steps=steps))
-    checks = outcome.validation.checks
-    failed = [c.name for c in outcome.validation.failed()]
-    return {"validated": not failed, "checks_passed": len(checks) - len(failed),
-            "checks_total": len(checks), "failed_checks": failed}
+    validation = outcome.validation
+    failed = [c.name for c in validation.failed()]
+    return {"validated": not failed, "checks_passed": validation.passed_count,
+            "checks_total": len(validation.checks), "failed_checks": failed}
 
 
 def add_validation(doc: dict, gait_files: Path, *, steps: int = DEFAULT_STEPS,
