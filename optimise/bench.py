@@ -5,7 +5,8 @@
 - cold solve: from the shipped seeds alone, at speeds between two seeds;
 - full sweep: both gaits over 0.1:1.2:0.02 m/s, two processes, as ``optimise sweep`` runs it
   (``--no-sweep`` skips it);
-- gradient: one batched central-difference Jacobian against n + 1 single evaluations.
+- gradient: one batched forward-difference Jacobian (the closed-form split's) against the
+  batched central one (the constrained split's) and against 2n + 1 single evaluations.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import numpy as np
 from .parameters import DEFAULT_ROBOT
 from .problem import GaitProblem, ProblemOptions
 from .seeds import rescale_to_speed
-from .solver import FD_STEP, solve
+from .solver import _Cached, solve
 from .sweep import solve_speed, sweep
 
 CASES = {1: (0.50, 0.52), 2: (0.80, 0.82)}   # (converged speed, neighbour speed)
@@ -58,12 +59,19 @@ def main(argv=None) -> int:
         print(f"gait {gait}: cold solve median {statistics.median(cold_times):.2f} s (target 10 s)")
         n = problem.layout.n_params
         z = start / problem.layout.scale
-        batch = z[None] + np.vstack([np.zeros(n), FD_STEP * np.eye(n), -FD_STEP * np.eye(n)])
-        t_batch, _ = _median_time(lambda: problem.evaluate(batch * problem.layout.scale), 5)
         t_one, _ = _median_time(lambda: problem.evaluate(start), 20)
-        print(f"gait {gait}: central-difference Jacobian batched {t_batch * 1e3:.1f} ms vs "
-              f"{2 * n + 1} single evaluations {(2 * n + 1) * t_one * 1e3:.1f} ms: "
-              f"{(2 * n + 1) * t_one / t_batch:.1f}x")
+        cached = {central: _Cached(problem, "cost", np.ones(1, bool), central=central)
+                  for central in (False, True)}
+        times = {}
+        for central, c in cached.items():
+            # A fresh point each call, so the cache never answers.
+            points = iter(z + 1e-3 * k for k in range(1, 100))
+            times[central], _ = _median_time(lambda: c._jacobian(next(points)), 5)
+        print(f"gait {gait}: Jacobian (cost and every constraint): forward, batched "
+              f"{times[False] * 1e3:.1f} ms (the closed-form split's); central, batched "
+              f"{times[True] * 1e3:.1f} ms ({times[True] / times[False]:.1f}x the forward); "
+              f"central as {2 * n + 1} single evaluations {(2 * n + 1) * t_one * 1e3:.1f} ms "
+              f"({(2 * n + 1) * t_one / times[True]:.1f}x the batched)")
     if not args.no_sweep:
         speeds = [round(0.1 + 0.02 * k, 2) for k in range(56)]
         t0 = time.perf_counter()

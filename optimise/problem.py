@@ -182,6 +182,39 @@ class GaitProblem:
     def with_options(self, options: ProblemOptions) -> "GaitProblem":
         return GaitProblem(self.robot, self.gait, self.speed, layout=self.layout, options=options)
 
+    def cost_gradient(self, batch: Evaluation, step: float) -> np.ndarray:
+        """Forward-difference gradient of the cost through its torques, shape (n,).
+
+        ``batch`` holds n + 1 evaluations: row 0 at P, row i at P displaced by ``step`` (in
+        whatever variables the caller differentiates) in its i-th variable. Eq. (8) is
+        C = (t_ds A_ds + t_ss A_ss) / L with A = sum_k w_k |tau_k|^2, so
+
+            dC = (dt_ds A_ds + t_ds dA_ds + dt_ss A_ss + t_ss dA_ss - C dL) / L,
+            dA = sum_k w_k 2 tau_k . dtau_k,
+
+        with dtau, dt_ds, dt_ss, dL forward differences. The squares are differentiated
+        exactly: a forward difference of C itself carries h C'' / 2, and C'' reaches ~1e5 in
+        scaled variables (error ~6e-4 at h = 1e-8); through the torques the error is that of
+        dtau only (~2e-6, as central differences of C). t_ds, t_ss and L are bilinear in the
+        timing variables, so their forward differences along one variable are exact.
+        """
+        w_ds, w_ss = simpson_weights(len(self.s_ds)), simpson_weights(len(self.s_ss))
+        traj, tau_ds, tau_ss = batch.trajectory, batch.torques_ds, batch.torques_ss
+        diff = lambda a: (a[1:] - a[0]) / step  # noqa: E731 - forward difference, rows 1..n
+        a_ds = np.einsum("n,nj->", w_ds, tau_ds[0] ** 2)
+        a_ss = np.einsum("n,nj->", w_ss, tau_ss[0] ** 2)
+        da_ds = 2.0 * np.einsum("n,nj,inj->i", w_ds, tau_ds[0], diff(tau_ds))
+        da_ss = 2.0 * np.einsum("n,nj,inj->i", w_ss, tau_ss[0], diff(tau_ss))
+        t_ds, t_ss, length = traj.t_ds, traj.t_ss, traj.step_length
+        cost = (t_ds[0] * a_ds + t_ss[0] * a_ss) / length[0]
+        grad = (diff(t_ds) * a_ds + t_ds[0] * da_ds + diff(t_ss) * a_ss + t_ss[0] * da_ss
+                - cost * diff(length)) / length[0]
+        if not np.all(np.isfinite(grad)):
+            # A non-finite torque (outside the model's domain): the penalised cost's own
+            # difference at least points back inside.
+            return diff(batch.cost)
+        return grad
+
     def evaluate(self, params) -> Evaluation:
         robot, gait = self.robot, self.gait
         traj = build_trajectory(robot, self.layout, params, self.speed, self.s_ds, self.s_ss)

@@ -3,14 +3,18 @@
 Variables are scaled, ``z = P / layout.scale``, so that every entry is of order one; the cost is
 divided by ``problem.COST_SCALE``; constraints are already scaled (``optimise.problem``).
 
-Gradients are central differences in z, but all 2n + 1 points are evaluated in **one**
-vectorised call of ``GaitProblem.evaluate`` (P with a leading batch axis), which costs a few
-single evaluations instead of 2n + 1. Every quantity inside an evaluation is exact to rounding
-(closed forms throughout, no nested differences), so a step of ``FD_STEP`` gives clean
-derivatives. Forward differences (n + 1 points) were measured and not adopted: 1.3-1.5x faster
-solves and the same closed-form golden table, but the cost's curvature reaches ~1e5 in some
-scaled variables, so their gradient error is ~6e-4 even at h = 1e-8 (central: ~1e-6), and with
-the constrained split, which is only piecewise smooth, they lost five of gait 1's feasible speeds.
+Gradients are finite differences in z, with all points evaluated in **one** vectorised call of
+``GaitProblem.evaluate`` (P with a leading batch axis), which costs a few single evaluations
+instead of one per point. Every quantity inside an evaluation is exact to rounding (closed forms
+throughout, no nested differences), so small steps give clean derivatives.
+
+- Closed-form split: **forward** differences, n + 1 points, step ``FD_STEP_FORWARD``. The cost's
+  gradient is taken through its torques (``GaitProblem.cost_gradient``): a forward difference of
+  the cost itself errs by ~6e-4 (its curvature reaches ~1e5 in scaled variables), through the
+  torques by ~2e-6, as central differences do. Constraint columns err by up to ~5e-5.
+- Constrained split: **central** differences, 2n + 1 points, step ``FD_STEP``. That split is only
+  piecewise smooth (its active set changes between samples), and forward differences lost five of
+  gait 1's feasible speeds with it.
 
 Strategy (optimiser-notes.md, "Feasibility first"):
 
@@ -35,6 +39,8 @@ from scipy.optimize import Bounds, minimize
 from .problem import COST_SCALE, FAMILIES, GaitProblem, ProblemOptions
 
 FD_STEP = 1e-6            # in scaled variables: central-difference error ~1e-12, rounding ~1e-10
+FD_STEP_FORWARD = 1e-8    # truncation h g''/2 and rounding eps g/h balance here (measured: 1e-7
+                          # and 3e-9 both give larger errors, gait 1 at 0.5 m/s)
 FEASIBILITY_TOL = 1e-4    # scaled constraint units: what "holds" means (e.g. 0.01 % of a limit)
 RECHECK_FACTOR = 4        # the issue's bar: re-check on a grid at least four times finer
 RECHECK_TOL = 1e-2        # scaled: between solve samples a limit may be exceeded by at most 1 %
@@ -85,8 +91,11 @@ class _Cached:
     mode "feasibility": variables (z, s), objective s, constraints g(z) + s.
     """
 
-    def __init__(self, problem: GaitProblem, mode: str, working: np.ndarray):
+    def __init__(self, problem: GaitProblem, mode: str, working: np.ndarray, *,
+                 central: bool | None = None):
         self.problem, self.mode, self.working = problem, mode, working
+        # Central differences where the problem is only piecewise smooth (module docstring).
+        self.central = problem.options.split == "constrained" if central is None else central
         self.scale = problem.layout.scale
         self.n = problem.layout.n_params
         self._x = None
@@ -113,17 +122,22 @@ class _Cached:
     def _jacobian(self, x):
         z = x[: self.n]
         if self._jx is None or not np.array_equal(z, self._jx):
-            eye = FD_STEP * np.eye(self.n)
-            batch = z[None, :] + np.vstack([np.zeros(self.n), eye, -eye])
-            ev = self.problem.evaluate(batch * self.scale)
+            n = self.n
+            step = FD_STEP if self.central else FD_STEP_FORWARD
+            eye = step * np.eye(n)
+            rows = [np.zeros(n), eye, -eye] if self.central else [np.zeros(n), eye]
+            ev = self.problem.evaluate((z[None, :] + np.vstack(rows)) * self.scale)
             self.evaluations += 1
             f, g = self._values(ev)
             self._x, self._f, self._g = z.copy(), f[0], g[0]
             self._remember(z, self._f, self._g)
             self._jx = z.copy()
-            n = self.n
-            self._df = (f[1:n + 1] - f[n + 1:]) / (2 * FD_STEP)
-            self._dg = ((g[1:n + 1] - g[n + 1:]) / (2 * FD_STEP)).T
+            if self.central:
+                self._df = (f[1:n + 1] - f[n + 1:]) / (2 * step)
+                self._dg = ((g[1:n + 1] - g[n + 1:]) / (2 * step)).T
+            else:
+                self._df = self.problem.cost_gradient(ev, step) / COST_SCALE
+                self._dg = ((g[1:] - g[0]) / step).T
         return self._df, self._dg
 
     def fun(self, x):

@@ -66,6 +66,22 @@ def _better(a: SolveResult | None, b: SolveResult) -> bool:
     return worst(b) > worst(a)
 
 
+def _on_grid(problem: GaitProblem, grid: tuple[int, int] | None) -> GaitProblem:
+    """``problem`` on the (N_ds, N_ss) solve grid ``grid`` if that is finer, else itself."""
+    if grid is None or grid[1] <= problem.options.n_ss_samples:
+        return problem
+    return problem.with_options(dataclasses.replace(problem.options, n_ds_samples=grid[0],
+                                                    n_ss_samples=grid[1]))
+
+
+#: Scaled constraint units (1 = a whole limit). A secant predictor whose largest violation is
+#: beyond this, and beyond the plain warm start's, extrapolated through a change of branch and is
+#: dropped: gait 2's 0.18 -> 0.16 m/s step changed branch (cost 1337 -> 1053), the secant to
+#: 0.14 m/s violated a constraint by 6e9, and its feasibility phase took 83 s before failing
+#: (the warm start then took 1.8 s).
+SECANT_MAX_VIOLATION = 1.0
+
+
 def solve_speed(robot: RobotParameters, gait: int, speed: float, *, options: ProblemOptions,
                 warm: tuple[float, np.ndarray] | None = None, cold: bool = True,
                 layout: GaitLayout | None = None,
@@ -74,11 +90,13 @@ def solve_speed(robot: RobotParameters, gait: int, speed: float, *, options: Pro
     """Solve one speed: from ``warm`` = (speed, P) if given, then the cold start points.
 
     With ``previous`` (the feasible point before ``warm`` along a continuation), the first start
-    is the secant predictor through the two, extrapolated to ``speed``. ``warm_grid``: the
-    (N_ds, N_ss) solve grid ``warm`` converged on; the warm and secant starts begin on it when it
-    is finer than ``options``' (the neighbour's re-check already found the coarser grid too coarse,
-    and re-learning that costs a solve per grid: gait 2 at 0.36-0.42 m/s took 6-7 s per speed
-    starting coarse, against 2 s on the neighbour's grid). If both fail there, they are tried
+    is the secant predictor through the two, extrapolated to ``speed``, unless it violates a
+    constraint by more than ``SECANT_MAX_VIOLATION`` and more than the warm start does.
+
+    ``warm_grid``: the (N_ds, N_ss) solve grid ``warm`` converged on; the warm and secant starts
+    begin on it when it is finer than ``options``' (the neighbour's re-check already found the
+    coarser grid too coarse, and re-learning that costs a solve per grid: gait 2 at 0.36-0.42 m/s
+    took 6-7 s per speed starting coarse, against 2 s on the neighbour's grid). If both fail there, they are tried
     again from ``options``' grid before the cold starts: the path through the coarse grids
     reaches other local optima (gait 2's collapsed double support from 0.66 m/s on).
     """
@@ -92,6 +110,12 @@ def solve_speed(robot: RobotParameters, gait: int, speed: float, *, options: Pro
         continued.append((f"warm from {warm[0]:.2f} m/s",
                           rescale_to_speed(problem.layout, warm[1], warm[0], speed)))
     finer = warm_grid is not None and warm_grid[1] > options.n_ss_samples
+    if len(continued) == 2:
+        start_problem = _on_grid(problem, warm_grid)
+        secant_worst, warm_worst = (float(np.min(start_problem.evaluate(p).stacked()))
+                                    for _, p in continued)
+        if secant_worst < min(-SECANT_MAX_VIOLATION, warm_worst):
+            continued = continued[1:]
     starts = [(name, p, warm_grid) for name, p in continued]
     if finer and cold:  # past a failure (cold=False) one start only, as for the cold points
         grid = f"{options.n_ds_samples}/{options.n_ss_samples}"
@@ -100,12 +124,8 @@ def solve_speed(robot: RobotParameters, gait: int, speed: float, *, options: Pro
         starts += start_points(robot, problem.layout, speed)
     best, label, wall, tried = None, "", 0.0, 0
     for name, start, grid in starts:
-        start_problem = problem
-        if grid is not None and grid[1] > options.n_ss_samples:
-            # Start on the finer grid the seed converged on (refinement already found necessary).
-            start_problem = problem.with_options(dataclasses.replace(
-                options, n_ds_samples=grid[0], n_ss_samples=grid[1]))
-        result = solve(start_problem, start)
+        # On the finer grid the seed converged on (refinement already found necessary).
+        result = solve(_on_grid(problem, grid), start)
         wall, tried = wall + result.wall_time, tried + 1
         if _better(best, result):
             best, label = result, name

@@ -53,3 +53,18 @@ def test_parallel_directions_give_the_sequential_continuation():
     assert [s.start for s in parallel] == [s.start for s in sequential]
     assert [s.result.cost for s in parallel] == [s.result.cost for s in sequential]
     assert sequential[0].start == sequential[2].start == "warm from 0.48 m/s"
+
+
+def test_a_secant_through_a_change_of_branch_is_dropped(continuation):
+    """A secant predictor extrapolated from two unrelated points is not solved from."""
+    here, before = continuation[1], continuation[2]   # 0.42 and 0.44 m/s, both feasible
+    grid = _grid(here)
+    # The same two points, but the earlier one moved far away, as across a branch switch.
+    far = before.result.params + 40.0 * (before.result.params - here.result.params)
+    kept = solve_speed(DEFAULT_ROBOT, 2, 0.40, options=PAPER, warm=(0.42, here.result.params),
+                       previous=(0.44, before.result.params), warm_grid=grid)
+    dropped = solve_speed(DEFAULT_ROBOT, 2, 0.40, options=PAPER, warm=(0.42, here.result.params),
+                          previous=(0.44, far), warm_grid=grid)
+    assert kept.start == "secant from 0.44, 0.42 m/s" and kept.result.feasible
+    assert dropped.start == "warm from 0.42 m/s" and dropped.result.feasible
+    assert dropped.starts_tried == 1
