@@ -13,7 +13,27 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .layout import GaitLayout  # noqa: E402
+
 GAIT_COLOURS = {1: "tab:green", 2: "tab:red"}  # the paper's Fig. 8: gait 1 green, gait 2 red
+#: A double support shorter than this many times its lower bound (``ds_fraction`` >= 1 % of the
+#: step) has collapsed: the borderline instantaneous case, not the finite-time double support the
+#: paper studies. Gait 2's continuation reaches such a branch at 0.68 m/s, at a third of the cost,
+#: with 1.0-1.2 % up to 0.90 m/s; the golden table's shortest is 4.6 % (gait 1 at 0.80 m/s).
+DS_COLLAPSE_FACTOR = 2.0
+
+
+def collapse_fraction(gait: int) -> float:
+    """T_DS / T below which ``gait``'s double support counts as collapsed."""
+    layout = GaitLayout.for_gait(gait)
+    return DS_COLLAPSE_FACTOR * float(layout.lower[layout.slices["ds_fraction"]][0])
+
+
+def double_support_collapsed(gait: int, speed: float, entry: dict) -> bool:
+    """Is this feasibility-table row's double support collapsed towards its lower bound?
+
+    The fraction T_DS / T is recomputed from the row (T = step_length / speed, Eq. (9))."""
+    return entry["t_ds"] * speed / entry["step_length"] < collapse_fraction(gait)
 
 
 def _save(fig, path: str | Path) -> Path:
@@ -27,8 +47,9 @@ def _save(fig, path: str | Path) -> Path:
 
 
 def plot_cost_vs_speed(doc: dict, path: str | Path) -> Path:
-    """Fig. 8: sthenic cost against speed for each gait; feasible points filled, validated points
-    (where the document has them) ringed, infeasible speeds ticked along the axis."""
+    """Fig. 8: sthenic cost against speed for each gait; feasible points filled, those whose
+    double support collapsed towards its bound crossed, validated points (where the document has
+    them) ringed, infeasible speeds ticked along the axis."""
     fig, ax = plt.subplots(figsize=(7.5, 4.5), dpi=120)
     for gait_key, gait in sorted(doc["gaits"].items()):
         g = int(gait_key)
@@ -39,6 +60,13 @@ def plot_cost_vs_speed(doc: dict, path: str | Path) -> Path:
         if ok:
             v, c = zip(*ok)
             ax.plot(v, c, "-o", color=colour, ms=4, label=f"gait {g}: feasible")
+        collapsed = [(v, e["cost"]) for v, e in pts
+                     if e["feasible"] and double_support_collapsed(g, v, e)]
+        if collapsed:
+            v, c = zip(*collapsed)
+            ax.plot(v, c, "x", color="k", ms=6, mew=1.2,
+                    label=f"gait {g}: double support collapsed "
+                    f"(under {collapse_fraction(g):.0%} of the step)")
         val = [(float(v), e["cost"]) for v, e in pts if e.get("validated")]
         if val:
             v, c = zip(*val)

@@ -1,5 +1,12 @@
-"""The reproduction report's comparison of the two double-support splits (optimise.reproduction)."""
+"""The reproduction report: its comparison of the two double-support splits
+(optimise.reproduction), and Fig. 8's marking of collapsed double supports (optimise.report)."""
 
+import json
+from pathlib import Path
+
+import pytest
+
+from optimise.report import collapse_fraction, double_support_collapsed
 from optimise.reproduction import split_comparison
 
 
@@ -24,3 +31,15 @@ def test_split_comparison_of_a_table_with_itself_reports_no_difference():
     table = _table({"0.50": (True, 100.0), "0.60": (False, 300.0)}, [0.5, 0.5])
     row = split_comparison(table, table)[3]
     assert "| none | equal (within 0.1 %) at all 1 |" in row
+
+
+def test_fig8_marks_a_collapsed_double_support_and_nothing_in_the_golden_table():
+    golden = json.loads(Path("reports/feasibility.json").read_text())
+    for gait, table in golden["gaits"].items():
+        for v, row in table["speeds"].items():
+            if row["feasible"]:   # shortest: gait 1 at 0.80 m/s, 4.6 % of the step
+                assert not double_support_collapsed(int(gait), float(v), row), (gait, v)
+    # Gait 2's collapsed branch at 0.80 m/s: T_DS 4.9 ms of a 0.56 s step (0.9 %).
+    collapsed = {"t_ds": 0.0049, "step_length": 0.4501, "feasible": True}
+    assert double_support_collapsed(2, 0.80, collapsed)
+    assert collapse_fraction(2) == pytest.approx(0.02)
