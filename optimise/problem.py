@@ -178,6 +178,7 @@ class GaitProblem:
         self.options = options
         self.s_ds = np.linspace(0.0, 1.0, options.n_ds_samples)
         self.s_ss = np.linspace(0.0, 1.0, options.n_ss_samples)
+        self.w_ds, self.w_ss = simpson_weights(len(self.s_ds)), simpson_weights(len(self.s_ss))
 
     def with_options(self, options: ProblemOptions) -> "GaitProblem":
         return GaitProblem(self.robot, self.gait, self.speed, layout=self.layout, options=options)
@@ -198,7 +199,7 @@ class GaitProblem:
         dtau only (~2e-6, as central differences of C). t_ds, t_ss and L are bilinear in the
         timing variables, so their forward differences along one variable are exact.
         """
-        w_ds, w_ss = simpson_weights(len(self.s_ds)), simpson_weights(len(self.s_ss))
+        w_ds, w_ss = self.w_ds, self.w_ss
         traj, tau_ds, tau_ss = batch.trajectory, batch.torques_ds, batch.torques_ss
         diff = lambda a: (a[1:] - a[0]) / step  # noqa: E731 - forward difference, rows 1..n
         a_ds = np.einsum("n,nj->", w_ds, tau_ds[0] ** 2)
@@ -224,7 +225,7 @@ class GaitProblem:
         tau_ss, r1_ss = single_support(robot, ss.q, ss.dq, ss.ddq)
 
         # Cost, Eq. (8).
-        w_ds, w_ss = simpson_weights(len(self.s_ds)), simpson_weights(len(self.s_ss))
+        w_ds, w_ss = self.w_ds, self.w_ss
         effort = (traj.t_ds * np.einsum("n,...n->...", w_ds, np.sum(tau_ds**2, -1))
                   + traj.t_ss * np.einsum("n,...n->...", w_ss, np.sum(tau_ss**2, -1)))
         cost = effort / traj.step_length

@@ -96,9 +96,10 @@ def solve_speed(robot: RobotParameters, gait: int, speed: float, *, options: Pro
     ``warm_grid``: the (N_ds, N_ss) solve grid ``warm`` converged on; the warm and secant starts
     begin on it when it is finer than ``options``' (the neighbour's re-check already found the
     coarser grid too coarse, and re-learning that costs a solve per grid: gait 2 at 0.36-0.42 m/s
-    took 6-7 s per speed starting coarse, against 2 s on the neighbour's grid). If both fail there, they are tried
-    again from ``options``' grid before the cold starts: the path through the coarse grids
-    reaches other local optima (gait 2's collapsed double support from 0.66 m/s on).
+    took 6-7 s per speed starting coarse, against 2 s on the neighbour's grid). If both fail
+    there, they are tried again from ``options``' grid before the cold starts: the path through
+    the coarse grids reaches other local optima (gait 2's collapsed double support from 0.66 m/s
+    on).
     """
     problem = GaitProblem(robot, gait, speed, layout=layout, options=options)
     continued = []
@@ -109,10 +110,10 @@ def solve_speed(robot: RobotParameters, gait: int, speed: float, *, options: Pro
     if warm is not None:
         continued.append((f"warm from {warm[0]:.2f} m/s",
                           rescale_to_speed(problem.layout, warm[1], warm[0], speed)))
-    finer = warm_grid is not None and warm_grid[1] > options.n_ss_samples
+    warm_problem = _on_grid(problem, warm_grid)
+    finer = warm_problem is not problem
     if len(continued) == 2:
-        start_problem = _on_grid(problem, warm_grid)
-        secant_worst, warm_worst = (float(np.min(start_problem.evaluate(p).stacked()))
+        secant_worst, warm_worst = (float(np.min(warm_problem.evaluate(p).stacked()))
                                     for _, p in continued)
         if secant_worst < min(-SECANT_MAX_VIOLATION, warm_worst):
             continued = continued[1:]
