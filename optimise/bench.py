@@ -2,6 +2,8 @@
 
 - warm solve: from the converged neighbour 0.02 m/s away (the sweep's continuation step), on
   the solve grid the neighbour converged on (as the sweep starts it);
+  also in the plain scaled variables, without the solver's Gauss-Newton preconditioning, for
+  the ratio it gains;
 - cold solve: from the shipped seeds alone, at speeds between two seeds;
 - full sweep: both gaits over 0.1:1.2:0.02 m/s, two processes, as ``optimise sweep`` runs it
   (``--no-sweep`` skips it);
@@ -50,6 +52,11 @@ def main(argv=None) -> int:
         grid = f"{problem.options.n_ds_samples}/{problem.options.n_ss_samples}"
         print(f"gait {gait}: warm solve {v0:.2f} -> {v1:.2f} m/s on the {grid} grid: median "
               f"{warm:.2f} s (target 1 s), {outs[0].iterations} iterations, {outs[0].status.value}")
+        plain, plain_outs = _median_time(lambda: solve(problem, start, precondition=False),
+                                         args.repeats)
+        print(f"gait {gait}: the same warm solve in the plain scaled variables (no Gauss-Newton "
+              f"preconditioning): median {plain:.2f} s, {plain_outs[0].iterations} iterations, "
+              f"{plain_outs[0].status.value} ({plain / warm:.1f}x the preconditioned time)")
         cold_times = []
         for v in COLD_SPEEDS[gait]:
             t, outs = _median_time(lambda: solve_speed(DEFAULT_ROBOT, gait, v, options=options), 1)

@@ -216,6 +216,22 @@ class GaitProblem:
             return diff(batch.cost)
         return grad
 
+    def cost_residuals(self, ev: Evaluation) -> np.ndarray:
+        """Residuals r whose squares sum to the cost: C = sum(r**2), shape (..., m_r).
+
+        Eq. (8) with Simpson's rule, C = (t_ds sum_k w_k |tau_k|^2 + t_ss sum_k w_k |tau_k|^2) / L,
+        is a sum of squares of r_kj = sqrt(w_k t_phase / L) tau_kj (every w_k, t and L is
+        positive). ``optimise.solver`` builds its Gauss-Newton model of the cost from their
+        Jacobian. m_r = 6 (N_ds + N_ss).
+        """
+        traj = ev.trajectory
+        lead = ev.torques_ss.shape[:-2]
+        parts = []
+        for tau, w, t in ((ev.torques_ds, self.w_ds, traj.t_ds), (ev.torques_ss, self.w_ss, traj.t_ss)):
+            weight = np.sqrt(w * (np.asarray(t) / np.asarray(traj.step_length))[..., None])
+            parts.append((weight[..., None] * tau).reshape(lead + (-1,)))
+        return np.concatenate(parts, -1)
+
     def evaluate(self, params) -> Evaluation:
         robot, gait = self.robot, self.gait
         traj = build_trajectory(robot, self.layout, params, self.speed, self.s_ds, self.s_ss)

@@ -34,6 +34,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import solve_triangular
 from scipy.optimize import Bounds, minimize
 
 from .problem import COST_SCALE, FAMILIES, GaitProblem, ProblemOptions
@@ -52,6 +53,16 @@ RESTART_MIN_GAIN = 1e-4   # relative cost gain that makes another restart worth 
 MAX_REFINEMENTS = 2       # solve-grid doublings allowed when the fine re-check fails
 WORKING_SET_MARGIN = 0.5  # scaled: constraints this far from their bound join the working set
 MAX_WORKING_SET_ROUNDS = 5
+STALL_ITERATIONS = 30     # SQP steps without progress that end a run (_StallMonitor); measured
+                          # on the full sweep: 30 and 50 give the same verdicts and costs (within
+                          # 0.5 %), in 84 s and 121 s; without it 304 s (gait 2 at 0.68 m/s: 3
+                          # runs of 400 steps)
+STALL_VIOLATION_GAIN = 0.01  # relative drop of the largest violation that counts as progress
+GAUSS_NEWTON_STEP = 1e-6  # scaled: forward step of the residual Jacobian (a preconditioner
+                          # needs ~1e-3 relative accuracy, not the gradient's)
+GAUSS_NEWTON_REGULARISATION = 1e-6  # of the Gauss-Newton Hessian's mean eigenvalue, added to it
+                          # so that its Cholesky factor exists; measured on gait 2's 0.52-0.66 m/s
+                          # chain: 1e-5..1e-8 equally fast, 1e-4 15 % slower, 1e-2 slower than none
 
 
 class SolveStatus(str, enum.Enum):
@@ -167,13 +178,110 @@ class _Cached:
         return dg
 
 
-def _run(problem: GaitProblem, x0: np.ndarray, mode: str, max_iter: int):
+def gauss_newton_map(problem: GaitProblem, z0: np.ndarray) -> np.ndarray | None:
+    """M (n, n) with M^T H M = I, H the regularised Gauss-Newton Hessian of the scaled cost at z0.
+
+    The cost is a sum of squares, C = sum(r**2) (``GaitProblem.cost_residuals``), so with
+    J = dr/dz, H = 2 J^T J / COST_SCALE approximates its Hessian from first derivatives alone.
+    In the variables y of z = z0 + M y that model is |y|^2 / 2 + linear, which is exactly SLSQP's
+    initial quasi-Newton matrix (the identity): its first steps are Gauss-Newton steps instead
+    of gradient steps, and it has far less curvature left to learn. None where a residual is not
+    finite (outside the model's domain): the solve then runs in z.
+    """
+    n = problem.layout.n_params
+    rows = np.vstack([np.zeros(n), GAUSS_NEWTON_STEP * np.eye(n)])
+    residuals = problem.cost_residuals(problem.evaluate((z0[None, :] + rows) * problem.layout.scale))
+    jac = (residuals[1:] - residuals[0]) / GAUSS_NEWTON_STEP        # (n, m_r)
+    hess = 2.0 * jac @ jac.T / COST_SCALE
+    if not np.all(np.isfinite(hess)):
+        return None
+    hess += GAUSS_NEWTON_REGULARISATION * max(np.trace(hess) / n, 1e-12) * np.eye(n)
+    chol = np.linalg.cholesky(hess)
+    return solve_triangular(chol, np.eye(n), lower=True).T
+
+
+class _StallMonitor:
+    """SLSQP callback that ends a run making no progress (``StopIteration``).
+
+    Progress in mode "cost" is a new best fully feasible cost (``_Cached.best_f``) lower by
+    RESTART_MIN_GAIN relative or, before any feasible point, a largest violation smaller by
+    STALL_VIOLATION_GAIN relative; in mode "feasibility", the slack s (the largest violation)
+    smaller by STALL_VIOLATION_GAIN relative or below FEASIBILITY_TOL. A run without progress for
+    STALL_ITERATIONS iterations is ended and counts as unconverged.
+    """
+
+    def __init__(self, cached: "_Cached"):
+        self.cached, self.iteration, self.last_progress = cached, 0, 0
+        self.best_f, self.least_violation = np.inf, np.inf
+        self.stalled = False
+
+    def __call__(self, intermediate_result):
+        self.iteration += 1
+        c = self.cached
+        if c.mode == "feasibility":
+            violation = float(intermediate_result.x[-1])
+        else:
+            violation = max(0.0, -float(np.min(c._g)))
+        if c.mode == "cost" and c.best_f < self.best_f - RESTART_MIN_GAIN * abs(c.best_f):
+            self.best_f, self.last_progress = c.best_f, self.iteration
+        elif (not np.isfinite(self.best_f)
+              and violation < (1.0 - STALL_VIOLATION_GAIN) * self.least_violation):
+            self.least_violation, self.last_progress = violation, self.iteration
+        if self.iteration - self.last_progress >= STALL_ITERATIONS:
+            self.stalled = True
+            raise StopIteration
+
+
+class _Mapped:
+    """SLSQP's view of ``_Cached`` (mode "cost") in the variables y of z = z0 + M y.
+
+    The simple bounds on z are general linear constraints on y, (z - lower, upper - z) >= 0 on
+    the finite ones; SLSQP keeps linear constraints to rounding once they hold, and z is clipped
+    to its bounds before any evaluation in case a relaxed QP step leaves them.
+    """
+
+    def __init__(self, cached: _Cached, z0: np.ndarray, mapping: np.ndarray, lower, upper):
+        self.cached, self.z0, self.mapping = cached, z0, mapping
+        self.lower, self.upper = lower, upper
+        self.has_lower, self.has_upper = np.isfinite(lower), np.isfinite(upper)
+        self.bounds_jac = np.vstack([mapping[self.has_lower], -mapping[self.has_upper]])
+
+    def z(self, y):
+        return np.clip(self.z0 + self.mapping @ y, self.lower, self.upper)
+
+    def fun(self, y):
+        return self.cached.fun(self.z(y))
+
+    def grad(self, y):
+        return self.mapping.T @ self.cached.grad(self.z(y))
+
+    def cons(self, y):
+        return self.cached.cons(self.z(y))
+
+    def cons_jac(self, y):
+        return self.cached.cons_jac(self.z(y)) @ self.mapping
+
+    def bounds(self, y):
+        z = self.z0 + self.mapping @ y
+        return np.concatenate([(z - self.lower)[self.has_lower], (self.upper - z)[self.has_upper]])
+
+    def constraints(self) -> list[dict]:
+        return [{"type": "ineq", "fun": self.cons, "jac": self.cons_jac},
+                {"type": "ineq", "fun": self.bounds, "jac": lambda y: self.bounds_jac}]
+
+
+def _run(problem: GaitProblem, x0: np.ndarray, mode: str, max_iter: int, *,
+         precondition: bool = True):
     """One SLSQP solve on a working set of constraints, grown until no other one is violated.
 
     SLSQP's own work grows with the number of constraints (it is most of a solve's time with
     all ~2000), yet at any point only a tenth of them are within WORKING_SET_MARGIN of their
     bound. The working set starts as those, is solved, and is grown by every constraint near or
     past its bound at the result until none outside it is violated.
+
+    Mode "cost" runs (with ``precondition``) in the Gauss-Newton variables of
+    ``gauss_newton_map`` at each round's start point: gait 2's 0.52-0.66 m/s continuation took
+    half the SQP iterations and 2.8x less time, to the same costs.
     """
     layout = problem.layout
     lower, upper = layout.lower / layout.scale, layout.upper / layout.scale
@@ -183,18 +291,35 @@ def _run(problem: GaitProblem, x0: np.ndarray, mode: str, max_iter: int):
         slack0 = max(0.0, -float(np.min(g0)))
         x0 = np.append(x0, slack0)
         lower, upper = np.append(lower, 0.0), np.append(upper, max(1.0, 2 * slack0))
+    best = None
     for _ in range(MAX_WORKING_SET_ROUNDS):
         cached = _Cached(problem, mode, working)
-        constraints = [{"type": "ineq", "fun": cached.cons, "jac": cached.cons_jac}]
-        res = minimize(cached.fun, x0, jac=cached.grad, method="SLSQP", bounds=Bounds(lower, upper),
-                       constraints=constraints, options={"maxiter": max_iter, "ftol": FTOL})
+        if best is not None:  # every round judges points on all constraints: keep the best
+            cached.best_z, cached.best_f = best.best_z, best.best_f
+        mapping = gauss_newton_map(problem, x0) if mode == "cost" and precondition else None
+        monitor = _StallMonitor(cached)
+        if mapping is None:
+            constraints = [{"type": "ineq", "fun": cached.cons, "jac": cached.cons_jac}]
+            res = minimize(cached.fun, x0, jac=cached.grad, method="SLSQP",
+                           bounds=Bounds(lower, upper), constraints=constraints,
+                           options={"maxiter": max_iter, "ftol": FTOL},
+                           callback=monitor)
+        else:
+            mapped = _Mapped(cached, x0, mapping, lower, upper)
+            res = minimize(mapped.fun, np.zeros_like(x0), jac=mapped.grad, method="SLSQP",
+                           constraints=mapped.constraints(),
+                           options={"maxiter": max_iter, "ftol": FTOL},
+                           callback=monitor)
+            res.x = mapped.z(res.x)
         g = cached.all_constraints(res.x)
         slack = res.x[-1] if mode == "feasibility" else 0.0
         outside = ~working & (g + slack < -FEASIBILITY_TOL)
-        if not outside.any():
+        if not outside.any() or monitor.stalled:
             break
         working |= g < WORKING_SET_MARGIN
-        x0 = res.x
+        best = cached
+        # A cost run that ended unconverged may have wandered off: go on from its best point.
+        x0 = cached.best_z if mode == "cost" and not res.success and cached.best_z is not None else res.x
     if mode == "feasibility":
         res.x = res.x[:-1]
     return res, cached
@@ -205,7 +330,7 @@ def margins_on(problem: GaitProblem, params) -> dict[str, float]:
 
 
 def solve(problem: GaitProblem, start_params, *, max_iter: int = MAX_ITER,
-          skip_feasibility: bool = False) -> SolveResult:
+          skip_feasibility: bool = False, precondition: bool = True) -> SolveResult:
     """Minimise the cost of ``problem`` from ``start_params`` (P, not scaled).
 
     If the solution holds on the solve grid but not on the grid RECHECK_FACTOR times finer, the
@@ -217,7 +342,7 @@ def solve(problem: GaitProblem, start_params, *, max_iter: int = MAX_ITER,
     iterations = evaluations = 0
     for _ in range(MAX_REFINEMENTS + 1):
         result = _solve_on_grid(problem, start_params, max_iter=max_iter,
-                                skip_feasibility=skip_feasibility)
+                                skip_feasibility=skip_feasibility, precondition=precondition)
         iterations += result.iterations
         evaluations += result.evaluations
         if result.status is not SolveStatus.RECHECK_FAILED:
@@ -229,7 +354,7 @@ def solve(problem: GaitProblem, start_params, *, max_iter: int = MAX_ITER,
 
 
 def _solve_on_grid(problem: GaitProblem, start_params, *, max_iter: int,
-                   skip_feasibility: bool) -> SolveResult:
+                   skip_feasibility: bool, precondition: bool) -> SolveResult:
     t0 = time.perf_counter()
     layout = problem.layout
     x = np.clip(np.asarray(start_params, float), layout.lower, layout.upper) / layout.scale
@@ -249,13 +374,14 @@ def _solve_on_grid(problem: GaitProblem, start_params, *, max_iter: int,
     # which is the answer if no run converges.
     best_z, best_f, converged = None, np.inf, False
     for attempt in range(MAX_RESTARTS + 1):
-        res, cached = _run(problem, x, "cost", max_iter)
+        res, cached = _run(problem, x, "cost", max_iter, precondition=precondition)
         iterations, evaluations = iterations + res.nit, evaluations + cached.evaluations
         converged = bool(res.success) and float(np.min(cached.all_constraints(res.x))) >= -FEASIBILITY_TOL
         improved = cached.best_f < best_f - RESTART_MIN_GAIN * abs(cached.best_f)
         if improved:
             best_z, best_f = cached.best_z, cached.best_f
-        if converged or best_z is None or not improved:
+        # A run whose best point is its start would only repeat itself from there.
+        if converged or best_z is None or not improved or np.array_equal(best_z, x):
             break
         x = best_z
     z = res.x if converged or best_z is None else best_z

@@ -9,7 +9,8 @@ down to the bottom, each speed warm-started from the last feasible neighbour, on
 that neighbour converged on (then, if that fails, from the default grid). Where the warm start
 fails just past a feasible speed, the speed is retried from every cold start point
 (``optimise.seeds``: the shipped seeds nearest in speed, then the nominal walk) before it is
-called infeasible; further out, after a failure, only the warm start is tried. An inward pass from
+called infeasible; further out, after a failure, only one start is tried, from the failed
+neighbour's least-violating (minimax) point. An inward pass from
 the grid's ends, as the paper also ran, would start from those same cold points, so it would
 repeat solves already made.
 
@@ -164,17 +165,24 @@ def _continuation(robot: RobotParameters, gait: int, speeds: list[float], *,
     done = 0
     grids: dict[float, tuple[int, int]] = {}   # speed -> the grid its feasible solve ended on
 
-    def run(index: int, warm, cold: bool, previous=None):
-        nonlocal done
+    def run(index: int, warm, cold: bool, previous=None, inward: bool = False):
+        nonlocal done, total
         sol = solve_speed(robot, gait, speeds[index], options=options, warm=warm, cold=cold,
                           layout=layout, previous=previous,
                           warm_grid=grids.get(warm[0]) if warm is not None else None)
         if sol.result.feasible:
             grids[sol.speed] = (sol.result.options.n_ds_samples, sol.result.options.n_ss_samples)
-        best[index] = sol
+        if inward:  # a second look at a failed speed: keep the better, count both
+            total += 1
+            old = best[index]
+            keep = sol if _better(old.result, sol.result) else old
+            best[index] = dataclasses.replace(keep, wall_time=old.wall_time + sol.wall_time,
+                                              starts_tried=old.starts_tried + sol.starts_tried)
+        else:
+            best[index] = sol
         done += 1
         if progress:
-            _progress(label, done, total, sol)
+            _progress(label + (" inward" if inward else ""), done, total, sol)
         return sol
 
     first = run(mid, None, True)
@@ -186,8 +194,33 @@ def _continuation(robot: RobotParameters, gait: int, speeds: list[float], *,
             sol = run(index, warm, cold=previous_ok or warm is None,
                       previous=previous if previous_ok else None)
             if sol.result.feasible:
-                previous, warm = warm, (sol.speed, sol.result.params)
+                previous = warm if previous_ok else None
+            else:
+                previous = None
+            # Past a failure the next speed starts from this one's least-violating point, the
+            # nearest start there is (gait 1's 0.92-1.20 m/s tail: 13 s from each neighbour's
+            # minimax point against ~150 s from the last feasible speed, same verdicts).
+            warm = (sol.speed, sol.result.params)
             previous_ok = sol.result.feasible
+        # Inward pass: failed speeds with a feasible one further out are walked back from it,
+        # as the paper walked inward from its highest speed (gait 2's 0.68-0.72 m/s, where the
+        # double support shortens from 206 to 170 ms, fail upwards and succeed downwards).
+        order = list(runs[direction])
+        for gap_end in range(len(order) - 1, 0, -1):
+            outer, inner = order[gap_end], order[gap_end - 1]
+            if not (best[outer].result.feasible and not best[inner].result.feasible):
+                continue
+            warm, previous = (speeds[outer], best[outer].result.params), None
+            beyond = order[gap_end + 1] if gap_end + 1 < len(order) else None
+            if beyond is not None and best[beyond].result.feasible:
+                previous = (speeds[beyond], best[beyond].result.params)
+            for k in range(gap_end - 1, -1, -1):
+                if best[order[k]].result.feasible:
+                    break
+                sol = run(order[k], warm, cold=False, previous=previous, inward=True)
+                if not sol.result.feasible:
+                    break
+                previous, warm = warm, (sol.speed, sol.result.params)
     return best
 
 

@@ -68,3 +68,65 @@ def test_a_secant_through_a_change_of_branch_is_dropped(continuation):
     assert kept.start == "secant from 0.44, 0.42 m/s" and kept.result.feasible
     assert dropped.start == "warm from 0.42 m/s" and dropped.result.feasible
     assert dropped.starts_tried == 1
+
+
+# --- The continuation's control flow past a failure, on a scripted solver -------------------
+
+def _scripted_solution(gait, speed, feasible, params):
+    import numpy as np
+
+    from optimise.solver import SolveResult, SolveStatus
+    from optimise.sweep import SpeedSolution
+    status = SolveStatus.FEASIBLE if feasible else SolveStatus.INFEASIBLE
+    result = SolveResult(status=status, params=np.full(3, params), cost=1.0, iterations=1,
+                         evaluations=1, wall_time=0.0, message="", margins={"torque": 0.0},
+                         solve_margins={"torque": 0.0 if feasible else -0.5}, binding=(),
+                         options=PAPER)
+    return SpeedSolution(gait=gait, speed=speed, result=result, start="scripted", wall_time=0.0,
+                         starts_tried=1)
+
+
+def _scripted_sweep(monkeypatch, speeds, feasible_when):
+    """sweep_gait with solve_speed replaced: ``feasible_when(speed, warm_speed)`` decides."""
+    import optimise.sweep as sweep_module
+    calls = []
+
+    def scripted(robot, gait, speed, *, options, warm=None, cold=True, layout=None,
+                 previous=None, warm_grid=None):
+        warm_speed = None if warm is None else warm[0]
+        calls.append((speed, warm_speed, cold))
+        return _scripted_solution(gait, speed, feasible_when(speed, warm_speed), speed)
+
+    monkeypatch.setattr(sweep_module, "solve_speed", scripted)
+    monkeypatch.setattr(sweep_module, "load_seeds", lambda layout: {speeds[0]: None, speeds[-1]: None})
+    return sweep_gait(DEFAULT_ROBOT, 2, speeds, options=PAPER, progress=False), calls
+
+
+def test_past_a_failure_each_speed_starts_from_the_failed_neighbour(monkeypatch):
+    speeds = [0.5, 0.6, 0.7, 0.8, 0.9]   # starts at 0.7 (the seeds' centre)
+    out, calls = _scripted_sweep(monkeypatch, speeds, lambda v, w: v < 0.75)
+    assert [s.result.feasible for s in out] == [True, True, True, False, False]
+    # 0.8 fails from the feasible 0.7 with every cold start; 0.9 is tried once, from 0.8's point.
+    assert (0.8, 0.7, True) in calls and (0.9, 0.8, False) in calls
+    assert not any(c[0] == 0.9 and c[1] == 0.7 for c in calls)
+
+
+def test_the_inward_pass_fills_a_gap_from_its_far_side(monkeypatch):
+    speeds = [0.5, 0.6, 0.7, 0.8, 0.9, 1.0]   # starts at 0.7 or 0.8 (centre 0.75)
+    # 0.8 and 0.9 fail when approached from below and succeed from above, as gait 2's 0.68-0.72
+    # m/s do; 1.0 succeeds from any start.
+    def feasible(v, w):
+        return v < 0.75 or v > 0.95 or (w is not None and w > v)
+    out, calls = _scripted_sweep(monkeypatch, speeds, feasible)
+    assert all(s.result.feasible for s in out), [(s.speed, s.result.feasible) for s in out]
+    inward = [c for c in calls if c[1] is not None and c[1] > c[0] > 0.75]
+    assert inward == [(0.9, 1.0, False), (0.8, 0.9, False)]
+    # A solution replaced by the inward pass counts the starts of both looks.
+    assert out[3].starts_tried == 2 and out[4].starts_tried == 2
+
+
+def test_without_the_inward_pass_the_gap_would_stay(monkeypatch):
+    # The same script with the inward pass unable to help (failing from either side).
+    speeds = [0.5, 0.6, 0.7, 0.8, 0.9, 1.0]
+    out, _ = _scripted_sweep(monkeypatch, speeds, lambda v, w: v < 0.75 or v > 0.95)
+    assert [s.result.feasible for s in out] == [True, True, True, False, False, True]
