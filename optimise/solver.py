@@ -203,11 +203,13 @@ def gauss_newton_map(problem: GaitProblem, z0: np.ndarray) -> np.ndarray | None:
 class _StallMonitor:
     """SLSQP callback that ends a run making no progress (``StopIteration``).
 
-    Progress in mode "cost" is a new best fully feasible cost (``_Cached.best_f``) lower by
-    RESTART_MIN_GAIN relative or, before any feasible point, a largest violation smaller by
-    STALL_VIOLATION_GAIN relative; in mode "feasibility", the slack s (the largest violation)
-    smaller by STALL_VIOLATION_GAIN relative or below FEASIBILITY_TOL. A run without progress for
-    STALL_ITERATIONS iterations is ended and counts as unconverged.
+    Progress is judged on the problem SLSQP is solving, the working set: an iterate meeting it
+    (within FEASIBILITY_TOL) at a cost lower by RESTART_MIN_GAIN relative than any before, or an
+    iterate whose largest working-set violation is lower by STALL_VIOLATION_GAIN relative than
+    any before (in mode "feasibility": the slack s, which is that violation). A run without
+    progress for STALL_ITERATIONS iterations is ended and counts as unconverged. (Judged on
+    every constraint instead, it ended gait 1's robust-profile solve at 0.5 m/s, whose first
+    round converges on its working set while outside constraints are still violated.)
     """
 
     def __init__(self, cached: "_Cached"):
@@ -219,13 +221,14 @@ class _StallMonitor:
         self.iteration += 1
         c = self.cached
         if c.mode == "feasibility":
-            violation = float(intermediate_result.x[-1])
-        else:
-            violation = max(0.0, -float(np.min(c._g)))
-        if c.mode == "cost" and c.best_f < self.best_f - RESTART_MIN_GAIN * abs(c.best_f):
-            self.best_f, self.last_progress = c.best_f, self.iteration
-        elif (not np.isfinite(self.best_f)
-              and violation < (1.0 - STALL_VIOLATION_GAIN) * self.least_violation):
+            violation, cost = float(intermediate_result.x[-1]), np.inf
+        else:  # the last point evaluated with its Jacobian: the iterate SLSQP just accepted
+            g = c._g[c.working]
+            violation = max(0.0, -float(np.min(g))) if g.size else 0.0
+            cost = float(c._f)
+        if violation <= FEASIBILITY_TOL and cost < self.best_f - RESTART_MIN_GAIN * abs(cost):
+            self.best_f, self.last_progress = cost, self.iteration
+        elif FEASIBILITY_TOL < violation < (1.0 - STALL_VIOLATION_GAIN) * self.least_violation:
             self.least_violation, self.last_progress = violation, self.iteration
         if self.iteration - self.last_progress >= STALL_ITERATIONS:
             self.stalled = True

@@ -1,6 +1,7 @@
-"""The solver's Gauss-Newton preconditioning (``optimise.solver.gauss_newton_map``).
+"""The solver's Gauss-Newton preconditioning (``optimise.solver.gauss_newton_map``) and its stall
+monitor (``optimise.solver._StallMonitor``, on scripted iterates).
 
-Three things are checked, each by an expression the solver does not use:
+Three things about the preconditioning are checked, each by an expression the solver does not use:
 - the cost residuals square and sum to the cost that ``evaluate`` integrates (Eq. 8);
 - the map M whitens the Gauss-Newton Hessian 2 J^T J built here from one-point Richardson
   differences of the residuals (not the solver's batched forward differences);
@@ -99,3 +100,56 @@ def test_preconditioned_continuation_step_reaches_the_same_optimum_in_fewer_iter
     assert plain.feasible and mapped.feasible
     assert mapped.cost == pytest.approx(plain.cost, rel=SAME_COST_RTOL)
     assert mapped.iterations < plain.iterations
+
+
+# --- The stall monitor, on scripted iterates ---------------------------------------------
+
+class _Iterates:
+    """Stands in for the solver's evaluation cache: the monitor reads mode, working, _f, _g."""
+
+    def __init__(self, mode="cost"):
+        self.mode = mode
+        self.working = np.array([True, True, False])
+        self._f, self._g = 1.0, np.zeros(3)
+
+
+def _feed(monitor, cached, points):
+    """Feed (cost, constraints) iterates; the iteration at which the run is ended, or None."""
+    from types import SimpleNamespace
+    for k, (f, g) in enumerate(points, start=1):
+        cached._f, cached._g = f, np.asarray(g, float)
+        try:
+            monitor(SimpleNamespace(x=np.array([0.0, max(0.0, -min(g))])))
+        except StopIteration:
+            return k
+    return None
+
+
+def test_the_stall_monitor_ends_a_run_without_progress_and_spares_one_with_it():
+    from optimise.solver import STALL_ITERATIONS, _StallMonitor
+    cached = _Iterates()
+    flat = [(1.0, [0.0, 0.0, 0.0])] * (STALL_ITERATIONS + 5)
+    assert _feed(_StallMonitor(cached), cached, flat) == STALL_ITERATIONS + 1
+    descending = [(1.0 - 0.01 * k, [0.0, 0.0, 0.0]) for k in range(3 * STALL_ITERATIONS)]
+    assert _feed(_StallMonitor(cached), cached, descending) is None
+    # Zigzagging violations that never beat their best for STALL_ITERATIONS steps: ended.
+    zigzag = [(1.0, [-0.1 - 0.05 * (k % 2), 0.0, 0.0]) for k in range(3 * STALL_ITERATIONS)]
+    assert _feed(_StallMonitor(cached), cached, zigzag) is not None
+
+
+def test_the_stall_monitor_judges_the_working_set_only():
+    # Iterates meeting the working set at falling cost while an outside constraint (index 2) is
+    # violated are progress: SLSQP is converging on the problem it was given.
+    from optimise.solver import STALL_ITERATIONS, _StallMonitor
+    cached = _Iterates()
+    points = [(1.0 - 0.01 * k, [0.0, 0.0, -0.5]) for k in range(3 * STALL_ITERATIONS)]
+    assert _feed(_StallMonitor(cached), cached, points) is None
+
+
+def test_the_stall_monitor_reads_the_slack_in_the_feasibility_phase():
+    from optimise.solver import STALL_ITERATIONS, _StallMonitor
+    cached = _Iterates("feasibility")
+    shrinking = [(0.0, [-0.5 * 0.9**k, 0.0, 0.0]) for k in range(3 * STALL_ITERATIONS)]
+    assert _feed(_StallMonitor(cached), cached, shrinking) is None
+    stuck = [(0.0, [-0.5, 0.0, 0.0])] * (2 * STALL_ITERATIONS)
+    assert _feed(_StallMonitor(cached), cached, stuck) == STALL_ITERATIONS + 1

@@ -16,7 +16,6 @@ from pathlib import Path
 
 TARGET_PLAIN = 100.0   # x real time without Rerun
 TARGET_RECORDED = 20.0  # x real time with a Rerun recording
-DEFAULT_GAIT_FILES = (Path(".cache/gaits/gait1_v0.500.json"), Path("/tmp/gaits/gait1_v0.500.json"))
 
 
 def _best(fn, repeat: int):
@@ -26,24 +25,26 @@ def _best(fn, repeat: int):
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .gait_source import GaitSourceError, resolve_gait
     from .gaitfile import GaitFileError, load_gait_file
     from .pipeline import validate_plan
     from .replay import ReplayOptions
 
     parser = argparse.ArgumentParser(prog="python -m validate.bench", description=__doc__.split("\n")[0])
-    parser.add_argument("--gait-file", type=Path, help="gait file (default: the cached or shared "
-                        "gait 1 at 0.5 m/s)")
+    parser.add_argument("--gait-file", type=Path, help="gait file (default: gait 1 at 0.5 m/s as "
+                        "'validate --gait 1 --speed 0.5' finds it: cached, else optimised and cached)")
     parser.add_argument("--steps", type=int, default=10)
     parser.add_argument("--repeat", type=int, default=5)
     args = parser.parse_args(argv)
-    path = args.gait_file or next((p for p in DEFAULT_GAIT_FILES if p.is_file()), None)
-    if path is None:
-        print("validate.bench: error: no gait file; give --gait-file or run "
-              "'validate --gait 1 --speed 0.5' once to cache one", file=sys.stderr)
-        return 2
     try:
-        plan = load_gait_file(path)
-    except GaitFileError as exc:
+        if args.gait_file is not None:
+            plan = load_gait_file(args.gait_file)
+            path = args.gait_file
+        else:  # as ``validate --gait 1 --speed 0.5`` finds it: the cache, else the optimiser
+            source = resolve_gait(gait=1, speed=0.5, gait_file=None,
+                                  log=lambda msg: print(f"validate.bench: {msg}", file=sys.stderr))
+            plan, path = source.plan, source.path
+    except (GaitFileError, GaitSourceError) as exc:
         print(f"validate.bench: error: {exc}", file=sys.stderr)
         return 2
     options = ReplayOptions(steps=args.steps)
