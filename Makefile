@@ -30,8 +30,8 @@ model: setup
 check-model: setup
 	$(BIN)/python -m validate.model_builder --check
 
-# Feasible-speed map of both gaits by continuation (reports/sweep.json and its Fig. 8; the golden
-# table reports/feasibility.json is made by `make golden` only).
+# Feasible-speed map of both gaits by continuation (reports/feasibility.json and its Fig. 8,
+# reports/figures/cost_vs_speed.png; the golden table is reports/golden_feasibility.json).
 sweep: setup
 	$(BIN)/optimise sweep --gait 1 2 --speeds 0.1:1.2:0.02
 
@@ -43,20 +43,21 @@ seeds: setup
 	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --write-seeds \
 		--out build/seeds_table.json
 
-# The golden feasibility table of the regression tests (reports/feasibility.json, committed):
+# The golden feasibility table of the regression tests (reports/golden_feasibility.json):
 # every 0.05 m/s grid speed solved cold from the shipped seeds, then each feasible row replayed
 # in MuJoCo for 6 steps. Deterministic: running it twice gives no diff.
 golden: setup
-	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --out reports/feasibility.json \
+	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --out reports/golden_feasibility.json \
 		--gait-files build/golden_gaits
-	$(BIN)/validate table --feasibility reports/feasibility.json --gait-files build/golden_gaits
+	$(BIN)/validate table --feasibility reports/golden_feasibility.json --gait-files build/golden_gaits \
+		--figure reports/figures/cost_vs_speed_golden.png
 
 # The same table with the constrained double-support split (the report compares the two; ~5 min).
 split-table: setup
 	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --split constrained \
 		--out reports/feasibility_constrained.json
 
-# The reproduction report, reports/README.md (needs reports/feasibility.json).
+# The reproduction report, reports/README.md (needs reports/golden_feasibility.json).
 report: setup
 	$(BIN)/python -m optimise.reproduction
 

@@ -9,9 +9,9 @@
 
 ``optimise sweep --gait 1 2 --speeds START:STOP:STEP [--out F] [--figure F] [--processes N]``
     Map each gait's feasible speeds by continuation, in parallel, with a progress bar; write
-    ``reports/sweep.json`` (the feasibility schema) and ``reports/figures/cost_vs_speed_sweep.png``
-    (the paper's Fig. 8). Not ``reports/feasibility.json``: that is the committed golden table of
-    the regression tests, made only by ``make golden``, and a sweep must not overwrite it.
+    ``reports/feasibility.json`` (the feasibility schema) and ``reports/figures/cost_vs_speed.png``
+    (the paper's Fig. 8). The golden table of the regression tests is a separate file,
+    ``reports/golden_feasibility.json``, made only by ``make golden``.
 
 ``optimise table [--speeds START:STOP:STEP] [--out F] [--gait-files DIR]``
     Solve every grid speed cold from the shipped seeds (reproducible row by row): the golden
@@ -131,10 +131,10 @@ def _sweep_parser() -> argparse.ArgumentParser:
     p.add_argument("--gait", type=int, nargs="+", choices=(1, 2), default=[1, 2])
     p.add_argument("--speeds", type=speed_range, default=speed_range("0.1:1.2:0.02"),
                    help="START:STOP:STEP in m/s (default 0.1:1.2:0.02)")
-    p.add_argument("--out", type=Path, default=Path("reports/sweep.json"),
-                   help="feasibility table to write (default %(default)s; reports/feasibility.json "
-                   "is the golden table of make golden)")
-    p.add_argument("--figure", type=Path, default=Path("reports/figures/cost_vs_speed_sweep.png"))
+    p.add_argument("--out", type=Path, default=Path("reports/feasibility.json"),
+                   help="feasibility table to write (default %(default)s; the golden table of "
+                   "make golden is reports/golden_feasibility.json)")
+    p.add_argument("--figure", type=Path, default=Path("reports/figures/cost_vs_speed.png"))
     p.add_argument("--processes", type=int, default=2, help="worker processes (default 2)")
     _add_split(p)
     p.add_argument("--write-seeds", action="store_true",
@@ -150,7 +150,7 @@ def _table_parser() -> argparse.ArgumentParser:
     p.add_argument("--gait", type=int, nargs="+", choices=(1, 2), default=[1, 2])
     p.add_argument("--speeds", type=speed_range, default=speed_range("0.1:1.2:0.05"),
                    help="START:STOP:STEP in m/s (default 0.1:1.2:0.05)")
-    p.add_argument("--out", type=Path, default=Path("reports/feasibility.json"))
+    p.add_argument("--out", type=Path, default=Path("reports/golden_feasibility.json"))
     p.add_argument("--gait-files", type=Path, help="also write a gait file per feasible row here")
     p.add_argument("--write-seeds", action="store_true",
                    help="also replace the shipped seeds (optimise/seeds/) by the feasible rows")
@@ -163,8 +163,8 @@ def _table_parser() -> argparse.ArgumentParser:
 def _figure_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="optimise figure", description="Draw Fig. 8 (cost against speed, feasible "
                 "and validated points) from a feasibility table.")
-    p.add_argument("--feasibility", type=Path, default=Path("reports/feasibility.json"))
-    p.add_argument("--out", type=Path, default=Path("reports/figures/cost_vs_speed.png"))
+    p.add_argument("--feasibility", type=Path, default=Path("reports/golden_feasibility.json"))
+    p.add_argument("--out", type=Path, default=Path("reports/figures/cost_vs_speed_golden.png"))
     return p
 
 

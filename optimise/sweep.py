@@ -10,8 +10,11 @@ that neighbour converged on (then, if that fails, from the default grid). Where 
 fails just past a feasible speed, the speed is retried from every cold start point
 (``optimise.seeds``: the shipped seeds nearest in speed, then the nominal walk) before it is
 called infeasible; further out, after a failure, only one start is tried, from the failed
-neighbour's least-violating (minimax) point. An inward pass from
-the grid's ends, as the paper also ran, would start from those same cold points, so it would
+neighbour's least-violating (minimax) point. The paper also walked inward from its highest
+speed; here each run of failed speeds that has a feasible speed further out is walked back from
+that speed, warm-started (secant where two feasible points allow), until one fails again; a
+second look keeps the better result and counts both looks' starts. An inward pass from the
+grid's ends themselves would start from the same cold points as the outward pass, so it would
 repeat solves already made.
 
 Each gait's upward and downward continuations run as parallel jobs; the result does not depend

@@ -100,3 +100,13 @@ def test_optimise_does_not_import_mujoco_or_validate():
             "print(bad); sys.exit(1 if bad else 0)")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_the_sweep_writes_the_feasibility_map_and_the_table_writes_the_golden_one():
+    # The paths for `optimise sweep`; the golden table of `make golden` is a separate
+    # file that no sweep overwrites.
+    from optimise.cli import _sweep_parser, _table_parser
+    sweep_args, table_args = _sweep_parser().parse_args([]), _table_parser().parse_args([])
+    assert sweep_args.out == Path("reports/feasibility.json")
+    assert sweep_args.figure == Path("reports/figures/cost_vs_speed.png")
+    assert table_args.out == Path("reports/golden_feasibility.json")

@@ -1,4 +1,4 @@
-"""Feasibility regression against the committed golden table (reports/feasibility.json).
+"""Feasibility regression against the committed golden table (reports/golden_feasibility.json).
 
 Every grid speed of both gaits is re-optimised from the shipped seeds (both cores) and compared
 with the table: the same verdict, cost within 1 %, step length and T_DS within the tolerances of
@@ -17,7 +17,7 @@ from optimise.parameters import DEFAULT_ROBOT, ActuatorLimits
 from optimise.table import compare_with_golden, solve_grid, write_gait_files
 from validate.table import gait_file_name, validate_row
 
-GOLDEN = Path(__file__).resolve().parents[1] / "reports" / "feasibility.json"
+GOLDEN = Path(__file__).resolve().parents[1] / "reports" / "golden_feasibility.json"
 
 
 @pytest.fixture(scope="module")

@@ -34,7 +34,7 @@ def test_split_comparison_of_a_table_with_itself_reports_no_difference():
 
 
 def test_fig8_marks_a_collapsed_double_support_and_nothing_in_the_golden_table():
-    golden = json.loads(Path("reports/feasibility.json").read_text())
+    golden = json.loads(Path("reports/golden_feasibility.json").read_text())
     for gait, table in golden["gaits"].items():
         for v, row in table["speeds"].items():
             if row["feasible"]:   # shortest: gait 1 at 0.80 m/s, 4.6 % of the step

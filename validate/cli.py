@@ -255,11 +255,11 @@ def _run_table(argv) -> int:
 
     parser = _Parser(prog="validate table", description="Replay every feasible row of a "
                      "feasibility table in MuJoCo and record the verdicts in it (make golden).")
-    parser.add_argument("--feasibility", type=Path, default=Path("reports/feasibility.json"))
+    parser.add_argument("--feasibility", type=Path, default=Path("reports/golden_feasibility.json"))
     parser.add_argument("--gait-files", type=Path, required=True,
                         help="directory of gait{G}_v{V:.3f}.json files (optimise table --gait-files)")
     parser.add_argument("--steps", type=int, default=DEFAULT_STEPS)
-    parser.add_argument("--figure", type=Path, default=Path("reports/figures/cost_vs_speed.png"))
+    parser.add_argument("--figure", type=Path, default=Path("reports/figures/cost_vs_speed_golden.png"))
     args = parser.parse_args(argv)
     if not args.feasibility.is_file():
         print(f"validate table: error: {args.feasibility} not found", file=sys.stderr)
