@@ -224,6 +224,18 @@ def _continuation(robot: RobotParameters, gait: int, speeds: list[float], *,
                 if not sol.result.feasible:
                     break
                 previous, warm = warm, (sol.speed, sol.result.params)
+        # A feasible speed costlier than both feasible neighbours sits on a costlier branch than
+        # one of them: it is solved again from the cheaper one (a second look: the better
+        # result is kept). Walking inward, an improvement is seen by the next speed in.
+        # Gait 2's downward chain: 1337 at 0.18 m/s between 1074 (0.16) and 1216 (0.20).
+        cost = lambda i: best[i].result.cost if best[i].result.feasible else None  # noqa: E731
+        chain = [mid] + order
+        for k in range(len(chain) - 2, 0, -1):
+            here, inner, outer = cost(chain[k]), cost(chain[k - 1]), cost(chain[k + 1])
+            if None in (here, inner, outer) or here <= max(inner, outer):
+                continue
+            source = chain[k + 1] if outer <= inner else chain[k - 1]
+            run(chain[k], (speeds[source], best[source].result.params), cold=False, inward=True)
     return best
 
 

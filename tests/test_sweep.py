@@ -72,13 +72,13 @@ def test_a_secant_through_a_change_of_branch_is_dropped(continuation):
 
 # --- The continuation's control flow past a failure, on a scripted solver -------------------
 
-def _scripted_solution(gait, speed, feasible, params):
+def _scripted_solution(gait, speed, feasible, params, cost=1.0):
     import numpy as np
 
     from optimise.solver import SolveResult, SolveStatus
     from optimise.sweep import SpeedSolution
     status = SolveStatus.FEASIBLE if feasible else SolveStatus.INFEASIBLE
-    result = SolveResult(status=status, params=np.full(3, params), cost=1.0, iterations=1,
+    result = SolveResult(status=status, params=np.full(3, params), cost=cost, iterations=1,
                          evaluations=1, wall_time=0.0, message="", margins={"torque": 0.0},
                          solve_margins={"torque": 0.0 if feasible else -0.5}, binding=(),
                          options=PAPER)
@@ -86,8 +86,9 @@ def _scripted_solution(gait, speed, feasible, params):
                          starts_tried=1)
 
 
-def _scripted_sweep(monkeypatch, speeds, feasible_when):
-    """sweep_gait with solve_speed replaced: ``feasible_when(speed, warm_speed)`` decides."""
+def _scripted_sweep(monkeypatch, speeds, feasible_when, cost_of=lambda v, w: 1.0):
+    """sweep_gait with solve_speed replaced: ``feasible_when(speed, warm_speed)`` decides, and
+    ``cost_of(speed, warm_speed)`` gives the cost."""
     import optimise.sweep as sweep_module
     calls = []
 
@@ -95,7 +96,8 @@ def _scripted_sweep(monkeypatch, speeds, feasible_when):
                  previous=None, warm_grid=None):
         warm_speed = None if warm is None else warm[0]
         calls.append((speed, warm_speed, cold))
-        return _scripted_solution(gait, speed, feasible_when(speed, warm_speed), speed)
+        return _scripted_solution(gait, speed, feasible_when(speed, warm_speed), speed,
+                                  cost_of(speed, warm_speed))
 
     monkeypatch.setattr(sweep_module, "solve_speed", scripted)
     monkeypatch.setattr(sweep_module, "load_seeds", lambda layout: {speeds[0]: None, speeds[-1]: None})
@@ -130,3 +132,26 @@ def test_without_the_inward_pass_the_gap_would_stay(monkeypatch):
     speeds = [0.5, 0.6, 0.7, 0.8, 0.9, 1.0]
     out, _ = _scripted_sweep(monkeypatch, speeds, lambda v, w: v < 0.75 or v > 0.95)
     assert [s.result.feasible for s in out] == [True, True, True, False, False, True]
+
+
+def test_a_costlier_branch_between_cheaper_neighbours_is_left_from_the_cheaper_side(monkeypatch):
+    # Upward from 0.8, 0.9 and 1.0 land on costlier branches (costs 3 and 5) unless started from
+    # above, on the cheap one (cost 1); the second look walks the cheap branch back inward: 1.0
+    # is costlier than both neighbours, and once it is cheap, so is 0.9.
+    speeds = [0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1]   # starts at 0.8 (centre of the seeds 0.5-1.1)
+    def cost(v, w):
+        if w is not None and w > v:
+            return 1.0
+        return {0.9: 3.0, 1.0: 5.0}.get(v, 1.0)
+    out, calls = _scripted_sweep(monkeypatch, speeds, lambda v, w: True, cost)
+    assert [s.result.cost for s in out] == [1.0] * 7
+    assert (1.0, 1.1, False) in calls and (0.9, 1.0, False) in calls
+    assert out[5].starts_tried == 2
+
+
+def test_a_cost_bump_without_a_cheaper_branch_stays(monkeypatch):
+    speeds = [0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1]
+    out, _ = _scripted_sweep(monkeypatch, speeds, lambda v, w: True,
+                             lambda v, w: 5.0 if v == 1.0 else 1.0)
+    assert [s.result.cost for s in out] == [1.0, 1.0, 1.0, 1.0, 1.0, 5.0, 1.0]
+    assert out[5].starts_tried == 2   # looked at again, from 1.1, and kept
