@@ -5,8 +5,8 @@
   also in the plain scaled variables, without the solver's Gauss-Newton preconditioning, for
   the ratio it gains;
 - cold solve: from the shipped seeds alone, at speeds between two seeds;
-- full sweep: both gaits over 0.1:1.2:0.02 m/s, two processes, as ``optimise sweep`` runs it
-  (``--no-sweep`` skips it);
+- full sweep: both gaits over 0.1:1.2:0.02 m/s, two processes, as ``optimise sweep`` runs it,
+  the median of ``--sweep-repeats`` runs (``--no-sweep`` skips it);
 - gradient: one batched forward-difference Jacobian (the closed-form split's) against the
   batched central one (the constrained split's) and against 2n + 1 single evaluations.
 """
@@ -42,6 +42,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m optimise.bench")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--no-sweep", action="store_true", help="skip the full-sweep benchmark")
+    parser.add_argument("--sweep-repeats", type=int, default=3,
+                        help="full sweeps to take the median of (default 3; about 2 min each)")
     args = parser.parse_args(argv)
     options = ProblemOptions()
     for gait, (v0, v1) in CASES.items():
@@ -81,17 +83,19 @@ def main(argv=None) -> int:
               f"({(2 * n + 1) * t_one / times[True]:.1f}x the batched)")
     if not args.no_sweep:
         speeds = [round(0.1 + 0.02 * k, 2) for k in range(56)]
-        t0 = time.perf_counter()
-        # As ``optimise sweep`` runs it: each gait's two directions as jobs on two processes.
-        results = sweep(DEFAULT_ROBOT, (1, 2), speeds, options=options, processes=2,
-                        progress=False)
-        wall = time.perf_counter() - t0
-        for gait, sols in results.items():
-            cpu = sum(s.wall_time for s in sols)
-            print(f"sweep of gait {gait}: {sum(s.result.feasible for s in sols)}/{len(speeds)} "
-                  f"speeds feasible, {cpu:.0f} s of solves")
-        print(f"full sweep, both gaits, 0.1:1.2:0.02 m/s on 2 processes: {wall:.0f} s "
-              f"(target 120 s)")
+        walls = []
+        for run in range(args.sweep_repeats):
+            t0 = time.perf_counter()
+            # As ``optimise sweep`` runs it: each gait's two directions as jobs on two processes.
+            results = sweep(DEFAULT_ROBOT, (1, 2), speeds, options=options, processes=2,
+                            progress=False)
+            walls.append(time.perf_counter() - t0)
+            solves = ", ".join(f"gait {g} {sum(s.result.feasible for s in sols)}/{len(speeds)} "
+                               f"feasible in {sum(s.wall_time for s in sols):.0f} s of solves"
+                               for g, sols in results.items())
+            print(f"full sweep run {run + 1}: {walls[-1]:.0f} s ({solves})")
+        print(f"full sweep, both gaits, 0.1:1.2:0.02 m/s on 2 processes: median "
+              f"{statistics.median(walls):.0f} s of {len(walls)} runs (target 120 s)")
     return 0
 
 
