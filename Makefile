@@ -52,7 +52,7 @@ golden: setup
 	$(BIN)/validate table --feasibility reports/golden_feasibility.json --gait-files build/golden_gaits \
 		--figure reports/figures/cost_vs_speed_golden.png
 
-# The same table with the constrained double-support split (the report compares the two; ~5 min).
+# The same table with the constrained double-support split (the report compares the two; ~8 min).
 split-table: setup
 	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --split constrained \
 		--out reports/feasibility_constrained.json

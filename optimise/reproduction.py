@@ -22,6 +22,9 @@ from .problem import GaitProblem, ProblemOptions
 from .report import plot_cost_vs_speed, plot_foot_orientations, plot_stick_diagram, plot_torques
 from .sweep import solve_speed
 
+#: The golden table (``make golden``) under the reports directory: the report's input.
+GOLDEN_TABLE = "golden_feasibility.json"
+
 REPORT_SPEED = 0.9  # m/s, the paper's Figs. 9-14
 PAPER = {"range1": (0.22, 1.0), "range2": (0.5, 0.94), "min1": 0.36, "cross": 0.55,
          "tds1_09": 0.12, "flat2_09": 0.04}
@@ -117,7 +120,7 @@ def split_comparison(closed: dict, constrained: dict) -> list[str]:
 
 
 def build_report(reports: Path, *, speed: float = REPORT_SPEED) -> Path:
-    feas = read_feasibility(reports / "golden_feasibility.json")
+    feas = read_feasibility(reports / GOLDEN_TABLE)
     figures = reports / "figures"
     plot_cost_vs_speed(feas, figures / "cost_vs_speed_golden.png")
     gait_docs: dict[int, dict | None] = {}
@@ -247,8 +250,8 @@ def main(argv=None) -> int:
                                      description="Rebuild reports/README.md.")
     parser.add_argument("--reports", type=Path, default=Path("reports"))
     args = parser.parse_args(argv)
-    if not (args.reports / "golden_feasibility.json").is_file():
-        print(f"reproduction: error: {args.reports / 'golden_feasibility.json'} not found: run "
+    if not (args.reports / GOLDEN_TABLE).is_file():
+        print(f"reproduction: error: {args.reports / GOLDEN_TABLE} not found: run "
               "`make golden` first", file=sys.stderr)
         return 2
     print(f"wrote {build_report(args.reports)}")

@@ -13,7 +13,9 @@ called infeasible; further out, after a failure, only one start is tried, from t
 neighbour's least-violating (minimax) point. The paper also walked inward from its highest
 speed; here each run of failed speeds that has a feasible speed further out is walked back from
 that speed, warm-started (secant where two feasible points allow), until one fails again; a
-second look keeps the better result and counts both looks' starts. An inward pass from the
+second look keeps the better result and counts both looks' starts. Last, each feasible speed
+costlier than both feasible neighbours is solved again from the cheaper one, walking inward, so
+that a chain stuck on a costlier branch can leave it. An inward pass from the
 grid's ends themselves would start from the same cold points as the outward pass, so it would
 repeat solves already made.
 
@@ -175,7 +177,7 @@ def _continuation(robot: RobotParameters, gait: int, speeds: list[float], *,
                           warm_grid=grids.get(warm[0]) if warm is not None else None)
         if sol.result.feasible:
             grids[sol.speed] = (sol.result.options.n_ds_samples, sol.result.options.n_ss_samples)
-        if inward:  # a second look at a failed speed: keep the better, count both
+        if inward:  # a second look at a solved speed: keep the better, count both looks
             total += 1
             old = best[index]
             keep = sol if _better(old.result, sol.result) else old
@@ -196,10 +198,7 @@ def _continuation(robot: RobotParameters, gait: int, speeds: list[float], *,
             # The secant predictor only through adjacent feasible points.
             sol = run(index, warm, cold=previous_ok or warm is None,
                       previous=previous if previous_ok else None)
-            if sol.result.feasible:
-                previous = warm if previous_ok else None
-            else:
-                previous = None
+            previous = warm if sol.result.feasible and previous_ok else None
             # Past a failure the next speed starts from this one's least-violating point, the
             # nearest start there is (gait 1's 0.92-1.20 m/s tail: 13 s from each neighbour's
             # minimax point against ~150 s from the last feasible speed, same verdicts).
@@ -207,7 +206,7 @@ def _continuation(robot: RobotParameters, gait: int, speeds: list[float], *,
             previous_ok = sol.result.feasible
         # Inward pass: failed speeds with a feasible one further out are walked back from it,
         # as the paper walked inward from its highest speed (gait 2's 0.68-0.72 m/s, where the
-        # double support shortens from 206 to 170 ms, fail upwards and succeed downwards).
+        # double support shortens from 206 to 166 ms, fail upwards and succeed downwards).
         order = list(runs[direction])
         for gap_end in range(len(order) - 1, 0, -1):
             outer, inner = order[gap_end], order[gap_end - 1]
