@@ -20,7 +20,8 @@ import numpy as np
 
 from .coordinates import ACTUATED_JOINTS
 from .events import (DEBOUNCE_TIME, FLAT, HEEL, IMPACT_WINDOW, PART_NAMES, PRE_IMPACT_TIME, TOE,
-                     FootSignals, StepEvents, foot_signals, impact_mask, step_events)
+                     ContactDropout, FootSignals, StepEvents, contact_dropouts, foot_signals,
+                     impact_mask, step_events)
 from .gaitfile import GaitPlan
 from .model_check import CheckStatus  # the one pass/fail enum of the package
 from .reference import ACTUATOR_QPOS, stance_leg
@@ -93,6 +94,9 @@ LIMIT_BAND = 0.01
 #: Time with any actuator at its limit may exceed the planned time by 5 % of the replay: at the
 #: limit the controller has no authority left, which the plan's margin must allow for.
 TORQUE_LIMIT_EXTRA = 0.05
+#: A slip sample this long after a contact dropout is reported as following it: two contact
+#: time constants, the time a sole freed for a step takes to settle again.
+DROPOUT_AFTERMATH = 0.010  # s
 
 
 @dataclass(frozen=True)
@@ -121,6 +125,9 @@ class Validation:
     checks: tuple[CheckResult, ...]
     events: tuple[StepEvents, ...]
     signals: FootSignals
+    #: Loaded soles that lost their ground force for a few ms (``events.contact_dropouts``):
+    #: not a check (the soft-contact model's events, not the plan's), listed beside them.
+    dropouts: tuple[ContactDropout, ...] = ()
 
     @property
     def status(self) -> CheckStatus:
@@ -309,8 +316,14 @@ def _part_checks(plan: GaitPlan, trace: SimTrace, sig: FootSignals,
     return results
 
 
+def dropout_before(dropouts: tuple[ContactDropout, ...], time: float) -> ContactDropout | None:
+    """The latest dropout that began at most ``DROPOUT_AFTERMATH`` before ``time`` (s), if any."""
+    near = [d for d in dropouts if 0.0 <= time - d.start <= DROPOUT_AFTERMATH]
+    return near[-1] if near else None
+
+
 def _slip_checks(plan: GaitPlan, trace: SimTrace, sig: FootSignals,
-                 impacts: np.ndarray) -> list[CheckResult]:
+                 impacts: np.ndarray, dropouts: tuple[ContactDropout, ...] = ()) -> list[CheckResult]:
     """Tangential velocity of the loaded heel/toe points outside impact windows, per foot role.
 
     The front/stance foot is the step's stance leg (flat or on its heel); the rear/swing foot
@@ -340,12 +353,15 @@ def _slip_checks(plan: GaitPlan, trace: SimTrace, sig: FootSignals,
         k = int(np.argmax(speeds))
         i = int(np.argmax(np.max(s_role, axis=1)))
         point = ("heel", "toe")[int(np.argmax(s_role[i]))]
+        cause = dropout_before(dropouts, float(trace.t[i]))
+        after = (f"; the worst sample is {(trace.t[i] - cause.start) * 1e3:.0f} ms after foot "
+                 f"{cause.foot}'s contact dropout at {cause.start:.3f} s" if cause else "")
         results.append(CheckResult(
             name=f"slip: {role} speed", status=_status(max(speeds) <= SLIP_SPEED_TOLERANCE),
             measured=f"{max(speeds) * 1e3:.1f} mm/s (step {k}, {point}{foot[i] + 1} at "
                      f"{trace.t[i]:.3f} s)",
             planned="0 (no slip)", tolerance=f"<= {SLIP_SPEED_TOLERANCE * 1e3:.0f} mm/s",
-            detail="max per step (mm/s): " + ", ".join(f"{v * 1e3:.1f}" for v in speeds),
+            detail="max per step (mm/s): " + ", ".join(f"{v * 1e3:.1f}" for v in speeds) + after,
             value=max(speeds), target=0.0, worst_step=k))
         k = int(np.argmax(dists))
         results.append(CheckResult(
@@ -465,10 +481,11 @@ def validate_trace(plan: GaitPlan, trace: SimTrace) -> Validation:
     checks += _part_checks(plan, trace, sig, impacts)
     checks.append(_timing_check("liftoff: rear toe leaves", [e.liftoff - e.planned_liftoff for e in events],
                                 LIFTOFF_TOLERANCE, f"t_ds {plan.t_ds:.4f} s into each step"))
-    checks += _slip_checks(plan, trace, sig, impacts)
+    dropouts = contact_dropouts(trace, sig)
+    checks += _slip_checks(plan, trace, sig, impacts, dropouts)
     checks += _fall_checks(plan, trace)
     checks += _tracking_checks(plan, trace)
-    return Validation(checks=tuple(checks), events=events, signals=sig)
+    return Validation(checks=tuple(checks), events=events, signals=sig, dropouts=dropouts)
 
 
 __all__ = ["CheckResult", "CheckStatus", "Validation", "validate_trace"]

@@ -204,7 +204,7 @@ def _run_replay(argv) -> int:
     from .mujoco_model import ModelFileError
     from .pipeline import validate_plan
     from .replay import ReplayOptions
-    from .report import report_document, report_path, table, write_report
+    from .report import dropout_summary, report_document, report_path, table, write_report
 
     try:
         source = resolve_gait(gait=args.gait, speed=args.speed, gait_file=args.gait_file,
@@ -236,6 +236,7 @@ def _run_replay(argv) -> int:
           f"{outcome.wall_time:.2f} s)")
     for check in failed:
         print(f"  FAIL {check.name}: {check.detail or check.measured}")
+    print(dropout_summary(validation))
     sensitivity = ()
     if args.contact_sensitivity:
         from .pipeline import contact_sensitivity

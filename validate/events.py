@@ -17,6 +17,9 @@ Events per step k (MuJoCo leg labels: the stance leg is leg 1 on even steps, leg
 liftoff of the rear (swing) foot, its touchdown closing the step, how it lands (first loaded part,
 time until heel and toe are both loaded), for gait 2 the front foot's forefoot impact (heel-only
 to flat), and the impact windows within which slip is not judged.
+
+Contact dropouts (``contact_dropouts``): a loaded sole whose ground force vanishes for a few
+milliseconds and returns - the soft-contact model's event, listed beside the checks, not judged.
 """
 
 from __future__ import annotations
@@ -50,6 +53,13 @@ IMPACT_WINDOW = 0.02  # s
 PRE_IMPACT_TIME = 0.002  # s
 #: A foot that has lifted off is searched for touchdown from this long after the planned liftoff.
 TOUCHDOWN_SEARCH_DELAY = 0.01  # s
+#: A sole whose load vanishes for at most this long and then returns has lost its contact to the
+#: soft-contact model, not lifted off: no planned phase is that short, and a rigid contact that
+#: carries load cannot vanish and come back within one contact time constant (5 ms).
+DROPOUT_MAX_TIME = 0.005  # s
+#: ... counted only when the sole carried at least this fraction of the weight (44 N) at the
+#: sample before: a planned liftoff or a grazing landing unloads from less.
+DROPOUT_LOAD_FRACTION = 0.10
 
 
 def debounce(states: np.ndarray, min_samples: int) -> np.ndarray:
@@ -177,6 +187,64 @@ def step_events(plan: GaitPlan, trace: SimTrace, signals: FootSignals) -> tuple[
                               planned_forefoot=float(planned_ff), forefoot=float(forefoot),
                               early_contacts=early))
     return tuple(out)
+
+
+@dataclass(frozen=True)
+class ContactDropout:
+    """A loaded sole's ground force vanishing for a few milliseconds and returning.
+
+    Such an event is the soft-contact model's, not the plan's: MuJoCo makes a box corner's
+    contact only while it penetrates, and a corner that carries load at ~0.1 mm penetration can
+    rise through zero between two steps; the sole is then free for a step and lands again. What
+    follows it (a foot turning under its ankle torque, a slip) is judged like anything else; the
+    dropouts are listed so that a reader can tell such failures from the plan's own.
+    """
+
+    foot: int            # MuJoCo foot, 1 or 2
+    step: int            # replay step k at its first unloaded sample
+    start: float         # s: first unloaded sample
+    duration: float      # s: unloaded samples times the time step
+    load_before: float   # N: the sole's normal force at the sample before
+
+
+def dropouts_from_normal(normal: np.ndarray, *, timestep: float, load_threshold: float,
+                         dropout_load: float, max_samples: int, step: np.ndarray
+                         ) -> tuple[ContactDropout, ...]:
+    """Dropouts in a normal-force record ``normal`` (n, 2) on a grid of ``timestep``.
+
+    A dropout is a run of at most ``max_samples`` samples at or below ``load_threshold``, with
+    at least ``dropout_load`` at the sample before and more than ``load_threshold`` at the
+    sample after (a run touching either end of the record is not one). ``step`` (n,) is the
+    replay step of each sample. Sorted by start time.
+    """
+    normal = np.asarray(normal, dtype=float)
+    n = normal.shape[0]
+    out = []
+    for f in range(normal.shape[1]):
+        unloaded = normal[:, f] <= load_threshold
+        edges = np.diff(unloaded.astype(np.int8))
+        starts = np.flatnonzero(edges == 1) + 1   # first unloaded sample of a run
+        ends = np.flatnonzero(edges == -1) + 1    # first loaded sample after a run
+        for i in starts:
+            after = ends[ends > i]
+            if after.size == 0:
+                continue  # still unloaded at the end of the record
+            j = int(after[0])
+            if j - i <= max_samples and normal[i - 1, f] >= dropout_load and j < n:
+                out.append(ContactDropout(foot=f + 1, step=int(step[i]), start=float(i * timestep),
+                                          duration=float((j - i) * timestep),
+                                          load_before=float(normal[i - 1, f])))
+    return tuple(sorted(out, key=lambda d: (d.start, d.foot)))
+
+
+def contact_dropouts(trace: SimTrace, signals: FootSignals) -> tuple[ContactDropout, ...]:
+    """Every ``ContactDropout`` of both soles in the replay (``signals`` gives the normal force
+    and the loaded threshold)."""
+    weight = signals.load_threshold / LOAD_FRACTION
+    return dropouts_from_normal(
+        signals.normal, timestep=trace.timestep, load_threshold=signals.load_threshold,
+        dropout_load=DROPOUT_LOAD_FRACTION * weight,
+        max_samples=max(1, int(round(DROPOUT_MAX_TIME / trace.timestep))), step=trace.ref.step)
 
 
 def impact_mask(trace: SimTrace, events: tuple[StepEvents, ...]) -> np.ndarray:

@@ -189,6 +189,9 @@ def _event_entries(plan: GaitPlan, trace: SimTrace, validation: Validation):
             entries.append((ev.touchdown, f"sim: step {ev.step} foot {ev.swing_leg} touches down "
                             f"on its {ev.landing_part} ({(ev.touchdown - ev.planned_touchdown) * 1e3:+.1f} ms)",
                             "INFO"))
+    for d in validation.dropouts:
+        entries.append((d.start, f"sim: foot {d.foot} contact dropout: {d.load_before:.0f} N to none "
+                        f"for {d.duration * 1e3:.0f} ms (the soft contact's, not the plan's)", "WARN"))
     # Debounced contact-part changes of each foot.
     part = validation.signals.part
     for f in (0, 1):

@@ -13,6 +13,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 from .checks import Validation
+from .events import DROPOUT_LOAD_FRACTION, DROPOUT_MAX_TIME
 from .gait_source import profile_suffix
 from .gaitfile import GaitPlan
 from .replay import ReplayOptions
@@ -38,6 +39,24 @@ def table(validation: Validation) -> str:
     return "\n".join(out)
 
 
+#: The printed summary lists this many contact dropouts at most (the JSON report has them all).
+DROPOUTS_LISTED = 6
+
+
+def dropout_summary(validation: Validation) -> str:
+    """One line on the replay's contact dropouts (``events.ContactDropout``)."""
+    drops = validation.dropouts
+    head = (f"contact dropouts (a sole carrying >= {DROPOUT_LOAD_FRACTION:.0%} of the weight lost "
+            f"its ground force for <= {DROPOUT_MAX_TIME * 1e3:.0f} ms: the soft contact's events, "
+            f"not the plan's): {len(drops)}")
+    if not drops:
+        return head
+    listed = ", ".join(f"foot {d.foot} at {d.start:.3f} s (step {d.step}, {d.duration * 1e3:.0f} ms, "
+                       f"{d.load_before:.0f} N before)" for d in drops[:DROPOUTS_LISTED])
+    more = f", and {len(drops) - DROPOUTS_LISTED} more" if len(drops) > DROPOUTS_LISTED else ""
+    return f"{head}: {listed}{more}"
+
+
 #: A sensitivity row lists measured values for this many failed checks at most (names beyond).
 SENSITIVITY_DETAIL_MAX = 3
 
@@ -52,14 +71,14 @@ def _failed_text(validation: Validation) -> str:
 def sensitivity_table(rows) -> str:
     """``pipeline.contact_sensitivity`` rows as text: a verdict per contact variant, then the
     checks whose result depends on the variant."""
-    head = ("variant", "verdict", "checks", "failed checks (measured)")
+    head = ("variant", "verdict", "checks", "dropouts", "failed checks (measured)")
     body = [(r.variant, r.validation.status.value.upper(),
              f"{r.validation.passed_count}/{len(r.validation.checks)}",
-             _failed_text(r.validation)) for r in rows]
-    widths = [max(len(x[i]) for x in body + [head]) for i in range(3)]
-    line = lambda r: "  ".join([v.ljust(w) for v, w in zip(r[:3], widths)] + [r[3]])  # noqa: E731
+             str(len(r.validation.dropouts)), _failed_text(r.validation)) for r in rows]
+    widths = [max(len(x[i]) for x in body + [head]) for i in range(4)]
+    line = lambda r: "  ".join([v.ljust(w) for v, w in zip(r[:4], widths)] + [r[4]])  # noqa: E731
     out = ["contact sensitivity: the same plan and controller under each contact variant",
-           line(head), line(["-" * w for w in widths] + ["-" * len(head[3])])]
+           line(head), line(["-" * w for w in widths] + ["-" * len(head[4])])]
     out += [line(b) for b in body]
     failed_sets = [{c.name for c in r.validation.failed()} for r in rows]
     varying = sorted(set.union(*failed_sets) - set.intersection(*failed_sets)) if rows else []
@@ -105,10 +124,12 @@ def report_document(plan: GaitPlan, validation: Validation, options: ReplayOptio
         "failed": [c.name for c in validation.failed()],
         "checks": [asdict(c) for c in validation.checks],
         "events": [asdict(e) for e in validation.events],
+        "contact_dropouts": [asdict(d) for d in validation.dropouts],
         "contact_sensitivity": [
             {"variant": r.variant, "verdict": r.validation.status.value,
              "passed": r.validation.passed_count,
-             "checks": len(r.validation.checks), "failed": [c.name for c in r.validation.failed()]}
+             "checks": len(r.validation.checks), "failed": [c.name for c in r.validation.failed()],
+             "contact_dropouts": len(r.validation.dropouts)}
             for r in sensitivity],
     })
 
