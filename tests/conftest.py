@@ -5,7 +5,7 @@ import pytest
 
 from optimise.gaitfile import gait_document, write_gait_file
 from optimise.parameters import DEFAULT_ROBOT
-from optimise.problem import PAPER, GaitProblem
+from optimise.problem import PAPER, ROBUST, GaitProblem
 from optimise.sweep import solve_speed
 
 #: The issue's speeds: gait 1 at 0.5 m/s, gait 2 at 0.8 m/s.
@@ -20,4 +20,17 @@ def optimised_gaits(tmp_path_factory):
         sol = solve_speed(DEFAULT_ROBOT, gait, speed, options=PAPER)
         problem = GaitProblem(DEFAULT_ROBOT, gait, speed, options=sol.result.options)
         write_gait_file(out / f"gait{gait}_v{speed:.3f}.json", gait_document(problem, sol.result))
+    return out
+
+
+@pytest.fixture(scope="session")
+def robust_gait1_path(tmp_path_factory):
+    """Gait 1 at 0.5 m/s with the robust profile's design margins (``optimise --profile robust``),
+    optimised from the shipped seeds: the replay that walks all 6 steps, so the base that the
+    failure cases are compared with (about 15 s)."""
+    out = tmp_path_factory.mktemp("robust_gaits") / "gait1_v0.500_robust.json"
+    sol = solve_speed(DEFAULT_ROBOT, 1, 0.5, options=ROBUST)
+    assert sol.result.feasible, sol.result.status
+    problem = GaitProblem(DEFAULT_ROBOT, 1, 0.5, options=sol.result.options)
+    write_gait_file(out, gait_document(problem, sol.result))
     return out

@@ -7,7 +7,8 @@ import pytest
 
 from optimise.parameters import DEFAULT_ROBOT
 from validate.model_builder import MODEL_PATH, model_xml
-from validate.model_check import CheckStatus, standing_check
+from validate.model_check import (STEP_ANKLE_KD, STEP_KD, CheckStatus, standing_check,
+                                  torque_step_cases, torque_step_check)
 from validate.mujoco_model import ModelFileError, load_model
 
 
@@ -42,6 +43,40 @@ def test_standing_check_fails_when_the_joints_go_limp():
     report = standing_check(load_model(), kp=0.0, kd=0.0)
     assert report.status is CheckStatus.FAIL
     assert report.non_sole_contacts > 0 or abs(report.mean_normal_force / report.weight - 1) > 0.01
+
+
+def test_soles_stay_loaded_when_the_ankle_torques_step():
+    model = load_model()
+    report = torque_step_check(model)
+    assert report.status is CheckStatus.PASS, report.messages
+    assert len(report.cases) == 24 and report.lifted == ()
+    weight = model.body_mass.sum() * 9.81
+    # Each sole carries about half the weight; its least force is still a large part of that.
+    assert report.min_sole_force > 0.25 * weight
+    # Measured centres of pressure stay on the sole (heel 70 mm behind, toe 140 mm ahead).
+    lo, hi = report.cop_range
+    assert -0.0701 <= lo < 0.0 < hi <= 0.1401
+
+
+def test_torque_step_check_fails_with_the_former_stiffer_impedance():
+    # solimp (0.95, 0.99): a loaded corner sits so close to zero penetration that it rises
+    # through it between two steps, and the whole sole loses its force for a step.
+    model = load_model()
+    for name in ("floor", "foot1_sole", "foot2_sole"):
+        model.geom_solimp[model.geom(name).id, :2] = (0.95, 0.99)
+    report = torque_step_check(model)
+    assert report.status is CheckStatus.FAIL
+    assert report.min_sole_force <= 0.01 * model.body_mass.sum() * 9.81
+    assert report.messages[0].startswith("a sole lifted (")
+
+
+def test_torque_step_cases_and_gains_are_the_validators():
+    from validate.replay import DEFAULT_KD
+
+    cases = torque_step_cases()
+    assert all(abs(a - b) >= 10.0 for a, b in cases) and len(set(cases)) == len(cases)
+    assert (STEP_ANKLE_KD, STEP_KD) == (DEFAULT_KD[0], DEFAULT_KD[1])
+    assert DEFAULT_KD[0] == DEFAULT_KD[5] and set(DEFAULT_KD[1:5]) == {STEP_KD}
 
 
 def test_missing_model_file(tmp_path):

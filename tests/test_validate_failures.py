@@ -1,5 +1,6 @@
 """Each check family fails on a case made to fail, and does so because of the failure cause:
-every test compares the failure case with the nominal replay of the same gait."""
+every test compares the failure case with the nominal replay of the same gait (robust gait 1 at
+0.5 m/s)."""
 
 import json
 
@@ -7,24 +8,23 @@ import pytest
 
 from validate.checks import (LIFTOFF_TOLERANCE, SINGLE_END_LANDING, SLIP_DISTANCE_TOLERANCE,
                              TRACKING_RMS_TOLERANCE)
-from validate.gait_source import resolve_gait
 from validate.gaitfile import parse_gait_document
 from validate.pipeline import validate_plan
 from validate.replay import ReplayOptions
 from validate.variants import relabel_gait, shift_liftoff
 
-LOW_FRICTION = 0.2    # the plan asks for up to mu = 0.7 at the rear toe and ~0.3 at the stance foot
+#: Below the friction ratio the plan asks of its front/stance foot, which carries 360-460 N: up
+#: to 0.17 in double and 0.16 in single support (at mu = 0.2 it holds; the rear toe asks 0.595
+#: but on only 17-50 N, and slides 1.6 mm in a step).
+LOW_FRICTION = 0.1
 LIFTOFF_SHIFT = 0.03  # s: three times the liftoff tolerance
 
 
 @pytest.fixture(scope="module")
-def gait1_doc(tmp_path_factory, optimised_gaits):
-    shared = optimised_gaits / "gait1_v0.500.json"
-    if shared.is_file():
-        return json.loads(shared.read_text())
-    cache = tmp_path_factory.mktemp("gaits")
-    source = resolve_gait(gait=1, speed=0.5, gait_file=None, cache_dir=cache, log=lambda m: None)
-    return json.loads(source.path.read_text())
+def gait1_doc(robust_gait1_path):
+    # The robust-profile plan walks all 6 steps (21/23 checks), so each failure case below is
+    # compared with a replay that stays up; the paper-profile plan falls in its fourth step.
+    return json.loads(robust_gait1_path.read_text())
 
 
 def _run(doc, steps=6, **options):

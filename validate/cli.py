@@ -173,7 +173,7 @@ def _describe(model) -> str:
 
 def _run_model(argv) -> int:
     args = _model_parser().parse_args(argv)
-    from .model_check import CheckStatus, standing_check
+    from .model_check import CheckStatus, standing_check, torque_step_check
     from .mujoco_model import ModelFileError, load_model
 
     try:
@@ -188,8 +188,15 @@ def _run_model(argv) -> int:
           f"{report.max_sink * 1e3:.3f} mm, non-sole contacts {report.non_sole_contacts}")
     for message in report.messages:
         print(f"  FAIL: {message}")
-    print(f"verdict: {report.status.value.upper()}")
-    return EXIT_OK if report.status is CheckStatus.PASS else EXIT_FAIL
+    steps = torque_step_check(model)
+    print(f"torque-step check: {len(steps.cases)} ankle torque steps with the centre of pressure "
+          f"inside the sole, {len(steps.lifted)} lifted a sole; least sole force "
+          f"{steps.min_sole_force:.1f} N")
+    for message in steps.messages:
+        print(f"  FAIL: {message}")
+    ok = report.status is CheckStatus.PASS and steps.status is CheckStatus.PASS
+    print(f"verdict: {'PASS' if ok else 'FAIL'}")
+    return EXIT_OK if ok else EXIT_FAIL
 
 
 def _bad(message: str) -> int:

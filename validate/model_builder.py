@@ -40,7 +40,13 @@ for stiff, non-slipping contact:
 - elliptic friction cones with ``impratio`` 10: makes the friction constraint much harder than the
   normal one, which suppresses the creep that soft MuJoCo friction otherwise shows;
 - ``solref`` (0.005, 1): a 5 ms critically damped contact, stiff yet resolved by a 1 ms step;
-- ``solimp`` (0.95, 0.99, 0.001): impedance near 1 within a millimetre of penetration.
+- ``solimp`` (0.9, 0.95, 0.001), MuJoCo's default: impedance 0.9 at zero penetration, 0.95
+  from 1 mm. The standing robot sinks 0.05 mm. It was (0.95, 0.99, 0.001) until the torque-step
+  check (``model_check.torque_step_check``) showed that a loaded sole then loses its whole force
+  for a step when its ankle torque steps while its centre of pressure stays inside the sole (7
+  of 24 cases; a rigid sole never lifts there): a corner carrying load that close to the hard
+  limit sits so near zero penetration that it can rise through zero between two steps. At 0.9
+  no sole lifts in any case, and the least sole force is 204 N.
 
 Actuators: six ``general`` actuators in the torque order ``[ankle1, knee1, hip1, hip2, knee2,
 ankle2]`` with unit gain, zero bias and ``forcerange`` at the Table IV torque limits. The validator
@@ -69,7 +75,7 @@ MODEL_PATH = REPO_ROOT / "models" / "biped_planar.xml"
 TIMESTEP = 0.001            # s: resolves the 5 ms contact time constant with 5 steps
 IMPRATIO = 10.0             # friction-to-normal impedance ratio: stiff, non-creeping friction
 CONTACT_SOLREF = (0.005, 1.0)        # time constant (s), damping ratio
-CONTACT_SOLIMP = (0.95, 0.99, 0.001)  # impedance at zero and full width, width (m)
+CONTACT_SOLIMP = (0.9, 0.95, 0.001)  # impedance at zero and full width, width (m): MuJoCo's default
 LEG_LATERAL_OFFSET = 0.1    # m: legs drawn either side of the sagittal plane (no planar effect)
 SOLE_THICKNESS = 0.02       # m: box foot thickness above the sole plane
 FOOT_WIDTH = 0.08           # m: box foot width (out of plane; no planar effect)

@@ -1,9 +1,20 @@
-"""A physics sanity check of ``models/biped_planar.xml`` on its own: the robot standing.
+"""Physics sanity checks of ``models/biped_planar.xml`` on its own, with no gait plan.
 
-The robot starts in the ``stand`` keyframe (both soles flat on the floor, every link vertical)
-and its six joints hold that pose through the model's actuators turned into PD servos
-(``ctrl = Kp q_ref``, bias ``-Kp q - Kd qd``, torque clamped to Table IV). After the settling
-time the floor must carry the robot's weight through the soles only, without the feet sliding.
+Standing (``standing_check``): the robot starts in the ``stand`` keyframe (both soles flat on the
+floor, every link vertical) and its six joints hold that pose through the model's actuators
+turned into PD servos (``ctrl = Kp q_ref``, bias ``-Kp q - Kd qd``, torque clamped to Table IV).
+After the settling time the floor must carry the robot's weight through the soles only, without
+the feet sliding.
+
+Ankle torque steps (``torque_step_check``): standing likewise, both ankles get an extra torque
+that ramps to one value and then steps to another, each value keeping the static centre of
+pressure inside the middle of the sole (``TORQUE_STEP_LEVELS``). A rigid sole under such a load
+stays on the floor: its contact forces move between heel and toe (while the body sways, the
+measured centre of pressure reaches the heel), and the sole as a whole keeps its load. A soft
+contact whose loaded corner can rise through zero penetration between two steps loses the sole's
+whole force for a step (a *contact dropout*, as the validator calls it in a replay). The check
+asks that every sole keep a load above ``STEP_LOAD_FRACTION`` of the weight throughout; it is
+what chose the model's ``solimp`` (``model_builder.CONTACT_SOLIMP``), independently of any gait.
 """
 
 from __future__ import annotations
@@ -22,6 +33,22 @@ HOLD_KD = 20.0            # N*m*s/rad: well damped at that stiffness
 WEIGHT_TOLERANCE = 0.01   # relative: static normal force must equal m g to 1 %
 SLIP_TOLERANCE = 1e-4     # m: sole drift allowed over the hold (0.1 mm)
 SINK_TOLERANCE = 0.003    # m: soft-contact penetration allowed (solimp width is 1 mm)
+
+#: Extra ankle torques, N*m (toe up positive, as acting on the foot from the shin), of the
+#: torque-step check. With half the weight (220 N) on each sole the static centre of pressure
+#: sits tau / 220 N behind the ankle: +10.8 N*m puts it 49 mm behind (the heel is 70 mm behind),
+#: -26 N*m 118 mm ahead (the toe is 140 mm ahead), i.e. inside the sole's middle 80 %.
+TORQUE_STEP_LEVELS = (10.8, 5.0, 0.0, -10.0, -20.0, -26.0)
+TORQUE_STEP_MIN = 10.0     # N*m: each case steps by at least this (gait plans step by 10-20)
+TORQUE_STEP_SETTLE = 0.4   # s: standing before the ramp (the stance has settled by then)
+TORQUE_STEP_RAMP = 0.02    # s: ramp to the first level; the step comes while the feet still move
+TORQUE_STEP_AFTER = 0.2    # s: judged after the step (40 contact time constants)
+#: Each sole must keep this fraction of the weight (4.4 N) at every sample: any less is a lift.
+STEP_LOAD_FRACTION = 0.01
+#: Damping of the torque-step check: the validator's replay gains (``replay.DEFAULT_KD``; a test
+#: keeps them equal), since its lightly damped feet are where dropouts show in replays.
+STEP_KD = 8.0              # N*m*s/rad at hips and knees
+STEP_ANKLE_KD = 0.25       # N*m*s/rad at the ankles
 
 
 class CheckStatus(enum.Enum):
@@ -92,6 +119,95 @@ def standing_check(model: mujoco.MjModel, *, duration: float = STAND_DURATION,
         messages.append(f"{bad} contact samples involve geoms other than the soles")
     status = CheckStatus.FAIL if messages else CheckStatus.PASS
     return StandingReport(status=status, messages=tuple(messages), **report)
+
+
+@dataclass(frozen=True)
+class TorqueStepReport:
+    """Outcome of ``torque_step_check``.
+
+    cases: ((first, second) extra ankle torque, N*m) tried; lifted: the cases in which a sole's
+    normal force fell to ``STEP_LOAD_FRACTION`` of the weight or less, with the number of such
+    samples; min_sole_force: the least normal force of either sole over all cases after the
+    ramp began, N; cop_range: the (least, largest) centre of pressure of either sole ahead of
+    its ankle over those samples, m (the heel is 0.07 m behind, the toe 0.14 m ahead).
+    """
+
+    status: CheckStatus
+    cases: tuple[tuple[float, float], ...]
+    lifted: tuple[tuple[tuple[float, float], int], ...]
+    min_sole_force: float
+    cop_range: tuple[float, float]
+    messages: tuple[str, ...]
+
+
+def torque_step_cases() -> tuple[tuple[float, float], ...]:
+    """Every ordered pair of ``TORQUE_STEP_LEVELS`` at least ``TORQUE_STEP_MIN`` apart."""
+    return tuple((a, b) for a in TORQUE_STEP_LEVELS for b in TORQUE_STEP_LEVELS
+                 if abs(a - b) >= TORQUE_STEP_MIN)
+
+
+def sole_normal_forces(model: mujoco.MjModel, data: mujoco.MjData, soles: tuple[int, int]
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """Normal force of each of the two sole geoms ``soles`` on the floor, N, and its centre of
+    pressure's world x (NaN when unloaded), m; each of shape (2,)."""
+    out, moment = np.zeros(2), np.zeros(2)
+    force = np.zeros(6)
+    for i in range(data.ncon):
+        c = data.contact[i]
+        for k, g in enumerate(soles):
+            if g in (c.geom1, c.geom2):
+                mujoco.mj_contactForce(model, data, i, force)
+                out[k] += force[0]
+                moment[k] += force[0] * c.pos[0]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return out, np.where(out > 0, moment / out, np.nan)
+
+
+def torque_step_check(model: mujoco.MjModel, *, kp: float = HOLD_KP, kd: float = STEP_KD,
+                      ankle_kd: float = STEP_ANKLE_KD,
+                      cases: tuple[tuple[float, float], ...] | None = None) -> TorqueStepReport:
+    """Standing, both ankles' torque ramps to ``a`` and steps to ``b`` for each case (a, b);
+    every sole must stay loaded. Gains: ``kp`` on every joint, ``kd`` at hips and knees,
+    ``ankle_kd`` at the ankles."""
+    cases = torque_step_cases() if cases is None else tuple(cases)
+    servo = _copy_with_pd(model, kp, kd)
+    ankles = [a for a in range(model.nu) if model.actuator(a).name.startswith("ankle")]
+    servo.actuator_biasprm[ankles, 2] = -ankle_kd
+    soles = (model.geom("foot1_sole").id, model.geom("foot2_sole").id)
+    weight = float(model.body_mass.sum() * -model.opt.gravity[2])
+    threshold = STEP_LOAD_FRACTION * weight
+    dt = model.opt.timestep
+    n_settle = int(round(TORQUE_STEP_SETTLE / dt))
+    n_ramp = int(round(TORQUE_STEP_RAMP / dt))
+    n_after = int(round(TORQUE_STEP_AFTER / dt))
+    ankle_sites = (model.site("sole1").id, model.site("sole2").id)
+    data = mujoco.MjData(servo)
+    lifted, least, cop_lo, cop_hi = [], np.inf, np.inf, -np.inf
+    for first, second in cases:
+        mujoco.mj_resetDataKeyframe(servo, data, servo.keyframe("stand").id)
+        mujoco.mj_forward(servo, data)
+        hold = kp * data.qpos[servo.jnt_qposadr[servo.actuator_trnid[:, 0]]]
+        low = 0
+        for k in range(n_settle + n_ramp + n_after):
+            extra = 0.0 if k < n_settle else (
+                first * (k - n_settle + 1) / n_ramp if k < n_settle + n_ramp else second)
+            data.ctrl[:] = hold
+            data.ctrl[ankles] += extra
+            mujoco.mj_step(servo, data)
+            if k >= n_settle:
+                force, cop = sole_normal_forces(servo, data, soles)
+                least = min(least, float(force.min()))
+                low += int(np.any(force <= threshold))
+                ahead = cop - data.site_xpos[list(ankle_sites), 0]
+                if np.all(np.isfinite(ahead)):
+                    cop_lo, cop_hi = min(cop_lo, float(ahead.min())), max(cop_hi, float(ahead.max()))
+        if low:
+            lifted.append(((first, second), low))
+    messages = tuple(f"a sole lifted ({count} samples at <= {threshold:.1f} N) when the ankle torques "
+                     f"stepped from {a:+g} to {b:+g} N*m" for (a, b), count in lifted)
+    return TorqueStepReport(status=CheckStatus.FAIL if lifted else CheckStatus.PASS, cases=cases,
+                            lifted=tuple(lifted), min_sole_force=least,
+                            cop_range=(cop_lo, cop_hi), messages=messages)
 
 
 def _copy_with_pd(model: mujoco.MjModel, kp: float, kd: float) -> mujoco.MjModel:

@@ -28,11 +28,11 @@ Gains (``DEFAULT_KP``, ``DEFAULT_KD``, per joint in the actuator order) and why:
   (up to 5 rad/s) into torque spikes that saturate the actuators.
 - Kd = 0.25 N*m*s/rad at the ankles: the derivative term acts straight on the foot, whose
   inertia about the ankle is only 0.0027 kg*m^2; with Kd >= 1 the stance foot rocks between its
-  heel and toe contacts on the 5 ms soft contact (measured: its load drops below 30 % of the
-  plan during 25-70 % of the steps) and the replay falls.
+  heel and toe contacts on the 5 ms soft contact (measured with the former solimp 0.95/0.99: its
+  load drops below 30 % of the plan during 25-70 % of the steps) and the replay falls.
 
-Measured sensitivity (the optimiser's gait 1 at 0.5 m/s and gait 2 at 0.8 m/s): the replays are
-not robust. Of the nine combinations Kp x {0.9, 1, 1.1}, Kd x {0.75, 1, 1.25}, the 6-step gait-1
+Measured sensitivity (the optimiser's gait 1 at 0.5 m/s and gait 2 at 0.8 m/s, with the former
+solimp 0.95/0.99): the replays are not robust. Of the nine combinations Kp x {0.9, 1, 1.1}, Kd x {0.75, 1, 1.25}, the 6-step gait-1
 replay stays up in two and gait 2 in one (these defaults); initial joint angles off by 10 urad
 can turn a replay that stays up into a fall. The plans sit on their constraints (swing foot
 grazing the floor, rear toe at the friction limit, knees at their torque limit), where the
@@ -136,10 +136,10 @@ class ContactVariant:
 #: on the plan.
 CONTACT_VARIANTS = (
     ContactVariant("model", "the model file's own contact settings (the built model: solimp "
-                   "0.95 0.99 0.001, 1 ms steps)"),
+                   "0.9 0.95 0.001, 1 ms steps)"),
     ContactVariant("soft-onset", "impedance 0.5 at zero penetration, 0.99 at 1 mm: a corner's "
                    "force fades as it emerges instead of stepping to zero (standing sink 0.38 mm "
-                   "against 0.03 mm)", solimp=(0.5, 0.99, 0.001, 0.5, 2.0)),
+                   "against 0.05 mm)", solimp=(0.5, 0.99, 0.001, 0.5, 2.0)),
     ContactVariant("half-step", "0.5 ms steps: a foot freed of a contact travels half as far "
                    "before the next contact solve", timestep=0.0005),
 )
