@@ -15,7 +15,8 @@ family     constraints (on every solve sample unless said)
 unilateral ``r_y / W >= NORMAL_FORCE_FLOOR`` for each foot in contact (Eq. 29); each impact
            impulse's normal component ``>= -IMPULSE_TOLERANCE`` (Eq. 30)
 friction   ``mu r_y -+ r_x >= 0`` for each contact force, ``>= -IMPULSE_TOLERANCE`` for each
-           impact impulse (Eqs. 29, 30)
+           impact impulse (Eqs. 29, 30); with design margins ``mu (1 - friction_margin)
+           (r_y - friction_load_reserve W) -+ r_x >= 0`` for the forces
 zmp        the flat foot's centre of pressure on its sole, ``-l_f r_y <= M <= (L_f - l_f) r_y``,
            in single support, in gait 1's double support, and for each flat-foot impulse (Eq. 31)
 clearance  swing heel and toe heights ``>= 0`` inside single support (Eq. 32); the raised heel
@@ -89,6 +90,7 @@ class ProblemOptions:
     swing_clearance: float = 0.0       # m: swing heel and toe above c * sin(pi s) in SS
     max_landing_speed: float = math.inf  # m/s: each velocity component of the landing contact
     friction_margin: float = 0.0       # plan with mu * (1 - margin)
+    friction_load_reserve: float = 0.0  # of the weight: friction holds with r_y this much smaller
     torque_margin: float = 0.0         # plan with tau_max * (1 - margin)
 
     def __post_init__(self):
@@ -108,7 +110,7 @@ class ProblemOptions:
         """The design-margin fields and their values (for gait files and reports)."""
         return {k: getattr(self, k) for k in ("min_ds_duration", "swing_clearance",
                                               "max_landing_speed", "friction_margin",
-                                              "torque_margin")}
+                                              "friction_load_reserve", "torque_margin")}
 
 
 @dataclass(frozen=True)
@@ -155,12 +157,18 @@ def _pm(value, limit):
 PAPER = ProblemOptions()
 #: Design margins for plans meant to run on a (simulated) robot: a double support of at least
 #: 30 ms (six 5 ms contact time constants), 1 cm of swing clearance at mid-swing, the landing
-#: contact arriving at under 0.2 m/s in each direction, 15 % friction and 20 % torque reserve.
+#: contact arriving at under 0.2 m/s in each direction, 15 % friction and 20 % torque reserve,
+#: and friction that still holds with each normal force 2 % of the weight (8.8 N) smaller.
 #: Measured on gait 1 at 0.5 m/s: 2 cm of clearance fails the fine re-check (the sin(pi s)
 #: profile dips just after toe-off), and a 10 % torque reserve leaves the replay's feedback
-#: saturating the knees; with 20 % the joints track to 1 mrad RMS in MuJoCo.
+#: saturating the knees; with 20 % the joints track to 1 mrad RMS in MuJoCo. The load reserve:
+#: in MuJoCo the double-support load split differs from the rigid plan's (the rear toe's normal
+#: force by a median 6.3 N, 95th percentile 19.5 N), and a 15 % relative margin on a rear toe
+#: carrying 17 N covers 2.5 N of it, so the toe slid at the friction cone in the last step.
+#: With 1 % of the weight as reserve one slip check still failed; with 2 % and 3 % every check
+#: passes (the replay's split then differs by a median 3.9 N).
 ROBUST = ProblemOptions(min_ds_duration=0.03, swing_clearance=0.01, max_landing_speed=0.2,
-                        friction_margin=0.15, torque_margin=0.20)
+                        friction_margin=0.15, friction_load_reserve=0.02, torque_margin=0.20)
 PROFILES = {"paper": PAPER, "robust": ROBUST}
 
 
@@ -259,8 +267,9 @@ class GaitProblem:
             impulses.append(traj.forefoot.impulse1[..., None, :2])
         for f in forces:
             cons["unilateral"].append(f[..., 1] / weight - NORMAL_FORCE_FLOOR)
-            cons["friction"].append(np.concatenate([mu * f[..., 1] - f[..., 0],
-                                                    mu * f[..., 1] + f[..., 0]], -1) / weight)
+            held = f[..., 1] - opts.friction_load_reserve * weight
+            cons["friction"].append(np.concatenate([mu * held - f[..., 0],
+                                                    mu * held + f[..., 0]], -1) / weight)
         for i in impulses:
             cons["unilateral"].append((i[..., 1] + IMPULSE_TOLERANCE) / impulse_scale)
             cons["friction"].append((np.concatenate([mu * i[..., 1] - i[..., 0],

@@ -96,8 +96,14 @@ def _assert_every_check_passes(plan):
                                  for c in failed)
 
 
+def test_robust_gait1_at_0p5_passes_every_check_over_6_steps(robust_gait1_path):
+    # The optimiser's gait 1 at 0.5 m/s with the robust profile's design margins
+    # (optimise --profile robust; validate --gait 1 --speed 0.5 --profile robust).
+    _assert_every_check_passes(load_gait_file(robust_gait1_path))
+
+
 KNOWN_REPLAY_FAILURE = pytest.mark.xfail(strict=True, reason=(
-    "KNOWN FAILURE (issue 4 not resolved): the paper-profile optima sit exactly on their constraints (swing foot grazing the floor, rear toe at the friction limit, knees at the torque limit), and in MuJoCo touchdown/liftoff drift by tens of ms by step 5, feet slip and joints saturate. strict: an unexpected pass fails the suite so this marker gets removed."))
+    "KNOWN FAILURE (issue 4 not resolved): the paper-profile optima sit exactly on their constraints (swing foot grazing the floor, rear toe at the friction limit, knees at the torque limit), and in MuJoCo touchdown/liftoff drift by tens of ms, feet slip and joints saturate, and both fall. strict: an unexpected pass fails the suite so this marker gets removed."))
 
 
 @KNOWN_REPLAY_FAILURE
