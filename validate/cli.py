@@ -236,6 +236,7 @@ def _run_replay(argv) -> int:
         return _bad(str(exc))
     validation = outcome.validation
     print(table(validation))
+    print(dropout_summary(validation))
     failed = validation.failed()
     sim_time = args.steps * plan.step_time
     print(f"verdict: {validation.status.value.upper()} ({validation.passed_count}/"
@@ -243,7 +244,6 @@ def _run_replay(argv) -> int:
           f"{outcome.wall_time:.2f} s)")
     for check in failed:
         print(f"  FAIL {check.name}: {check.detail or check.measured}")
-    print(dropout_summary(validation))
     sensitivity = ()
     if args.contact_sensitivity:
         from .pipeline import contact_sensitivity
