@@ -11,7 +11,9 @@ from pathlib import Path
 import pytest
 
 from validate import cli
-from validate.gait_source import cache_path, optimiser_command, resolve_gait
+from validate import gait_source
+from validate.gait_source import (cache_is_current, cache_path, digest_path, optimiser_command,
+                                  optimiser_digest, resolve_gait, write_cache_digest)
 from validate.variants import mark_infeasible
 
 
@@ -67,6 +69,7 @@ def test_profile_chooses_the_optimiser_run_and_its_cache(capsys, tmp_path, monke
     cache = tmp_path / "cache"
     cache.mkdir()
     shutil.copy(gait1_file, cache / "gait1_v0.500_robust.json")
+    write_cache_digest(cache / "gait1_v0.500_robust.json")
     source = resolve_gait(gait=1, speed=0.5, gait_file=None, profile="robust", cache_dir=cache,
                           log=lambda m: None)
     assert source.kind == "cache" and source.path.name == "gait1_v0.500_robust.json"
@@ -135,10 +138,58 @@ def test_cached_gait_is_used(capsys, tmp_path, monkeypatch, gait1_file):
     cache = tmp_path / ".cache" / "gaits"
     cache.mkdir(parents=True)
     shutil.copy(gait1_file, cache / "gait1_v0.500.json")
+    write_cache_digest(cache / "gait1_v0.500.json")
     code, out, err = _main(capsys, "--gait", "1", "--speed", "0.5", "--steps", "1")
     assert code in (0, 1), err
     assert f"using the cached optimised gait {Path('.cache/gaits/gait1_v0.500.json')}" in out
     assert "running the optimiser" not in out
+
+
+@pytest.mark.parametrize("marker", [None, "0123456789abcdef"], ids=["no digest", "other digest"])
+def test_a_gait_cached_by_another_optimiser_is_optimised_again(tmp_path, monkeypatch, gait1_file,
+                                                                marker):
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    stale = cache / "gait1_v0.500.json"
+    stale.write_text(gait1_file.read_text())
+    if marker is not None:
+        digest_path(stale).write_text(marker + "\n")
+    runs = []
+
+    def fake_optimiser(gait, speed, out, *, profile="paper", log=print):
+        runs.append((gait, speed, profile, out.exists()))
+        shutil.copy(gait1_file, out)
+
+    monkeypatch.setattr(gait_source, "run_optimiser", fake_optimiser)
+    said = []
+    source = resolve_gait(gait=1, speed=0.5, gait_file=None, cache_dir=cache, log=said.append)
+    # The stale file is removed before the optimiser runs, and the new one is marked current.
+    assert runs == [(1, 0.5, "paper", False)] and source.kind == "optimiser"
+    assert said[0] == f"the cached gait {stale} was not made by the installed optimiser: optimising again"
+    assert cache_is_current(stale) and digest_path(stale).read_text().strip() == optimiser_digest()
+    # Next time the cache is used.
+    again = resolve_gait(gait=1, speed=0.5, gait_file=None, cache_dir=cache, log=said.append)
+    assert again.kind == "cache" and len(runs) == 1
+
+
+def test_optimiser_digest_follows_source_and_seeds_only(tmp_path):
+    pkg = tmp_path / "optimise"
+    (pkg / "seeds").mkdir(parents=True)
+    (pkg / "__pycache__").mkdir()
+    (pkg / "problem.py").write_text("ROBUST = 1\n")
+    (pkg / "seeds" / "gait1.json").write_text("{}\n")
+    first = optimiser_digest([pkg])
+    assert len(first) == 16 and first == optimiser_digest([pkg])
+    (pkg / "__pycache__" / "problem.cpython-311.pyc").write_bytes(b"compiled")
+    (pkg / "notes.txt").write_text("not source")
+    assert optimiser_digest([pkg]) == first
+    (pkg / "seeds" / "gait1.json").write_text("{ }\n")
+    second = optimiser_digest([pkg])
+    assert second != first
+    (pkg / "problem.py").write_text("ROBUST = 2\n")
+    assert optimiser_digest([pkg]) not in (first, second)
+    # The installed package is found (located by find_spec).
+    assert optimiser_digest() is not None
 
 
 def test_missing_gait_runs_the_optimiser_and_caches_it(tmp_path):

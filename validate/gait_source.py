@@ -8,10 +8,18 @@ current directory and, if it is missing, runs
 
 as a child process (the console script next to this Python, else ``python -m optimise.cli``),
 which writes the file there. Problems raise ``GaitSourceError`` with a one-line message.
+
+A cached gait is used only if the optimiser that made it is the one installed now: beside each
+file the cache keeps ``CACHEFILE.optimiser``, a digest of the ``optimise`` package's source and
+shipped seeds when the file was made (``optimiser_digest``; the package is located, not
+imported). A missing or different digest means the gait is optimised again, so a changed
+optimiser (a new design margin, a solver fix) never serves a stale plan.
 """
 
 from __future__ import annotations
 
+import hashlib
+import importlib.util
 import shutil
 import subprocess
 import sys
@@ -56,6 +64,55 @@ def profile_suffix(profile: str) -> str:
 def cache_path(gait: int, speed: float, *, profile: str = "paper",
                cache_dir: Path = DEFAULT_CACHE_DIR) -> Path:
     return Path(cache_dir) / f"gait{gait}_v{speed:.3f}{profile_suffix(profile)}.json"
+
+
+#: What a cache entry's provenance covers: the optimiser's source and its shipped seeds.
+DIGEST_SUFFIXES = (".py", ".json")
+DIGEST_SIDECAR = ".optimiser"  # appended to the cache file's name
+
+
+def optimiser_digest(package_dirs: list[Path] | None = None) -> str | None:
+    """Digest (16 hex digits) of the ``optimise`` package's ``.py`` and ``.json`` files, by
+    relative path and content; None if the package cannot be found. ``package_dirs``: the
+    package's directories (default: located with ``importlib.util.find_spec``, which does not
+    import it)."""
+    if package_dirs is None:
+        spec = importlib.util.find_spec("optimise")
+        if spec is None or not spec.submodule_search_locations:
+            return None
+        package_dirs = [Path(d) for d in spec.submodule_search_locations]
+    digest = hashlib.sha256()
+    for root in package_dirs:
+        files = sorted(p for p in Path(root).rglob("*")
+                       if p.suffix in DIGEST_SUFFIXES and "__pycache__" not in p.parts and p.is_file())
+        for p in files:
+            digest.update(p.relative_to(root).as_posix().encode() + b"\0")
+            digest.update(p.read_bytes() + b"\0")
+    return digest.hexdigest()[:16]
+
+
+def digest_path(path: Path) -> Path:
+    """The provenance file kept beside the cache file ``path``."""
+    return path.with_name(path.name + DIGEST_SIDECAR)
+
+
+def write_cache_digest(path: Path, digest: str | None = None) -> None:
+    """Record that the cache file ``path`` was made by the optimiser of ``digest`` (default: the
+    installed one)."""
+    digest = optimiser_digest() if digest is None else digest
+    if digest is not None:
+        digest_path(path).write_text(digest + "\n")
+
+
+def cache_is_current(path: Path, digest: str | None = None) -> bool:
+    """True if the cache file ``path`` was made by the optimiser of ``digest`` (default: the
+    installed one); a file of unknown origin is not current. With no optimiser installed to
+    compare against, any cached file is used."""
+    digest = optimiser_digest() if digest is None else digest
+    if digest is None:
+        return True
+    marker = digest_path(path)
+    return marker.is_file() and marker.read_text().strip() == digest
 
 
 def optimiser_command(gait: int, speed: float, out: Path, *, profile: str = "paper") -> list[str]:
@@ -116,13 +173,19 @@ def resolve_gait(*, gait: int | None, speed: float | None, gait_file: Path | Non
     if gait is None or speed is None:
         raise GaitSourceError("give --gait and --speed (or --gait-file FILE)")
     path = cache_path(gait, speed, profile=profile, cache_dir=cache_dir)
-    if path.is_file():
+    digest = optimiser_digest()
+    if path.is_file() and cache_is_current(path, digest):
         log(f"using the cached optimised gait {path}")
         plan = _load(path)
         _check_match(plan, gait, speed, path)
         return GaitSource(plan=plan, path=path, kind="cache")
-    log(f"no cached gait at {path}")
+    if path.is_file():
+        log(f"the cached gait {path} was not made by the installed optimiser: optimising again")
+        path.unlink()
+    else:
+        log(f"no cached gait at {path}")
     run_optimiser(gait, speed, path, profile=profile, log=log)
+    write_cache_digest(path, digest)
     plan = _load(path)
     _check_match(plan, gait, speed, path)
     log(f"cached the optimised gait in {path}")
