@@ -5,7 +5,7 @@
   <default>
     <default class="/">
       <joint type="hinge" axis="0 -1 0" armature="0" damping="0"/>
-      <geom contype="2" conaffinity="1" condim="3" friction="0.7 0.005 0.0001" solref="0.005 1" solimp="0.9 0.95 0.001"/>
+      <geom contype="2" conaffinity="1" condim="3" friction="0.7 0.005 0.0001" solref="0.005 1" solimp="0.5 0.95 0.001"/>
     </default>
   </default>
   <asset>

@@ -7,8 +7,9 @@ import pytest
 
 from optimise.parameters import DEFAULT_ROBOT
 from validate.model_builder import MODEL_PATH, model_xml
-from validate.model_check import (STEP_ANKLE_KD, STEP_KD, CheckStatus, standing_check,
-                                  torque_step_cases, torque_step_check)
+from validate.model_check import (PIVOT_SLIP_LIMIT, STEP_ANKLE_KD, STEP_KD, CheckStatus,
+                                  standing_check, toe_pivot_check, torque_step_cases,
+                                  torque_step_check)
 from validate.mujoco_model import ModelFileError, load_model
 
 
@@ -68,6 +69,24 @@ def test_torque_step_check_fails_with_the_former_stiffer_impedance():
     assert report.status is CheckStatus.FAIL
     assert report.min_sole_force <= 0.01 * model.body_mass.sum() * 9.81
     assert report.messages[0].startswith("a sole lifted (")
+
+
+def test_pressed_toe_pivots_neither_lift_nor_slide():
+    report = toe_pivot_check(MODEL_PATH)
+    assert report.status is CheckStatus.PASS, report.messages
+    assert len(report.cases) == 18 and report.lifted == () and report.slid == ()
+    # Pressed with at least 40 N, the toe keeps a good part of it and stays put.
+    assert report.min_toe_force > 10.0 and report.max_toe_speed < PIVOT_SLIP_LIMIT
+
+
+def test_toe_pivot_check_fails_with_mujocos_default_impedance():
+    # solimp (0.9, 0.95): the toe corner rises through zero penetration while pressed and the
+    # foot slides; the quickest pivots show it.
+    report = toe_pivot_check(MODEL_PATH, solimp=(0.9, 0.95, 0.001),
+                             cases=((40.0, -0.3, 0.15), (40.0, -0.5, 0.15)))
+    assert report.status is CheckStatus.FAIL and len(report.lifted) == 2
+    assert report.min_toe_force <= 0.01 * load_model().body_mass.sum() * 9.81
+    assert report.messages[0].startswith("the toe lifted (")
 
 
 def test_torque_step_cases_and_gains_are_the_validators():

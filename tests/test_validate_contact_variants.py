@@ -43,14 +43,14 @@ def test_each_variant_changes_only_what_it_names():
         assert model.opt.timestep == want_dt
         assert model.opt.impratio == base.opt.impratio and model.opt.cone == base.opt.cone
     # The variants differ from the model in what they claim to change.
-    soft = load_replay_model(contact="soft-onset")
-    assert soft.geom_solimp[soft.geom("floor").id][0] < base.geom_solimp[base.geom("floor").id][0]
+    stiff = load_replay_model(contact="stiff-onset")
+    assert stiff.geom_solimp[stiff.geom("floor").id][0] > base.geom_solimp[base.geom("floor").id][0]
     assert load_replay_model(contact="half-step").opt.timestep < base.opt.timestep
 
 
 def test_unknown_variant_is_a_one_line_error():
     with pytest.raises(ValueError, match=r"^contact variant must be one of \('model', "
-                                         r"'soft-onset', 'half-step'\), got 'rubber'$"):
+                                         r"'stiff-onset', 'half-step'\), got 'rubber'$"):
         ReplayOptions(contact="rubber")
 
 
@@ -94,4 +94,4 @@ def test_unknown_variant_on_the_command_line(capsys):
     assert exc.value.code == 2
     assert capsys.readouterr().err.strip().splitlines() == [
         "validate: error: argument --contact: invalid choice: 'rubber' (choose from 'model', "
-        "'soft-onset', 'half-step') (see --help)"]
+        "'stiff-onset', 'half-step') (see --help)"]

@@ -173,7 +173,7 @@ def _describe(model) -> str:
 
 def _run_model(argv) -> int:
     args = _model_parser().parse_args(argv)
-    from .model_check import CheckStatus, standing_check, torque_step_check
+    from .model_check import CheckStatus, standing_check, toe_pivot_check, torque_step_check
     from .mujoco_model import ModelFileError, load_model
 
     try:
@@ -194,7 +194,13 @@ def _run_model(argv) -> int:
           f"{steps.min_sole_force:.1f} N")
     for message in steps.messages:
         print(f"  FAIL: {message}")
-    ok = report.status is CheckStatus.PASS and steps.status is CheckStatus.PASS
+    pivots = toe_pivot_check(args.model)
+    print(f"toe-pivot check: {len(pivots.cases)} toe pivots pressed with 40-100 N, "
+          f"{len(pivots.lifted)} lifted the toe and {len(pivots.slid)} slid it; least toe force "
+          f"{pivots.min_toe_force:.1f} N, fastest toe {pivots.max_toe_speed * 1e3:.1f} mm/s")
+    for message in pivots.messages:
+        print(f"  FAIL: {message}")
+    ok = all(r.status is CheckStatus.PASS for r in (report, steps, pivots))
     print(f"verdict: {'PASS' if ok else 'FAIL'}")
     return EXIT_OK if ok else EXIT_FAIL
 

@@ -40,13 +40,15 @@ for stiff, non-slipping contact:
 - elliptic friction cones with ``impratio`` 10: makes the friction constraint much harder than the
   normal one, which suppresses the creep that soft MuJoCo friction otherwise shows;
 - ``solref`` (0.005, 1): a 5 ms critically damped contact, stiff yet resolved by a 1 ms step;
-- ``solimp`` (0.9, 0.95, 0.001), MuJoCo's default: impedance 0.9 at zero penetration, 0.95
-  from 1 mm. The standing robot sinks 0.05 mm. It was (0.95, 0.99, 0.001) until the torque-step
-  check (``model_check.torque_step_check``) showed that a loaded sole then loses its whole force
-  for a step when its ankle torque steps while its centre of pressure stays inside the sole (7
-  of 24 cases; a rigid sole never lifts there): a corner carrying load that close to the hard
-  limit sits so near zero penetration that it can rise through zero between two steps. At 0.9
-  no sole lifts in any case, and the least sole force is 204 N.
+- ``solimp`` (0.5, 0.95, 0.001): impedance 0.5 at zero penetration, rising to MuJoCo's default
+  0.95 from 1 mm (MuJoCo's default width and shape). The standing robot sinks 0.38 mm. Chosen
+  by the model's two plan-free contact checks (``model_check``), as the largest impedance at
+  zero penetration, in steps of 0.1 from MuJoCo's default 0.9, with which both pass: the
+  torque-step check (stop 11 found that (0.95, 0.99), the former setting, lifts a loaded sole
+  for a step in 7 of 24 cases; 0.9 passes) and the toe-pivot check (a toe pressed with
+  40-100 N pivoting to -0.5 rad lifts or slides with 0.9, 0.8, 0.7 and 0.6; with 0.5 it keeps at
+  least 21.8 N and slides at most 10.5 mm/s). The lower the impedance at zero penetration, the
+  deeper a lightly loaded corner sits, and the less it can rise through zero between two steps.
 
 Actuators: six ``general`` actuators in the torque order ``[ankle1, knee1, hip1, hip2, knee2,
 ankle2]`` with unit gain, zero bias and ``forcerange`` at the Table IV torque limits. The validator
@@ -75,7 +77,7 @@ MODEL_PATH = REPO_ROOT / "models" / "biped_planar.xml"
 TIMESTEP = 0.001            # s: resolves the 5 ms contact time constant with 5 steps
 IMPRATIO = 10.0             # friction-to-normal impedance ratio: stiff, non-creeping friction
 CONTACT_SOLREF = (0.005, 1.0)        # time constant (s), damping ratio
-CONTACT_SOLIMP = (0.9, 0.95, 0.001)  # impedance at zero and full width, width (m): MuJoCo's default
+CONTACT_SOLIMP = (0.5, 0.95, 0.001)  # impedance at zero and full width, width (m): model_check chose it
 LEG_LATERAL_OFFSET = 0.1    # m: legs drawn either side of the sagittal plane (no planar effect)
 SOLE_THICKNESS = 0.02       # m: box foot thickness above the sole plane
 FOOT_WIDTH = 0.08           # m: box foot width (out of plane; no planar effect)

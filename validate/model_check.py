@@ -13,8 +13,19 @@ stays on the floor: its contact forces move between heel and toe (while the body
 measured centre of pressure reaches the heel), and the sole as a whole keeps its load. A soft
 contact whose loaded corner can rise through zero penetration between two steps loses the sole's
 whole force for a step (a *contact dropout*, as the validator calls it in a replay). The check
-asks that every sole keep a load above ``STEP_LOAD_FRACTION`` of the weight throughout; it is
-what chose the model's ``solimp`` (``model_builder.CONTACT_SOLIMP``), independently of any gait.
+asks that every sole keep a load above ``STEP_LOAD_FRACTION`` of the weight throughout.
+
+Toe pivots (``toe_pivot_check``): the trunk is fixed in the air (its three joints removed) and
+leg 2 presses its toe on the floor with a force ``F`` (feedforward ``J^T F`` plus the leg's own
+inverse dynamics) while its foot pivots about the toe from flat to a pitch ``theta`` in time
+``T``, all tracked by the validator's PD (``TOE_PIVOT_CASES``: 40-100 N, 0.3-0.5 rad, 0.15-0.6
+s, the rear foot's push-off in both gaits). A rigid contact pressed that way neither lifts nor
+slides; the check asks that the toe keep a load above ``STEP_LOAD_FRACTION`` of the weight at
+every sample and slide slower than ``PIVOT_SLIP_LIMIT``.
+
+The two checks, not any gait's verdict, chose the model's ``solimp``
+(``model_builder.CONTACT_SOLIMP``): the largest impedance at zero penetration, in steps of 0.1
+from MuJoCo's default 0.9, with which both pass.
 """
 
 from __future__ import annotations
@@ -45,6 +56,14 @@ TORQUE_STEP_RAMP = 0.02    # s: ramp to the first level; the step comes while th
 TORQUE_STEP_AFTER = 0.2    # s: judged after the step (40 contact time constants)
 #: Each sole must keep this fraction of the weight (4.4 N) at every sample: any less is a lift.
 STEP_LOAD_FRACTION = 0.01
+#: Toe-pivot cases (F pressing force N, theta final pitch rad (toe down), T duration s).
+TOE_PIVOT_CASES = tuple((force, pitch, duration) for force in (40.0, 70.0, 100.0)
+                        for pitch in (-0.3, -0.5) for duration in (0.15, 0.3, 0.6))
+PIVOT_TRUNK_HEIGHT = 0.78  # m: the fixed hip, low enough for leg 2 to reach every pose
+PIVOT_TOE_X = -0.05        # m: where the toe is pinned, behind the hip like a rear foot's
+PIVOT_HOLD = 0.2           # s: before and after the pivot (the press settles in 40 time constants)
+#: A pressed toe sliding faster than this is slipping: the validator's slip tolerance.
+PIVOT_SLIP_LIMIT = 0.020   # m/s
 #: Damping of the torque-step check: the validator's replay gains (``replay.DEFAULT_KD``; a test
 #: keeps them equal), since its lightly damped feet are where dropouts show in replays.
 STEP_KD = 8.0              # N*m*s/rad at hips and knees
@@ -208,6 +227,127 @@ def torque_step_check(model: mujoco.MjModel, *, kp: float = HOLD_KP, kd: float =
     return TorqueStepReport(status=CheckStatus.FAIL if lifted else CheckStatus.PASS, cases=cases,
                             lifted=tuple(lifted), min_sole_force=least,
                             cop_range=(cop_lo, cop_hi), messages=messages)
+
+
+@dataclass(frozen=True)
+class PivotReport:
+    """Outcome of ``toe_pivot_check``: per case (F, theta, T) the samples the toe was unloaded
+    (``lifted``, those cases only), and over all cases the least toe force (N) after the press
+    began and the fastest toe slide (m/s)."""
+
+    status: CheckStatus
+    cases: tuple[tuple[float, float, float], ...]
+    lifted: tuple[tuple[tuple[float, float, float], int], ...]
+    slid: tuple[tuple[tuple[float, float, float], float], ...]
+    min_toe_force: float
+    max_toe_speed: float
+    messages: tuple[str, ...]
+
+
+def _fixed_trunk_model(path, solimp) -> mujoco.MjModel:
+    spec = mujoco.MjSpec.from_file(str(path))
+    trunk = spec.body("trunk")
+    for joint in list(trunk.joints):
+        spec.delete(joint)
+    for key in list(spec.keys):
+        spec.delete(key)  # keyframes hold the removed root coordinates
+    trunk.pos = [0.0, 0.0, PIVOT_TRUNK_HEIGHT]
+    if solimp is not None:
+        for g in spec.geoms:
+            if g.name in ("floor", "foot1_sole", "foot2_sole"):
+                g.solimp = [*solimp, *list(g.solimp)[len(solimp):]]
+    return spec.compile()
+
+
+def _pivot_pose(model, data, pitch: float, guess: np.ndarray) -> np.ndarray:
+    """Joint angles (hip1, knee1, ankle1 lifted; hip2, knee2, ankle2 solved) with foot 2's toe
+    at (PIVOT_TOE_X, 0) and its sole pitched ``pitch``."""
+    from scipy.optimize import least_squares
+
+    lifted = [0.3, -0.6, 0.3]
+
+    def residual(leg2):
+        data.qpos[:] = [*lifted, *leg2]
+        mujoco.mj_kinematics(model, data)
+        heel, toe = data.site("heel2").xpos, data.site("toe2").xpos
+        return [toe[0] - PIVOT_TOE_X, toe[2], np.arctan2(toe[2] - heel[2], toe[0] - heel[0]) - pitch]
+
+    sol = least_squares(residual, guess, xtol=1e-14, ftol=1e-14)
+    if np.max(np.abs(sol.fun)) > 1e-6:  # 1 um: far below the contact penetration
+        raise ValueError(f"toe pivot pose at pitch {pitch:+.2f} rad is out of reach")
+    return np.array([*lifted, *sol.x])
+
+
+def toe_pivot_check(path, *, solimp=None, kp: float = HOLD_KP, kd: float = STEP_KD,
+                    ankle_kd: float = STEP_ANKLE_KD,
+                    cases: tuple[tuple[float, float, float], ...] = TOE_PIVOT_CASES) -> PivotReport:
+    """Leg 2 of the model at ``path`` (trunk fixed) presses its toe with F and pivots about it to
+    theta in T, for each case (F, theta, T); ``solimp`` overrides the floor's and soles'."""
+    model = _fixed_trunk_model(path, solimp)
+    servo = copy.deepcopy(model)
+    kd_act = np.array([ankle_kd if model.actuator(a).name.startswith("ankle") else kd
+                       for a in range(model.nu)])
+    servo.actuator_biastype[:] = mujoco.mjtBias.mjBIAS_AFFINE
+    servo.actuator_biasprm[:, :3] = np.stack([np.zeros(model.nu), np.full(model.nu, -kp), -kd_act], 1)
+    act_q = servo.jnt_qposadr[servo.actuator_trnid[:, 0]]
+    toe_site, sole = servo.site("toe2").id, servo.geom("foot2_sole").id
+    weight = float(model.body_mass.sum() * -model.opt.gravity[2])  # the whole robot's, as elsewhere
+    threshold = STEP_LOAD_FRACTION * weight
+    dt = model.opt.timestep
+    data, ref = mujoco.MjData(servo), mujoco.MjData(servo)
+    jac, bias, force6, vel6 = np.zeros((3, model.nv)), np.zeros(model.nv), np.zeros(6), np.zeros(6)
+    lifted, slid, least, fastest = [], [], np.inf, 0.0
+    for case in cases:
+        press, pitch, duration = case
+        n = int(round((2 * PIVOT_HOLD + duration) / dt))
+        t = np.arange(n) * dt
+        s = np.clip((t - PIVOT_HOLD) / duration, 0.0, 1.0)
+        pitches = pitch * 0.5 * (1.0 - np.cos(np.pi * s))
+        coarse = np.arange(0, n, 5)
+        poses, guess = [], np.array([-0.2, -0.3, 0.5])
+        for p in pitches[coarse]:
+            poses.append(_pivot_pose(servo, ref, float(p), guess))
+            guess = poses[-1][3:]
+        poses = np.array(poses)
+        q = np.stack([np.interp(t, t[coarse], poses[:, j]) for j in range(model.nq)], 1)
+        qd = np.gradient(q, t, axis=0)
+        qdd = np.gradient(qd, t, axis=0)
+        data.qpos[:], data.qvel[:] = q[0], 0.0
+        mujoco.mj_forward(servo, data)
+        low, speed_max = 0, 0.0
+        for k in range(n):
+            ref.qpos[:], ref.qvel[:] = q[k], qd[k]
+            mujoco.mj_forward(servo, ref)
+            mujoco.mj_jacSite(servo, ref, jac, None, toe_site)
+            ref.qacc[:] = qdd[k]
+            mujoco.mj_rne(servo, ref, 1, bias)
+            tau = bias + jac.T @ np.array([0.0, 0.0, -press])
+            data.ctrl[:] = tau[act_q] + kp * q[k, act_q] + kd_act * qd[k, act_q]
+            mujoco.mj_step(servo, data)
+            if t[k] < PIVOT_HOLD / 4:
+                continue  # the press is still building up
+            normal = 0.0
+            for i in range(data.ncon):
+                c = data.contact[i]
+                if sole in (c.geom1, c.geom2):
+                    mujoco.mj_contactForce(servo, data, i, force6)
+                    normal += force6[0]
+            least = min(least, normal)
+            low += int(normal <= threshold)
+            mujoco.mj_objectVelocity(servo, data, mujoco.mjtObj.mjOBJ_SITE, toe_site, vel6, 0)
+            speed_max = max(speed_max, float(np.hypot(vel6[3], vel6[4])))
+        fastest = max(fastest, speed_max)
+        if low:
+            lifted.append((case, low))
+        if speed_max > PIVOT_SLIP_LIMIT:
+            slid.append((case, speed_max))
+    messages = tuple(f"the toe lifted ({count} samples at <= {threshold:.1f} N) pressing {f:g} N "
+                     f"and pivoting to {p:+g} rad in {d:g} s" for (f, p, d), count in lifted)
+    messages += tuple(f"the toe slid at {v * 1e3:.0f} mm/s pressing {f:g} N and pivoting to "
+                      f"{p:+g} rad in {d:g} s" for (f, p, d), v in slid)
+    return PivotReport(status=CheckStatus.FAIL if messages else CheckStatus.PASS,
+                       cases=tuple(cases), lifted=tuple(lifted), slid=tuple(slid),
+                       min_toe_force=least, max_toe_speed=fastest, messages=messages)
 
 
 def _copy_with_pd(model: mujoco.MjModel, kp: float, kd: float) -> mujoco.MjModel:
