@@ -104,7 +104,8 @@ def _add_profile(p: argparse.ArgumentParser) -> None:
                    help="paper: the paper's constraints only (default); robust: plus design "
                    f"margins for running the plan on a robot (min T_DS "
                    f"{ROBUST.min_ds_duration * 1e3:g} ms, {ROBUST.swing_clearance * 1e2:g} cm "
-                   f"swing clearance, landing contact under {ROBUST.max_landing_speed:g} m/s, "
+                   f"swing clearance, landing contact under {ROBUST.max_landing_speed:g} m/s "
+                   f"({ROBUST.heel_landing_speed:g} m/s for gait 2's heel), "
                    f"{ROBUST.friction_margin * 100:g} %% friction reserve, friction held with "
                    f"{ROBUST.friction_load_reserve * 100:g} %% of the weight less normal force, "
                    f"{ROBUST.torque_margin * 100:g} %% torque reserve; optimise.problem.ROBUST)")

@@ -89,6 +89,7 @@ class ProblemOptions:
     min_ds_duration: float = 0.0       # s: shortest double support
     swing_clearance: float = 0.0       # m: swing heel and toe above c * sin(pi s) in SS
     max_landing_speed: float = math.inf  # m/s: each velocity component of the landing contact
+    heel_landing_speed: float | None = None  # m/s: the same for gait 2's heel landing (None: as above)
     friction_margin: float = 0.0       # plan with mu * (1 - margin)
     friction_load_reserve: float = 0.0  # of the weight: friction holds with r_y this much smaller
     torque_margin: float = 0.0         # plan with tau_max * (1 - margin)
@@ -109,8 +110,9 @@ class ProblemOptions:
     def margins(self) -> dict:
         """The design-margin fields and their values (for gait files and reports)."""
         return {k: getattr(self, k) for k in ("min_ds_duration", "swing_clearance",
-                                              "max_landing_speed", "friction_margin",
-                                              "friction_load_reserve", "torque_margin")}
+                                              "max_landing_speed", "heel_landing_speed",
+                                              "friction_margin", "friction_load_reserve",
+                                              "torque_margin")}
 
 
 @dataclass(frozen=True)
@@ -157,18 +159,25 @@ def _pm(value, limit):
 PAPER = ProblemOptions()
 #: Design margins for plans meant to run on a (simulated) robot: a double support of at least
 #: 30 ms (six 5 ms contact time constants), 1 cm of swing clearance at mid-swing, the landing
-#: contact arriving at under 0.2 m/s in each direction, 15 % friction and 20 % torque reserve,
-#: and friction that still holds with each normal force 2 % of the weight (8.8 N) smaller.
-#: Measured on gait 1 at 0.5 m/s: 2 cm of clearance fails the fine re-check (the sin(pi s)
-#: profile dips just after toe-off), and a 10 % torque reserve leaves the replay's feedback
-#: saturating the knees; with 20 % the joints track to 1 mrad RMS in MuJoCo. The load reserve:
-#: in MuJoCo the double-support load split differs from the rigid plan's (the rear toe's normal
-#: force by a median 6.3 N, 95th percentile 19.5 N), and a 15 % relative margin on a rear toe
-#: carrying 17 N covers 2.5 N of it, so the toe slid at the friction cone in the last step.
-#: With 1 % of the weight as reserve one slip check still failed; with 2 % and 3 % every check
-#: passes (the replay's split then differs by a median 3.9 N).
+#: contact arriving at under 0.2 m/s in each direction (gait 2's heel: 0.4 m/s), 15 % friction
+#: and 15 % torque reserve, and friction that still holds with each normal force 2 % of the
+#: weight (8.8 N) smaller. Each was measured by replaying the plans in MuJoCo (the validator):
+#: - 2 cm of clearance fails the fine re-check on gait 1 at 0.5 m/s (the sin(pi s) profile dips
+#:   just after toe-off);
+#: - the load reserve: in MuJoCo the double-support load split differs from the rigid plan's
+#:   (robust gait 1's rear toe by a median 6.3 N), and a 15 % relative margin on a rear toe
+#:   carrying 17 N covers 2.5 N of it, so the toe slid at the friction cone; with 1 % of the
+#:   weight one slip check still failed, with 2 % and 3 % none;
+#: - the torque reserve: with 20 % gait 2 has no feasible point above 0.5 m/s; with 15 % gait 1
+#:   at 0.5 m/s and gait 2 at 0.6 m/s pass every check; with 10 % gait 1's replay saturates its
+#:   knees (17/23 with the 0.4 m/s landing);
+#: - the heel landing: at 0.2 m/s a millimetre of heel height moves gait 2's touchdown by 5 ms,
+#:   and its replay at 0.5 m/s lands 14-38 ms early; at 0.4 m/s gait 2 is feasible at 0.6 m/s
+#:   and lands within the 10 ms tolerance. Gait 1's flat landing at 0.4 m/s does not converge
+#:   at 0.5 m/s, so it keeps 0.2.
 ROBUST = ProblemOptions(min_ds_duration=0.03, swing_clearance=0.01, max_landing_speed=0.2,
-                        friction_margin=0.15, friction_load_reserve=0.02, torque_margin=0.20)
+                        heel_landing_speed=0.4, friction_margin=0.15, friction_load_reserve=0.02,
+                        torque_margin=0.15)
 PROFILES = {"paper": PAPER, "robust": ROBUST}
 
 
@@ -301,11 +310,13 @@ class GaitProblem:
             lifts.append(up(ss.q[..., 0, :], ss.dq[..., 0, :], "toe2"))  # rear toe after forefoot
         for v in lifts:
             cons["clearance"].append(v[..., None] / FOOT_SPEED_SCALE)
-        if math.isfinite(opts.max_landing_speed):
+        landing_limit = (opts.heel_landing_speed if gait == 2 and opts.heel_landing_speed is not None
+                         else opts.max_landing_speed)
+        if math.isfinite(landing_limit):
             point = "sole2" if gait == 1 else "heel2"
             v = np.einsum("...ij,...j->...i", point_jacobian(robot, traj.landing_q, point),
                           traj.landing_dq_minus)
-            cons["clearance"].append(_pm(v, opts.max_landing_speed))
+            cons["clearance"].append(_pm(v, landing_limit))
 
         # Knees and reach.
         min_reach = self.options.min_reach_margin

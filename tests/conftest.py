@@ -23,14 +23,29 @@ def optimised_gaits(tmp_path_factory):
     return out
 
 
+def _robust_gait(tmp_path_factory, gait: int, speed: float):
+    out = tmp_path_factory.mktemp("robust_gaits") / f"gait{gait}_v{speed:.3f}_robust.json"
+    sol = solve_speed(DEFAULT_ROBOT, gait, speed, options=ROBUST)
+    assert sol.result.feasible, sol.result.status
+    problem = GaitProblem(DEFAULT_ROBOT, gait, speed, options=sol.result.options)
+    write_gait_file(out, gait_document(problem, sol.result))
+    return out
+
+
+#: The robust profile's test speeds: gait 1 at the issue's 0.5 m/s; gait 2 at 0.6 m/s, the
+#: nearest speed to the issue's 0.8 m/s at which it is feasible (not at 0.65-0.8 m/s).
+ROBUST_CASES = {1: 0.5, 2: 0.6}
+
+
 @pytest.fixture(scope="session")
 def robust_gait1_path(tmp_path_factory):
     """Gait 1 at 0.5 m/s with the robust profile's design margins (``optimise --profile robust``),
-    optimised from the shipped seeds: the replay that walks all 6 steps, so the base that the
-    failure cases are compared with (about 15 s)."""
-    out = tmp_path_factory.mktemp("robust_gaits") / "gait1_v0.500_robust.json"
-    sol = solve_speed(DEFAULT_ROBOT, 1, 0.5, options=ROBUST)
-    assert sol.result.feasible, sol.result.status
-    problem = GaitProblem(DEFAULT_ROBOT, 1, 0.5, options=sol.result.options)
-    write_gait_file(out, gait_document(problem, sol.result))
-    return out
+    optimised from the shipped seeds: a replay that walks all 6 steps, so the base that the
+    failure cases are compared with (seconds)."""
+    return _robust_gait(tmp_path_factory, 1, ROBUST_CASES[1])
+
+
+@pytest.fixture(scope="session")
+def robust_gait2_path(tmp_path_factory):
+    """Gait 2 at 0.6 m/s with the robust profile's design margins, from the shipped seeds."""
+    return _robust_gait(tmp_path_factory, 2, ROBUST_CASES[2])

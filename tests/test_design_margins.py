@@ -5,6 +5,7 @@ import json
 
 import numpy as np
 
+from optimise.kinematics import point_position
 from optimise.parameters import DEFAULT_ROBOT
 from optimise.problem import ROBUST
 
@@ -35,3 +36,27 @@ def test_paper_plan_does_not_keep_that_reserve(optimised_gaits):
     assert _friction_slack(doc, margin=0.0, reserve=0.0) > -1e-3 * 440
     assert _friction_slack(doc, margin=ROBUST.friction_margin,
                            reserve=ROBUST.friction_load_reserve) < -5.0
+
+
+def _landing_speed(doc, point):
+    """Each velocity component of ``point`` at the end of single support, from a one-sided
+    difference of its positions over the file's last samples (m/s), shape (2,)."""
+    t = np.asarray(doc["samples"]["t"], dtype=float)
+    q = np.asarray(doc["samples"]["q"], dtype=float)
+    p = point_position(DEFAULT_ROBOT, q[-3:], point)  # (3, 2)
+    h1, h2 = t[-1] - t[-2], t[-2] - t[-3]
+    # Second-order backward difference on a possibly uneven grid.
+    v = (p[-1] * (2 * h1 + h2) / (h1 * (h1 + h2)) - p[-2] * (h1 + h2) / (h1 * h2)
+         + p[-3] * h1 / (h2 * (h1 + h2)))
+    return np.abs(v)
+
+
+def test_robust_landings_arrive_under_their_limits(robust_gait1_path, robust_gait2_path):
+    flat = _landing_speed(json.loads(robust_gait1_path.read_text()), "sole2")
+    heel = _landing_speed(json.loads(robust_gait2_path.read_text()), "heel2")
+    assert ROBUST.max_landing_speed == 0.2 and ROBUST.heel_landing_speed == 0.4
+    # The solve grid holds the limits; the file's finer samples differentiate to within 1 cm/s.
+    assert np.all(flat <= ROBUST.max_landing_speed + 0.01), flat
+    assert np.all(heel <= ROBUST.heel_landing_speed + 0.01), heel
+    # Gait 2's heel uses its looser limit: it lands faster than gait 1's flat limit allows.
+    assert np.max(heel) > ROBUST.max_landing_speed

@@ -102,8 +102,15 @@ def test_robust_gait1_at_0p5_passes_every_check_over_6_steps(robust_gait1_path):
     _assert_every_check_passes(load_gait_file(robust_gait1_path))
 
 
+def test_robust_gait2_at_0p6_passes_every_check_over_6_steps(robust_gait2_path):
+    # Gait 2 with the robust margins is feasible at 0.6 m/s and not at 0.65-0.8 m/s: 0.6 m/s is
+    # the nearest feasible speed to the issue's 0.8 m/s (validate --gait 2 --speed 0.6 --profile
+    # robust).
+    _assert_every_check_passes(load_gait_file(robust_gait2_path))
+
+
 KNOWN_REPLAY_FAILURE = pytest.mark.xfail(strict=True, reason=(
-    "KNOWN FAILURE (issue 4 not resolved): the paper-profile optima sit exactly on their constraints (swing foot grazing the floor, rear toe at the friction limit, knees at the torque limit), and in MuJoCo touchdown/liftoff drift by tens of ms, feet slip and joints saturate, and both fall. strict: an unexpected pass fails the suite so this marker gets removed."))
+    "KNOWN FAILURE: the paper-profile optima sit exactly on their constraints (swing foot grazing the floor, rear toe at the friction limit, knees at the torque limit); in MuJoCo the swing foot drags, touchdowns drift by tens of ms, feet slip, joints saturate, and both fall. The robust profile's plans pass (test_robust_gait1_at_0p5_..., test_robust_gait2_at_0p6_...). strict: an unexpected pass fails the suite so this marker gets removed."))
 
 
 @KNOWN_REPLAY_FAILURE
