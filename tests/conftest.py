@@ -7,9 +7,21 @@ from optimise.gaitfile import gait_document, write_gait_file
 from optimise.parameters import DEFAULT_ROBOT
 from optimise.problem import PAPER, ROBUST, GaitProblem
 from optimise.sweep import solve_speed
+from validate.gaitfile import load_gait_file
 
 #: The issue's speeds: gait 1 at 0.5 m/s, gait 2 at 0.8 m/s.
 VALIDATION_CASES = {1: 0.5, 2: 0.8}
+
+
+def _write_optimised(out, gait: int, speed: float, options, *, feasible: bool = False):
+    """Optimise ``gait`` at ``speed`` with ``options`` from the shipped seeds and write the gait
+    file ``out`` (asserting the result is feasible if ``feasible``)."""
+    sol = solve_speed(DEFAULT_ROBOT, gait, speed, options=options)
+    if feasible:
+        assert sol.result.feasible, sol.result.status
+    problem = GaitProblem(DEFAULT_ROBOT, gait, speed, options=sol.result.options)
+    write_gait_file(out, gait_document(problem, sol.result))
+    return out
 
 
 @pytest.fixture(scope="session")
@@ -17,19 +29,25 @@ def optimised_gaits(tmp_path_factory):
     """A directory with gait1_v0.500.json and gait2_v0.800.json, optimised from the shipped seeds."""
     out = tmp_path_factory.mktemp("optimised_gaits")
     for gait, speed in VALIDATION_CASES.items():
-        sol = solve_speed(DEFAULT_ROBOT, gait, speed, options=PAPER)
-        problem = GaitProblem(DEFAULT_ROBOT, gait, speed, options=sol.result.options)
-        write_gait_file(out / f"gait{gait}_v{speed:.3f}.json", gait_document(problem, sol.result))
+        _write_optimised(out / f"gait{gait}_v{speed:.3f}.json", gait, speed, PAPER)
     return out
+
+
+@pytest.fixture(scope="session")
+def gait1_path(optimised_gaits):
+    """The paper-profile gait file of gait 1 at 0.5 m/s (the main job's gait)."""
+    return optimised_gaits / "gait1_v0.500.json"
+
+
+@pytest.fixture(scope="session")
+def gait1(gait1_path):
+    """That gait file, loaded by the validator (``GaitPlan`` is frozen: safe to share)."""
+    return load_gait_file(gait1_path)
 
 
 def _robust_gait(tmp_path_factory, gait: int, speed: float):
     out = tmp_path_factory.mktemp("robust_gaits") / f"gait{gait}_v{speed:.3f}_robust.json"
-    sol = solve_speed(DEFAULT_ROBOT, gait, speed, options=ROBUST)
-    assert sol.result.feasible, sol.result.status
-    problem = GaitProblem(DEFAULT_ROBOT, gait, speed, options=sol.result.options)
-    write_gait_file(out, gait_document(problem, sol.result))
-    return out
+    return _write_optimised(out, gait, speed, ROBUST, feasible=True)
 
 
 #: The robust profile's test speeds: gait 1 at the issue's 0.5 m/s; gait 2 at 0.6 m/s, the

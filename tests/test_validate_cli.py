@@ -19,15 +19,10 @@ from validate.variants import mark_infeasible
 
 
 @pytest.fixture(scope="module")
-def gait1_file(tmp_path_factory, optimised_gaits):
-    shared = optimised_gaits / "gait1_v0.500.json"
+def gait1_file(tmp_path_factory, gait1_path):
+    """A private copy of the shared gait-1 file (the tests below move it around)."""
     copy = tmp_path_factory.mktemp("gait") / "gait1_v0.500.json"
-    if shared.is_file():
-        shutil.copy(shared, copy)
-    else:
-        cache = tmp_path_factory.mktemp("gaits")
-        source = resolve_gait(gait=1, speed=0.5, gait_file=None, cache_dir=cache, log=lambda m: None)
-        shutil.copy(source.path, copy)
+    shutil.copy(gait1_path, copy)
     return copy
 
 

@@ -10,21 +10,11 @@ import pytest
 from validate import cli
 from validate.checks import CheckStatus
 from validate.gaitfile import load_gait_file
-from validate.gait_source import resolve_gait
 from validate.model_check import SINK_TOLERANCE, SLIP_TOLERANCE, standing_check
 from validate.pipeline import contact_sensitivity
 from validate.replay import CONTACT_VARIANT_NAMES, CONTACT_VARIANTS, ReplayOptions, load_replay_model
 
 CONTACT_GEOMS = ("floor", "foot1_sole", "foot2_sole")
-
-
-@pytest.fixture(scope="module")
-def gait1_path(tmp_path_factory, optimised_gaits):
-    shared = optimised_gaits / "gait1_v0.500.json"
-    if shared.is_file():
-        return shared
-    cache = tmp_path_factory.mktemp("gaits")
-    return resolve_gait(gait=1, speed=0.5, gait_file=None, cache_dir=cache, log=lambda m: None).path
 
 
 def test_each_variant_changes_only_what_it_names():

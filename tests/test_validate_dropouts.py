@@ -11,8 +11,6 @@ from validate import cli
 from validate.checks import DROPOUT_AFTERMATH, dropout_before, validate_trace
 from validate.events import (DROPOUT_LOAD_FRACTION, DROPOUT_MAX_TIME, LOAD_FRACTION,
                              ContactDropout, dropouts_from_normal)
-from validate.gait_source import resolve_gait
-from validate.gaitfile import load_gait_file
 from validate.replay import ReplayOptions, replay
 
 DT = 0.001
@@ -75,15 +73,6 @@ def test_dropout_before_looks_back_at_most_the_aftermath():
     assert dropout_before((d,), 0.100 + DROPOUT_AFTERMATH) is d
     assert dropout_before((d,), 0.100 + DROPOUT_AFTERMATH + 0.001) is None
     assert dropout_before((d,), 0.099) is None
-
-
-@pytest.fixture(scope="module")
-def gait1(tmp_path_factory, optimised_gaits):
-    shared = optimised_gaits / "gait1_v0.500.json"
-    if shared.is_file():
-        return load_gait_file(shared)
-    cache = tmp_path_factory.mktemp("gaits")
-    return resolve_gait(gait=1, speed=0.5, gait_file=None, cache_dir=cache, log=lambda m: None).plan
 
 
 def _by_loop(normal, weight, dt):

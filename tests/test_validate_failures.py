@@ -22,8 +22,8 @@ LIFTOFF_SHIFT = 0.03  # s: three times the liftoff tolerance
 
 @pytest.fixture(scope="module")
 def gait1_doc(robust_gait1_path):
-    # The robust-profile plan walks all 6 steps (21/23 checks), so each failure case below is
-    # compared with a replay that stays up; the paper-profile plan falls in its fourth step.
+    # The robust-profile plan passes every check over 6 steps, so each failure case below is
+    # compared with a replay that stays up; the paper-profile plan falls in its third step.
     return json.loads(robust_gait1_path.read_text())
 
 

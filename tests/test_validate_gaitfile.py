@@ -9,20 +9,14 @@ import pytest
 
 from validate.gaitfile import (GaitFileError, InfeasibleGaitError, load_gait_file,
                                parse_gait_document)
-from validate.gait_source import resolve_gait
 from validate.variants import mark_infeasible, relabel_gait, shift_liftoff
 
 
 
 @pytest.fixture(scope="module")
-def gait1_doc(tmp_path_factory, optimised_gaits):
-    """The gait-1 0.5 m/s gait file: the shared one if present, else made by the optimiser."""
-    shared = optimised_gaits / "gait1_v0.500.json"
-    if shared.is_file():
-        return json.loads(shared.read_text())
-    cache = tmp_path_factory.mktemp("gaits")
-    source = resolve_gait(gait=1, speed=0.5, gait_file=None, cache_dir=cache, log=lambda m: None)
-    return json.loads(source.path.read_text())
+def gait1_doc(gait1_path):
+    """The gait-1 0.5 m/s gait file, as a JSON document."""
+    return json.loads(gait1_path.read_text())
 
 
 def test_real_gait_file_loads(gait1_doc):

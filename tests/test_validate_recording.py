@@ -5,21 +5,10 @@ expected entities over the replay's time range; logging does not change the simu
 import numpy as np
 import pytest
 
-from validate.gait_source import resolve_gait
-from validate.gaitfile import load_gait_file
 from validate.pipeline import validate_plan
 from validate.replay import ReplayOptions
 
 STEPS = 2
-
-
-@pytest.fixture(scope="module")
-def gait1(tmp_path_factory, optimised_gaits):
-    shared = optimised_gaits / "gait1_v0.500.json"
-    if shared.is_file():
-        return load_gait_file(shared)
-    cache = tmp_path_factory.mktemp("gaits")
-    return resolve_gait(gait=1, speed=0.5, gait_file=None, cache_dir=cache, log=lambda m: None).plan
 
 
 @pytest.fixture(scope="module")

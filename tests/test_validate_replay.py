@@ -9,22 +9,12 @@ import numpy as np
 import pytest
 
 from validate.coordinates import mujoco_to_absolute
-from validate.gait_source import resolve_gait
 from validate.gaitfile import load_gait_file, parse_gait_document
 from validate.pipeline import validate_plan
 from validate.reference import ACTUATOR_QPOS, SWAP_COORDINATES, reference
 from validate.replay import (INITIAL_PENETRATION, ReplayOptions, control_sequence,
                              initial_state, load_replay_model, replay, with_pd)
 
-
-
-@pytest.fixture(scope="module")
-def gait1(tmp_path_factory, optimised_gaits):
-    shared = optimised_gaits / "gait1_v0.500.json"
-    if shared.is_file():
-        return load_gait_file(shared)
-    cache = tmp_path_factory.mktemp("gaits")
-    return resolve_gait(gait=1, speed=0.5, gait_file=None, cache_dir=cache, log=lambda m: None).plan
 
 
 def test_reference_repeats_the_step_with_legs_swapped(gait1):

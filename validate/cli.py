@@ -182,25 +182,27 @@ def _run_model(argv) -> int:
         print(f"validate: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     print(_describe(model))
-    report = standing_check(model)
-    print(f"standing check: floor force {report.mean_normal_force:.2f} N vs weight "
-          f"{report.weight:.2f} N, sole slip {report.max_sole_slip * 1e3:.4f} mm, sink "
-          f"{report.max_sink * 1e3:.3f} mm, non-sole contacts {report.non_sole_contacts}")
-    for message in report.messages:
-        print(f"  FAIL: {message}")
-    steps = torque_step_check(model)
-    print(f"torque-step check: {len(steps.cases)} ankle torque steps with the centre of pressure "
-          f"inside the sole, {len(steps.lifted)} lifted a sole; least sole force "
-          f"{steps.min_sole_force:.1f} N")
-    for message in steps.messages:
-        print(f"  FAIL: {message}")
-    pivots = toe_pivot_check(args.model)
-    print(f"toe-pivot check: {len(pivots.cases)} toe pivots pressed with 40-100 N, "
-          f"{len(pivots.lifted)} lifted the toe and {len(pivots.slid)} slid it; least toe force "
-          f"{pivots.min_toe_force:.1f} N, fastest toe {pivots.max_toe_speed * 1e3:.1f} mm/s")
-    for message in pivots.messages:
-        print(f"  FAIL: {message}")
-    ok = all(r.status is CheckStatus.PASS for r in (report, steps, pivots))
+    reports = []
+
+    def show(report, summary: str) -> None:
+        reports.append(report)
+        print(summary)
+        for message in report.messages:
+            print(f"  FAIL: {message}")
+
+    r = standing_check(model)
+    show(r, f"standing check: floor force {r.mean_normal_force:.2f} N vs weight {r.weight:.2f} N, "
+            f"sole slip {r.max_sole_slip * 1e3:.4f} mm, sink {r.max_sink * 1e3:.3f} mm, non-sole "
+            f"contacts {r.non_sole_contacts}")
+    r = torque_step_check(model)
+    show(r, f"torque-step check: {len(r.cases)} ankle torque steps with the centre of pressure "
+            f"inside the sole, {len(r.lifted)} lifted a sole; least sole force "
+            f"{r.min_sole_force:.1f} N")
+    r = toe_pivot_check(args.model)
+    show(r, f"toe-pivot check: {len(r.cases)} toe pivots pressed with 40-100 N, "
+            f"{len(r.lifted)} lifted the toe and {len(r.slid)} slid it; least toe force "
+            f"{r.min_toe_force:.1f} N, fastest toe {r.max_toe_speed * 1e3:.1f} mm/s")
+    ok = all(r.status is CheckStatus.PASS for r in reports)
     print(f"verdict: {'PASS' if ok else 'FAIL'}")
     return EXIT_OK if ok else EXIT_FAIL
 

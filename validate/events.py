@@ -240,10 +240,9 @@ def dropouts_from_normal(normal: np.ndarray, *, timestep: float, load_threshold:
 def contact_dropouts(trace: SimTrace, signals: FootSignals) -> tuple[ContactDropout, ...]:
     """Every ``ContactDropout`` of both soles in the replay (``signals`` gives the normal force
     and the loaded threshold)."""
-    weight = signals.load_threshold / LOAD_FRACTION
     return dropouts_from_normal(
         signals.normal, timestep=trace.timestep, load_threshold=signals.load_threshold,
-        dropout_load=DROPOUT_LOAD_FRACTION * weight,
+        dropout_load=DROPOUT_LOAD_FRACTION * trace.weight,
         max_samples=max(1, int(round(DROPOUT_MAX_TIME / trace.timestep))), step=trace.ref.step)
 
 

@@ -189,9 +189,8 @@ def torque_step_check(model: mujoco.MjModel, *, kp: float = HOLD_KP, kd: float =
     every sole must stay loaded. Gains: ``kp`` on every joint, ``kd`` at hips and knees,
     ``ankle_kd`` at the ankles."""
     cases = torque_step_cases() if cases is None else tuple(cases)
-    servo = _copy_with_pd(model, kp, kd)
+    servo = _copy_with_pd(model, kp, kd, ankle_kd=ankle_kd)
     ankles = [a for a in range(model.nu) if model.actuator(a).name.startswith("ankle")]
-    servo.actuator_biasprm[ankles, 2] = -ankle_kd
     soles = (model.geom("foot1_sole").id, model.geom("foot2_sole").id)
     weight = float(model.body_mass.sum() * -model.opt.gravity[2])
     threshold = STEP_LOAD_FRACTION * weight
@@ -284,18 +283,16 @@ def toe_pivot_check(path, *, solimp=None, kp: float = HOLD_KP, kd: float = STEP_
     """Leg 2 of the model at ``path`` (trunk fixed) presses its toe with F and pivots about it to
     theta in T, for each case (F, theta, T); ``solimp`` overrides the floor's and soles'."""
     model = _fixed_trunk_model(path, solimp)
-    servo = copy.deepcopy(model)
-    kd_act = np.array([ankle_kd if model.actuator(a).name.startswith("ankle") else kd
-                       for a in range(model.nu)])
-    servo.actuator_biastype[:] = mujoco.mjtBias.mjBIAS_AFFINE
-    servo.actuator_biasprm[:, :3] = np.stack([np.zeros(model.nu), np.full(model.nu, -kp), -kd_act], 1)
+    servo = _copy_with_pd(model, kp, kd, ankle_kd=ankle_kd)
+    kd_act = _actuator_kd(model, kd, ankle_kd)
     act_q = servo.jnt_qposadr[servo.actuator_trnid[:, 0]]
-    toe_site, sole = servo.site("toe2").id, servo.geom("foot2_sole").id
+    toe_site = servo.site("toe2").id
+    soles = (servo.geom("foot1_sole").id, servo.geom("foot2_sole").id)
     weight = float(model.body_mass.sum() * -model.opt.gravity[2])  # the whole robot's, as elsewhere
     threshold = STEP_LOAD_FRACTION * weight
     dt = model.opt.timestep
     data, ref = mujoco.MjData(servo), mujoco.MjData(servo)
-    jac, bias, force6, vel6 = np.zeros((3, model.nv)), np.zeros(model.nv), np.zeros(6), np.zeros(6)
+    jac, bias, vel6 = np.zeros((3, model.nv)), np.zeros(model.nv), np.zeros(6)
     lifted, slid, least, fastest = [], [], np.inf, 0.0
     for case in cases:
         press, pitch, duration = case
@@ -326,12 +323,7 @@ def toe_pivot_check(path, *, solimp=None, kp: float = HOLD_KP, kd: float = STEP_
             mujoco.mj_step(servo, data)
             if t[k] < PIVOT_HOLD / 4:
                 continue  # the press is still building up
-            normal = 0.0
-            for i in range(data.ncon):
-                c = data.contact[i]
-                if sole in (c.geom1, c.geom2):
-                    mujoco.mj_contactForce(servo, data, i, force6)
-                    normal += force6[0]
+            normal = float(sole_normal_forces(servo, data, soles)[0][1])  # foot 1 is in the air
             least = min(least, normal)
             low += int(normal <= threshold)
             mujoco.mj_objectVelocity(servo, data, mujoco.mjtObj.mjOBJ_SITE, toe_site, vel6, 0)
@@ -350,9 +342,20 @@ def toe_pivot_check(path, *, solimp=None, kp: float = HOLD_KP, kd: float = STEP_
                        min_toe_force=least, max_toe_speed=fastest, messages=messages)
 
 
-def _copy_with_pd(model: mujoco.MjModel, kp: float, kd: float) -> mujoco.MjModel:
-    """A copy of ``model`` whose actuators are PD servos: torque = ctrl - kp q - kd qd."""
+def _actuator_kd(model: mujoco.MjModel, kd: float, ankle_kd: float | None = None) -> np.ndarray:
+    """(nu,) derivative gain of each actuator: ``ankle_kd`` at the ankles (default ``kd``), ``kd``
+    at the others."""
+    ankle = np.array([model.actuator(a).name.startswith("ankle") for a in range(model.nu)])
+    return np.where(ankle, kd if ankle_kd is None else ankle_kd, kd)
+
+
+def _copy_with_pd(model: mujoco.MjModel, kp: float, kd: float, *,
+                  ankle_kd: float | None = None) -> mujoco.MjModel:
+    """A copy of ``model`` whose actuators are PD servos: torque = ctrl - kp q - kd qd (the ankles'
+    derivative gain ``ankle_kd`` if given)."""
     servo = copy.deepcopy(model)  # the caller's model keeps its pure-torque actuators
     servo.actuator_biastype[:] = mujoco.mjtBias.mjBIAS_AFFINE
-    servo.actuator_biasprm[:, :3] = [0.0, -kp, -kd]
+    servo.actuator_biasprm[:, 0] = 0.0
+    servo.actuator_biasprm[:, 1] = -kp
+    servo.actuator_biasprm[:, 2] = -_actuator_kd(model, kd, ankle_kd)
     return servo
