@@ -85,7 +85,25 @@ def _problem_options(args):
 
     from .problem import PROFILES
 
-    return dataclasses.replace(PROFILES[args.profile], split=args.split)
+    return dataclasses.replace(PROFILES[args.profile], split=args.split,
+                               **dict(getattr(args, "margin", None) or ()))
+
+
+def margin_value(text: str) -> tuple[str, float]:
+    """NAME=VALUE for one design margin of ``ProblemOptions`` (``problem.MARGIN_FIELDS``)."""
+    from .problem import MARGIN_FIELDS
+
+    name, sep, value = text.partition("=")
+    if not sep or name not in MARGIN_FIELDS:
+        raise argparse.ArgumentTypeError(
+            f"margin must be NAME=VALUE with NAME one of {', '.join(MARGIN_FIELDS)}, got {text!r}")
+    try:
+        number = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"margin {name} must be a number, got {value!r}") from None
+    if math.isnan(number) or number < 0:
+        raise argparse.ArgumentTypeError(f"margin {name} must be non-negative, got {value!r}")
+    return name, number
 
 
 def _add_split(p: argparse.ArgumentParser) -> None:
@@ -109,6 +127,9 @@ def _add_profile(p: argparse.ArgumentParser) -> None:
                    f"{ROBUST.friction_margin * 100:g} %% friction reserve, friction held with "
                    f"{ROBUST.friction_load_reserve * 100:g} %% of the weight less normal force, "
                    f"{ROBUST.torque_margin * 100:g} %% torque reserve; optimise.problem.ROBUST)")
+    p.add_argument("--margin", type=margin_value, action="append", metavar="NAME=VALUE",
+                   help="override one design margin of the profile (repeatable), e.g. "
+                        "torque_margin=0.1")
 
 
 def _solve_parser() -> argparse.ArgumentParser:

@@ -69,6 +69,12 @@ NON_FINITE_PENALTY = -1e3   # constraint value standing in for a non-finite one
 IMPULSE_TOLERANCE = 1e-3
 
 
+#: The design-margin fields of ``ProblemOptions`` (all off in the paper's problem).
+MARGIN_FIELDS = ("min_ds_duration", "swing_clearance", "max_landing_speed", "heel_landing_speed",
+                 "friction_margin", "friction_load_reserve", "torque_margin", "zmp_margin",
+                 "min_normal_load")
+
+
 @dataclass(frozen=True)
 class ProblemOptions:
     """Discretisation and modelling choices.
@@ -93,6 +99,8 @@ class ProblemOptions:
     friction_margin: float = 0.0       # plan with mu * (1 - margin)
     friction_load_reserve: float = 0.0  # of the weight: friction holds with r_y this much smaller
     torque_margin: float = 0.0         # plan with tau_max * (1 - margin)
+    zmp_margin: float = 0.0            # m: a flat foot's centre of pressure this far inside its sole
+    min_normal_load: float = 0.0       # of the weight: every loaded contact carries at least this
 
     def __post_init__(self):
         for name in ("n_ds_samples", "n_ss_samples"):
@@ -109,10 +117,7 @@ class ProblemOptions:
 
     def margins(self) -> dict:
         """The design-margin fields and their values (for gait files and reports)."""
-        return {k: getattr(self, k) for k in ("min_ds_duration", "swing_clearance",
-                                              "max_landing_speed", "heel_landing_speed",
-                                              "friction_margin", "friction_load_reserve",
-                                              "torque_margin")}
+        return {k: getattr(self, k) for k in MARGIN_FIELDS}
 
 
 @dataclass(frozen=True)
@@ -274,8 +279,14 @@ class GaitProblem:
         impulses = [traj.landing.impulse1[..., None, :2], traj.landing.impulse2[..., None, :]]
         if traj.forefoot is not None:
             impulses.append(traj.forefoot.impulse1[..., None, :2])
+        floor = max(opts.min_normal_load, NORMAL_FORCE_FLOOR)
         for f in forces:
-            cons["unilateral"].append(f[..., 1] / weight - NORMAL_FORCE_FLOOR)
+            load = f[..., 1] / weight - floor
+            if f is r2_ds:
+                # The rear foot's last double-support sample is its planned lift-off, where its
+                # load may fall to the paper's floor.
+                load[..., -1] = f[..., -1, 1] / weight - NORMAL_FORCE_FLOOR
+            cons["unilateral"].append(load)
             held = f[..., 1] - opts.friction_load_reserve * weight
             cons["friction"].append(np.concatenate([mu * held - f[..., 0],
                                                     mu * held + f[..., 0]], -1) / weight)
@@ -290,9 +301,11 @@ class GaitProblem:
                               (traj.landing.impulse1[..., None, :], MOMENT_ARM_SCALE * impulse_scale)]
         else:
             flat_wrenches += [(traj.forefoot.impulse1[..., None, :], MOMENT_ARM_SCALE * impulse_scale)]
+        d = opts.zmp_margin
         for wrench, scale in flat_wrenches:
-            cons["zmp"].append(np.concatenate([wrench[..., 2] + heel * wrench[..., 1],
-                                               toe * wrench[..., 1] - wrench[..., 2]], -1) / scale)
+            cons["zmp"].append(np.concatenate([wrench[..., 2] + (heel - d) * wrench[..., 1],
+                                               (toe - d) * wrench[..., 1] - wrench[..., 2]], -1)
+                               / scale)
 
         # Clearance and the direction of motion of feet at contact changes.
         inner = slice(1, -1)

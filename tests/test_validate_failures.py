@@ -6,8 +6,8 @@ import json
 
 import pytest
 
-from validate.checks import (LIFTOFF_TOLERANCE, SINGLE_END_LANDING, SLIP_DISTANCE_TOLERANCE,
-                             TRACKING_RMS_TOLERANCE)
+from validate.checks import (FEEDBACK_FRACTION, LIFTOFF_TOLERANCE, SINGLE_END_LANDING,
+                             SLIP_DISTANCE_TOLERANCE, TRACKING_RMS_TOLERANCE)
 from validate.gaitfile import parse_gait_document
 from validate.pipeline import validate_plan
 from validate.replay import ReplayOptions
@@ -52,6 +52,19 @@ def test_zeroed_feedforward_fails_tracking_and_falls(gait1_doc, nominal):
     assert not rms.passed and rms.value > max(2 * nominal.check(rms.name).value,
                                               TRACKING_RMS_TOLERANCE)
     assert not no_ff.check("no fall: hip height").passed
+
+
+#: A plan too weak to walk: its torques sent at 60 %.
+WEAK_FEEDFORWARD = 0.6
+
+
+def test_weak_feedforward_fails_the_feedback_share(gait1_doc, nominal):
+    weak = _run(gait1_doc, feedforward_scale=WEAK_FEEDFORWARD)
+    share = weak.check("feedback: share of the torque")
+    assert nominal.check(share.name).passed
+    # The feedback must make up the missing 40 %: well over the tolerance.
+    assert not share.passed and share.value > FEEDBACK_FRACTION
+    assert share.value > 2 * nominal.check(share.name).value
 
 
 def test_shifted_planned_liftoff_fails_the_liftoff_check(gait1_doc):

@@ -76,7 +76,11 @@ def test_trace_starts_at_the_initial_state_and_replays_are_bit_identical(gait1):
     np.testing.assert_allclose(a.qpos[0], qpos0, atol=1e-12)
     for field in ("qpos", "qvel", "torque", "foot_force", "foot_cop", "points", "point_vel"):
         assert np.array_equal(getattr(a, field), getattr(b, field)), field
-    assert a.t[-1] == pytest.approx(2 * gait1.step_time + 0.05, abs=0.002)
+    # The replay runs until the second step's sensed touchdown, then 50 ms on.
+    assert a.step_start.shape == (3,) and a.step_start[0] == 0.0
+    assert a.t[-1] == pytest.approx(a.end_time + 0.05, abs=0.002)
+    strict = replay(gait1, ReplayOptions(steps=2, clock="plan"))
+    assert strict.t[-1] == pytest.approx(2 * gait1.step_time + 0.05, abs=0.002)
 
 
 def _assert_every_check_passes(plan):
@@ -126,14 +130,16 @@ def test_actuator_order_matches_qpos():
 
 
 def test_robustness_ensemble_is_reproducible_and_thread_independent(gait1):
-    from validate.replay import perturbations, replay_batch
+    from validate.model_errors import sample_model_errors
+    from validate.replay import replay_batch
 
-    offsets = perturbations(3)
-    one = replay_batch(gait1, ReplayOptions(steps=1), offsets, threads=1)
-    two = replay_batch(gait1, ReplayOptions(steps=1), offsets, threads=2)
+    errors = sample_model_errors(3)
+    one = replay_batch(gait1, ReplayOptions(steps=1), errors, threads=1)
+    two = replay_batch(gait1, ReplayOptions(steps=1), errors, threads=2)
     for a, b in zip(one, two):
         assert np.array_equal(a.qpos, b.qpos)
     assert not np.array_equal(one[0].qpos, one[1].qpos)
     outcome = validate_plan(gait1, ReplayOptions(steps=1), ensemble=3)
     row = outcome.validation.checks[-1]
-    assert row.name == "robustness: perturbed replays stay up" and row.target == 3.0
+    assert row.name == "robustness: model-error replays stay up" and row.target == 3.0
+    assert len(outcome.ensemble) == 3 and 0.0 <= outcome.ensemble_pass_fraction <= 1.0

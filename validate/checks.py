@@ -94,6 +94,12 @@ LIMIT_BAND = 0.01
 #: Time with any actuator at its limit may exceed the planned time by 5 % of the replay: at the
 #: limit the controller has no authority left, which the plan's margin must allow for.
 TORQUE_LIMIT_EXTRA = 0.05
+#: The plan, not the feedback, must walk: per joint, the RMS of the feedback torque (applied
+#: minus the feedforward sent) over the replayed steps stays below this fraction of the RMS of
+#: the planned torque. Model errors of a few per cent (masses, torque gains) and the soft
+#: contact's impact transients ask the feedback for around a tenth of the planned torque; at
+#: three times that, the feedback is carrying the gait rather than correcting it.
+FEEDBACK_FRACTION = 0.30
 #: A slip sample this long after a contact dropout is reported as following it: two contact
 #: time constants, the time a sole freed for a step takes to settle again.
 DROPOUT_AFTERMATH = 0.010  # s
@@ -228,16 +234,24 @@ def _impact_rows(label: str, impact, trace: SimTrace, sig: FootSignals,
     return rows
 
 
+def _or(value: float, default: float) -> float:
+    return value if math.isfinite(value) else default
+
+
 def _impact_checks(plan: GaitPlan, trace: SimTrace, sig: FootSignals,
                    events: tuple[StepEvents, ...]) -> list[CheckResult]:
     """The landing closing every step and, for gait 2, the forefoot impact ending its DS."""
     by_kind = {i.kind: i for i in plan.impacts}
     landing = plan.impacts[-1]
+    # The plan's side of each impact is read around the reference's own impact: where the
+    # replay's reference starts the next step (or single support).
     rows = _impact_rows("landing", landing, trace, sig,
-                        [(e.touchdown, e.planned_touchdown, e.swing_leg - 1) for e in events])
+                        [(e.touchdown, _or(e.reference_touchdown, e.planned_touchdown),
+                          e.swing_leg - 1) for e in events])
     if "forefoot" in by_kind:
         rows += _impact_rows("forefoot", by_kind["forefoot"], trace, sig,
-                             [(e.forefoot, e.planned_forefoot, e.stance_leg - 1) for e in events])
+                             [(e.forefoot, _or(e.reference_forefoot, e.planned_forefoot),
+                               e.stance_leg - 1) for e in events])
     return rows
 
 
@@ -266,7 +280,7 @@ def _landing_kind_check(plan: GaitPlan, events: tuple[StepEvents, ...]) -> Check
 
 def _phase_masks(plan: GaitPlan, trace: SimTrace, impacts: np.ndarray):
     """(n,) masks of the judged DS and SS samples (inside the replayed steps, outside impacts)."""
-    inside = trace.t < trace.steps * plan.step_time
+    inside = trace.inside
     ds = inside & trace.ref.ds & ~impacts
     ss = inside & ~trace.ref.ds & ~impacts
     return ds, ss
@@ -329,7 +343,7 @@ def _slip_checks(plan: GaitPlan, trace: SimTrace, sig: FootSignals,
     The front/stance foot is the step's stance leg (flat or on its heel); the rear/swing foot
     is the other one: on its toe in DS, and any ground contact it keeps after liftoff.
     """
-    inside = trace.t < trace.steps * plan.step_time
+    inside = trace.inside
     judged = inside & ~impacts
     speed = np.linalg.norm(trace.point_vel[..., :2], axis=-1)  # (n, 2 feet, 2 points) heel, toe
     part = sig.part
@@ -374,7 +388,7 @@ def _slip_checks(plan: GaitPlan, trace: SimTrace, sig: FootSignals,
 
 
 def _fall_checks(plan: GaitPlan, trace: SimTrace) -> list[CheckResult]:
-    inside = trace.t < trace.steps * plan.step_time
+    inside = trace.inside
     other = trace.floor_contacts - trace.foot_contacts.sum(axis=1)
     bad = int(np.count_nonzero(other[inside] > 0))
     first = float(trace.t[np.argmax(other > 0)]) if bad else float("nan")
@@ -396,8 +410,7 @@ def _fall_checks(plan: GaitPlan, trace: SimTrace) -> list[CheckResult]:
         measured=f"{dp[i]:+.3f} rad off at {trace.t[inside][i]:.3f} s",
         planned=f"{trace.ref.qpos[inside, 2].min():+.3f}..{trace.ref.qpos[inside, 2].max():+.3f} rad",
         tolerance=f"+-{TRUNK_PITCH_TOLERANCE:.2f} rad", value=float(dp[i]), target=0.0))
-    end = int(round(trace.steps * plan.step_time / trace.timestep))
-    end = min(end, trace.t.size - 1)
+    end = min(int(round(trace.end_time / trace.timestep)), trace.t.size - 1)
     speed = (trace.qpos[end, 0] - trace.qpos[0, 0]) / trace.t[end]
     rel = (speed - plan.speed) / plan.speed
     rows.append(CheckResult(
@@ -408,7 +421,7 @@ def _fall_checks(plan: GaitPlan, trace: SimTrace) -> list[CheckResult]:
 
 
 def _tracking_checks(plan: GaitPlan, trace: SimTrace) -> list[CheckResult]:
-    inside = trace.t < trace.steps * plan.step_time
+    inside = trace.inside
     err = trace.qpos[inside][:, ACTUATOR_QPOS] - trace.ref.joint_q[inside]
     rms_joint = np.sqrt(np.mean(err ** 2, axis=0))
     rms = float(np.sqrt(np.mean(err ** 2)))
@@ -443,23 +456,48 @@ def _tracking_checks(plan: GaitPlan, trace: SimTrace) -> list[CheckResult]:
     return rows
 
 
+def _feedback_check(trace: SimTrace) -> CheckResult:
+    inside = trace.inside
+    feedback = trace.torque[inside] - trace.feedforward[inside]
+    fb_rms = np.sqrt(np.mean(feedback ** 2, axis=0))
+    plan_rms = np.sqrt(np.mean(trace.ref.torque[inside] ** 2, axis=0))
+    ratio = fb_rms / np.maximum(plan_rms, 1e-9)
+    j = int(np.argmax(ratio))
+    return CheckResult(
+        name="feedback: share of the torque", status=_status(ratio.max() <= FEEDBACK_FRACTION),
+        measured=f"{ratio.max():.0%} ({ACTUATED_JOINTS[j]}: RMS {fb_rms[j]:.2f} of "
+                 f"{plan_rms[j]:.2f} N*m)",
+        planned="the plan's torques", tolerance=f"RMS <= {FEEDBACK_FRACTION:.0%} of the plan's",
+        detail="feedback RMS / planned RMS per joint: "
+               + ", ".join(f"{n} {r:.0%}" for n, r in zip(ACTUATED_JOINTS, ratio)),
+        value=float(ratio.max()), target=0.0)
+
+
 FALL_CHECKS = ("no fall: only soles touch", "no fall: hip height", "no fall: trunk pitch")
 
 
-def robustness_check(plan: GaitPlan, traces: list[SimTrace], *, perturbation: float) -> CheckResult:
-    """Whether replays from slightly perturbed initial joint angles stay up (no fall check
-    fails): a plan whose replay falls for some of them is balanced on a knife edge."""
+def robustness_check(plan: GaitPlan, traces: list[SimTrace], members) -> CheckResult:
+    """Whether the plan's replays on robots with model errors stay up (no fall check fails).
+
+    ``members``: (ModelError, Validation) per trace; the fraction of them that pass every check
+    is reported beside the verdict.
+    """
     fell = []
     for i, trace in enumerate(traces):
         rows = [c for c in _fall_checks(plan, trace) if c.name in FALL_CHECKS and not c.passed]
         if rows:
             fell.append(f"#{i}: {rows[0].name} {rows[0].measured}")
     up = len(traces) - len(fell)
+    passed = sum(v.status is CheckStatus.PASS for _, v in members)
+    spread = members[0][0].describe() if members else ""
     return CheckResult(
-        name="robustness: perturbed replays stay up", status=_status(not fell),
-        measured=f"{up}/{len(traces)} stay up", planned=f"{len(traces)}/{len(traces)}",
-        tolerance=f"all, joints +-{perturbation * 1e3:.2f} mrad at t=0",
-        detail=("fell: " + "; ".join(fell)) if fell else "every perturbed replay stays up",
+        name="robustness: model-error replays stay up", status=_status(not fell),
+        measured=f"{up}/{len(traces)} stay up, {passed}/{len(traces)} pass every check",
+        planned=f"{len(traces)}/{len(traces)}",
+        tolerance="all stay up (masses +-5 %, friction 0.5-0.9, offsets +-10 mrad, torque gain "
+                  "+-5 %, delay 0-3 ms)",
+        detail=(("fell: " + "; ".join(fell)) if fell else "every robot stays up")
+        + (f"; robot #0: {spread}" if spread else ""),
         value=float(up), target=float(len(traces)))
 
 
@@ -485,6 +523,7 @@ def validate_trace(plan: GaitPlan, trace: SimTrace) -> Validation:
     checks += _slip_checks(plan, trace, sig, impacts, dropouts)
     checks += _fall_checks(plan, trace)
     checks += _tracking_checks(plan, trace)
+    checks.append(_feedback_check(trace))
     return Validation(checks=tuple(checks), events=events, signals=sig, dropouts=dropouts)
 
 

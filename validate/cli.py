@@ -87,6 +87,16 @@ def _friction(text: str) -> float:
     return value
 
 
+def _scale(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"scale must be a number, got {text!r}") from None
+    if not math.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(f"scale must be a non-negative number, got {text!r}")
+    return value
+
+
 def _model_parser() -> argparse.ArgumentParser:
     from .mujoco_model import DEFAULT_MODEL_PATH
 
@@ -103,6 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The replay command's parser (``validate model`` has its own, see ``main``)."""
     from .gait_source import PROFILES
     from .mujoco_model import DEFAULT_MODEL_PATH
+    from .controller import CLOCKS
     from .replay import CONTACT_VARIANT_NAMES, DEFAULT_KD, DEFAULT_KP, DEFAULT_STEPS
 
     p = _Parser(prog="validate", formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -144,6 +155,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="experiment: replace the floor's and feet's friction by MU")
     p.add_argument("--no-feedforward", action="store_true",
                    help="experiment: PD feedback only, no planned torques")
+    p.add_argument("--feedforward-scale", type=_scale, default=1.0, metavar="S",
+                   help="experiment: send the planned torques scaled by S (0.6: a plan too weak "
+                        "to walk, which must fail)")
+    p.add_argument("--clock", choices=CLOCKS, default="event",
+                   help="the reference's clock: event (default: each step restarts at the sensed "
+                        "touchdown, gait 2's single support at the sensed forefoot impact) or "
+                        "plan (strict: the plan's own clock, timing errors accumulate)")
     p.add_argument("--contact", choices=CONTACT_VARIANT_NAMES, default="model",
                    help="experiment: replay under this contact variant (default: the model's own "
                         "settings; see --contact-sensitivity)")
@@ -228,8 +246,9 @@ def _run_replay(argv) -> int:
         return _bad(str(exc))
     plan = source.plan
     options = ReplayOptions(steps=args.steps, kp=args.kp, kd=args.kd,
-                            feedforward=not args.no_feedforward, friction=args.friction,
-                            model_path=str(args.model), contact=args.contact)
+                            feedforward=not args.no_feedforward,
+                            feedforward_scale=args.feedforward_scale, friction=args.friction,
+                            model_path=str(args.model), contact=args.contact, clock=args.clock)
     print(f"gait {plan.gait} at {plan.speed:.3f} m/s from {source.path} ({source.kind}): step "
           f"{plan.step_length:.4f} m in {plan.step_time:.4f} s, T_DS {plan.t_ds:.4f} s")
     print(f"replay: {args.steps} steps in {args.model}, torque = tau_ff"
@@ -252,6 +271,23 @@ def _run_replay(argv) -> int:
           f"{outcome.wall_time:.2f} s)")
     for check in failed:
         print(f"  FAIL {check.name}: {check.detail or check.measured}")
+    if outcome.ensemble:
+        ok = sum(v.status is CheckStatus.PASS for _, v in outcome.ensemble)
+        print(f"ensemble: {ok}/{len(outcome.ensemble)} robots with model errors pass every check "
+              f"(pass fraction {outcome.ensemble_pass_fraction:.2f})")
+    # Both clocks are reported: the chosen one decides the exit status.
+    from dataclasses import replace as _replace
+
+    from .checks import validate_trace
+    from .replay import replay
+
+    other = "plan" if options.clock == "event" else "event"
+    other_validation = validate_trace(plan, replay(plan, _replace(options, clock=other)))
+    print(f"on the {other} clock{' (strict)' if other == 'plan' else ''}: "
+          f"{other_validation.status.value.upper()} ({other_validation.passed_count}/"
+          f"{len(other_validation.checks)} checks pass"
+          + (f"; failed: {', '.join(c.name for c in other_validation.failed())}"
+             if other_validation.failed() else "") + ")")
     sensitivity = ()
     if args.contact_sensitivity:
         from .pipeline import contact_sensitivity
@@ -261,7 +297,9 @@ def _run_replay(argv) -> int:
         print(sensitivity_table(sensitivity))
     path = args.report or report_path(plan, profile=args.profile or "paper")
     write_report(path, report_document(plan, validation, options, source=str(source.path),
-                                       wall_time=outcome.wall_time, sensitivity=sensitivity))
+                                       wall_time=outcome.wall_time, sensitivity=sensitivity,
+                                       other_clock=(other, other_validation),
+                                       ensemble=outcome.ensemble))
     print(f"wrote {path}" + (f" and {args.rrd}" if args.rrd else ""))
     return EXIT_OK if validation.status is CheckStatus.PASS else EXIT_FAIL
 

@@ -137,6 +137,8 @@ class StepEvents:
     planned_forefoot: float        # gait 2: planned heel -> flat of the front foot; NaN for gait 1
     forefoot: float                # gait 2: detected heel -> flat of the front foot
     early_contacts: int            # samples the swing foot was loaded in SS before its touchdown
+    reference_touchdown: float = np.nan  # when the replay's reference started the next step
+    reference_forefoot: float = np.nan   # gait 2: when it started single support
 
 
 def _first(mask: np.ndarray, start: int, stop: int) -> int | None:
@@ -145,19 +147,27 @@ def _first(mask: np.ndarray, start: int, stop: int) -> int | None:
 
 
 def step_events(plan: GaitPlan, trace: SimTrace, signals: FootSignals) -> tuple[StepEvents, ...]:
-    """Liftoff, touchdown, landing kind and (gait 2) forefoot impact of every replayed step."""
+    """Liftoff, touchdown, landing kind and (gait 2) forefoot impact of every replayed step.
+
+    Each step's planned times are counted from that step's own start on the replay's clock
+    (``trace.step_start``; on the plan's clock k T): liftoff at the start of its single-support
+    reference, touchdown t_ss after that, gait 2's forefoot impact t_ds after the step start.
+    """
     dt = trace.timestep
-    T, n = plan.step_time, trace.t.size
+    n = trace.t.size
     idx = lambda t: int(np.clip(round(t / dt), 0, n))  # noqa: E731 - time -> sample index
     part = signals.part
     out = []
     for k in range(trace.steps):
         st = int(stance_leg(k)) - 1
         sw = 1 - st
-        t_lo_plan = k * T + plan.t_ds
-        t_td_plan = (k + 1) * T
+        start, next_start = float(trace.step_start[k]), float(trace.step_start[k + 1])
+        t_lo_plan = float(trace.ss_start[k])
+        t_td_plan = t_lo_plan + plan.t_ss
+        # Search windows end at the later of the planned touchdown and the replay's next step.
+        stop = max(t_td_plan, next_start)
         # Liftoff: the rear foot's first unloaded sample after the step start, back one sample.
-        lo_i = _first(part[:, sw] == NONE, idx(k * T), idx(t_td_plan))
+        lo_i = _first(part[:, sw] == NONE, idx(start), idx(stop))
         liftoff = trace.t[lo_i] - dt if lo_i is not None else np.nan
         # Touchdown: first loaded sample of that foot after it lifted off.
         td_i = None
@@ -174,18 +184,19 @@ def step_events(plan: GaitPlan, trace: SimTrace, signals: FootSignals) -> tuple[
             flat_delay = (trace.t[f_i] - touchdown) if f_i is not None else np.nan
         planned_ff, forefoot = np.nan, np.nan
         if plan.gait == 2:
-            planned_ff = k * T + plan.t_ds
+            planned_ff = start + plan.t_ds
             # The front (stance) foot's first flat sample after being on its heel in this step.
-            heel_i = _first(part[:, st] == HEEL, idx(k * T), idx(t_td_plan))
+            heel_i = _first(part[:, st] == HEEL, idx(start), idx(stop))
             if heel_i is not None:
-                ff_i = _first(part[:, st] == FLAT, heel_i, idx(t_td_plan))
+                ff_i = _first(part[:, st] == FLAT, heel_i, idx(stop))
                 forefoot = trace.t[ff_i] if ff_i is not None else np.nan
         out.append(StepEvents(step=k, stance_leg=st + 1, swing_leg=sw + 1,
                               planned_liftoff=t_lo_plan, liftoff=float(liftoff),
                               planned_touchdown=t_td_plan, touchdown=float(touchdown),
                               landing_part=landing_part, flat_delay=float(flat_delay),
                               planned_forefoot=float(planned_ff), forefoot=float(forefoot),
-                              early_contacts=early))
+                              early_contacts=early, reference_touchdown=next_start,
+                              reference_forefoot=t_lo_plan))
     return tuple(out)
 
 

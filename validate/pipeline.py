@@ -7,7 +7,8 @@
     outcome = validate_plan(load_gait_file("gait1_v0.500.json"), ReplayOptions(steps=6))
     outcome.validation.status        # CheckStatus.PASS / FAIL
     outcome.validation.checks        # tuple of CheckResult
-    validate_plan(plan, ensemble=8)  # + robustness: 8 perturbed replays must stay up
+    validate_plan(plan, ensemble=8)  # + robustness: 8 robots with model errors
+    outcome.ensemble                 # their Validations (pass fraction: ensemble_pass_fraction)
     contact_sensitivity(plan)        # the verdict under each of replay.CONTACT_VARIANTS
 """
 
@@ -19,8 +20,8 @@ from pathlib import Path
 
 from .checks import Validation, robustness_check, validate_trace
 from .gaitfile import GaitPlan
-from .replay import (CONTACT_VARIANTS, ENSEMBLE_PERTURBATION, ReplayOptions, SimTrace,
-                     perturbations, replay, replay_batch)
+from .model_errors import ModelError, sample_model_errors
+from .replay import CONTACT_VARIANTS, ReplayOptions, SimTrace, replay, replay_batch
 
 #: Threads for the robustness ensemble: the machine's two cores.
 ENSEMBLE_THREADS = 2
@@ -35,6 +36,15 @@ class Outcome:
     replay_time: float
     check_time: float
     record_time: float
+    #: The robustness ensemble: each robot with model errors and the verdict of its replay.
+    ensemble: tuple[tuple[ModelError, Validation], ...] = ()
+
+    @property
+    def ensemble_pass_fraction(self) -> float | None:
+        """Fraction of the ensemble's robots whose replay passes every check (None: no ensemble)."""
+        if not self.ensemble:
+            return None
+        return sum(v.status.value == "pass" for _, v in self.ensemble) / len(self.ensemble)
 
     @property
     def wall_time(self) -> float:
@@ -45,16 +55,20 @@ def validate_plan(plan: GaitPlan, options: ReplayOptions = ReplayOptions(), *,
                   rrd: str | Path | None = None, spawn: bool = False, ensemble: int = 0) -> Outcome:
     """Replay ``plan`` with ``options``, run every check, and record to ``rrd`` / a viewer.
 
-    ``ensemble`` > 0 adds the robustness check: that many more replays from initial joint
-    angles perturbed by up to ``ENSEMBLE_PERTURBATION`` must all stay up.
+    ``ensemble`` > 0 replays the plan on that many robots with model errors
+    (``model_errors.sample_model_errors``), judges each with every check, and adds the
+    robustness check: every one of them must stay up.
     """
     t0 = time.perf_counter()
     trace = replay(plan, options)
     t1 = time.perf_counter()
     validation = validate_trace(plan, trace)
+    members: tuple[tuple[ModelError, Validation], ...] = ()
     if ensemble > 0:
-        traces = replay_batch(plan, options, perturbations(ensemble), threads=ENSEMBLE_THREADS)
-        row = robustness_check(plan, traces, perturbation=ENSEMBLE_PERTURBATION)
+        errors = sample_model_errors(ensemble)
+        traces = replay_batch(plan, options, errors, threads=ENSEMBLE_THREADS)
+        members = tuple((e, validate_trace(plan, tr)) for e, tr in zip(errors, traces))
+        row = robustness_check(plan, traces, members)
         validation = replace(validation, checks=validation.checks + (row,))
     t2 = time.perf_counter()
     if rrd is not None or spawn:
@@ -63,7 +77,7 @@ def validate_plan(plan: GaitPlan, options: ReplayOptions = ReplayOptions(), *,
         record(plan, trace, validation, rrd=rrd, spawn=spawn)
     t3 = time.perf_counter()
     return Outcome(trace=trace, validation=validation, replay_time=t1 - t0, check_time=t2 - t1,
-                   record_time=t3 - t2)
+                   record_time=t3 - t2, ensemble=members)
 
 
 @dataclass(frozen=True)

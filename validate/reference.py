@@ -80,7 +80,12 @@ def _segment_index(times: np.ndarray, tau: np.ndarray) -> np.ndarray:
 
 
 def _phase_eval(plan: GaitPlan, sl: slice, tau: np.ndarray) -> dict:
-    """Interpolate the samples of one phase block at tau (m,) inside it."""
+    """Interpolate the samples of one phase block at tau (m,).
+
+    A tau past the block's last sample (a phase the replay's event clock holds open until its
+    closing event is sensed) continues the last sample at its rate: positions advance linearly,
+    rates, torques and reactions hold. A tau before the first sample holds the first.
+    """
     t = plan.t[sl]
     i = _segment_index(t, tau)
     t0, t1 = t[i], t[i + 1]
@@ -91,8 +96,9 @@ def _phase_eval(plan: GaitPlan, sl: slice, tau: np.ndarray) -> dict:
     c1 = np.array([CONTACT_CODES[c] for c in plan.contact1[sl]])
     c2 = np.array([CONTACT_CODES[c] for c in plan.contact2[sl]])
     nearest = np.where(w[:, 0] < 0.5, i, i + 1)  # labels are piecewise constant within a phase
+    beyond = np.maximum(tau - t[-1], 0.0)[:, None]
     return {
-        "q": _hermite(tt, t0, t1, q[i], q[i + 1], dq[i], dq[i + 1]),
+        "q": _hermite(tt, t0, t1, q[i], q[i + 1], dq[i], dq[i + 1]) + beyond * dq[-1],
         "dq": _hermite(tt, t0, t1, dq[i], dq[i + 1], ddq[i], ddq[i + 1]),
         "torque": lin(plan.torque[sl]),
         "grf1": lin(plan.grf1[sl]),
@@ -109,11 +115,22 @@ def step_and_phase_time(plan: GaitPlan, t: np.ndarray) -> tuple[np.ndarray, np.n
     return k, np.maximum(t - k * plan.step_time, 0.0)
 
 
-def reference(plan: GaitPlan, t) -> Reference:
-    """The plan at replay times ``t`` (m,), s from the start of the first step."""
+def reference(plan: GaitPlan, t, *, step=None, tau=None, ds=None) -> Reference:
+    """The plan at replay times ``t`` (m,), s from the start of the first step.
+
+    By default on the plan's clock: step k covers [k T, (k+1) T) and tau = t - k T. A replay on
+    another clock gives, per sample, the step index ``step`` (m,), the time within the step as
+    the plan counts it ``tau`` (m,; DS for tau in [0, t_ds], SS from t_ds) and the phase ``ds``
+    (m,) bool; a phase may then run past its planned end (see ``_phase_eval``).
+    """
     t = np.atleast_1d(np.asarray(t, dtype=float))
-    k, tau = step_and_phase_time(plan, t)
-    ds = tau < plan.t_ds
+    if step is None:
+        k, tau = step_and_phase_time(plan, t)
+        ds = tau < plan.t_ds
+    else:
+        k = np.asarray(step, dtype=int)
+        tau = np.asarray(tau, dtype=float)
+        ds = np.asarray(ds, dtype=bool)
     m = t.shape[0]
     out = {"q": np.empty((m, 9)), "dq": np.empty((m, 9)), "torque": np.empty((m, 6)),
            "grf1": np.empty((m, 3)), "grf2": np.empty((m, 3)), "c1": np.empty(m, int),

@@ -1,20 +1,23 @@
-"""Replaying a gait file in MuJoCo: model variant, initial state, controller, one C rollout.
+"""Replaying a gait file in MuJoCo: model variant, initial state, controller, C rollouts.
 
 Model. ``models/biped_planar.xml`` is loaded with ``mujoco.MjSpec`` and, at load time only (the
 file is never edited), given the sensors the checks need (``_sensor_plan``), optionally a friction
 override (for the failure cases) and the contact settings of a ``CONTACT_VARIANTS`` entry (for the
 contact-sensitivity study). Its six actuators become PD servos about the plan:
 
-    torque = clamp(tau_ff(t) + Kp (q_ref(t) - q) + Kd (qd_ref(t) - qd), +-Table IV limit)
+    torque = clamp(s tau_ff(tau) + Kp (q_ref(tau) - q) + Kd (qd_ref(tau) - qd), +-Table IV limit)
 
 implemented as MuJoCo actuators with unit gain and ``biasprm = [0, -Kp, -Kd]`` (force =
-ctrl - Kp q - Kd qd, clamped by ``forcerange``) and ``ctrl = tau_ff + Kp q_ref + Kd qd_ref``.
-q_ref, qd_ref are the planned relative joint angles and rates (MuJoCo hinge coordinates). Since
-the control sequence depends only on time, the whole replay is precomputed in numpy and run in C
-by ``mujoco.rollout.rollout`` (mujoco 4.0.1: initial FULLPHYSICS states, an (nstep, nu) control
-sequence, state and sensor trajectories out); every quantity the checks use comes from sensors
-recorded by the rollout, so no Python ``mj_step`` loop is needed. Two replays of the same input
-are bit-identical (and a batch gives the same trajectories on any number of threads).
+ctrl - Kp q - Kd qd, clamped by ``forcerange``) and ``ctrl = s tau_ff + Kp q_ref + Kd qd_ref``.
+q_ref, qd_ref are the planned relative joint angles and rates (MuJoCo hinge coordinates) at the
+time tau within the step that the controller's clock gives (``controller``: restarted at sensed
+events, or the plan's own clock). The gains change by phase, so each phase is its own servo
+model; within a phase the controls depend only on time, so the phase runs in C in one or a few
+``mujoco.rollout.rollout`` calls, and the state after its last sample starts the next phase.
+A phase that ends at an event is simulated a few milliseconds at a time near its planned end
+(``DETECTION_CHUNK``) and cut at the sample where the controller has reacted. Every quantity
+the checks use comes from sensors recorded by the rollouts. Two replays of the same input are
+bit-identical, on any number of threads.
 
 Gains (``DEFAULT_KP``, ``DEFAULT_KD``, per joint in the actuator order) and why:
 
@@ -27,16 +30,11 @@ Gains (``DEFAULT_KP``, ``DEFAULT_KD``, per joint in the actuator order) and why:
   to ~0.45 (knee, ~0.2 kg*m^2); larger values turn the planned velocity jump at each impact
   (up to 5 rad/s) into torque spikes that saturate the actuators.
 - Kd = 0.25 N*m*s/rad at the ankles: the derivative term acts straight on the foot, whose
-  inertia about the ankle is only 0.0027 kg*m^2; with Kd >= 1 the stance foot rocks between its
-  heel and toe contacts on the 5 ms soft contact (measured with the former solimp 0.95/0.99: its
-  load drops below 30 % of the plan during 25-70 % of the steps) and the replay falls.
+  inertia about the ankle is only 0.0027 kg*m^2; larger values make the swing foot's toe catch
+  the floor early in the swing of the margin-profile plans.
 
-Measured sensitivity (the optimiser's gait 1 at 0.5 m/s and gait 2 at 0.8 m/s, with the former
-solimp 0.95/0.99): the replays are not robust. Of the nine combinations Kp x {0.9, 1, 1.1}, Kd x {0.75, 1, 1.25}, the 6-step gait-1
-replay stays up in two and gait 2 in one (these defaults); initial joint angles off by 10 urad
-can turn a replay that stays up into a fall. The plans sit on their constraints (swing foot
-grazing the floor, rear toe at the friction limit, knees at their torque limit), where the
-soft contact's events come early or late by chance. ``validate --ensemble N`` measures this.
+The replays are sensitive to the gains and to model errors; ``validate --ensemble N`` measures
+the latter (``model_errors``).
 
 Time grid. Control ``u[k]`` holds over [k dt, (k+1) dt) and is the plan at ``k dt``. MuJoCo's
 sensors in ``rollout`` are those computed inside ``mj_step`` number k, i.e. at the state at time
@@ -46,6 +44,7 @@ sensors in ``rollout`` are those computed inside ``mj_step`` number k, i.e. at t
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -53,10 +52,13 @@ import mujoco
 import mujoco.rollout
 import numpy as np
 
-from .coordinates import ACTUATED_JOINTS, absolute_to_mujoco
+from .coordinates import ACTUATED_JOINTS, MUJOCO_JOINTS, absolute_to_mujoco
 from .gaitfile import GaitPlan
 from .mujoco_model import DEFAULT_MODEL_PATH, ModelFileError, check_model
-from .reference import ACTUATOR_QPOS, Reference, reference
+from .controller import (EVENT_GUARD_FRACTION, FOREFOOT_TOE_HEIGHT, LATE_LIMIT, REACTION_SAMPLES,
+                         REAR_COMPLIANCE, TOUCHDOWN_LOAD_FRACTION, check_clock, phase_gains)
+from .model_errors import NOMINAL, ModelError, perturbed_model
+from .reference import ACTUATOR_QPOS, Reference, reference, stance_leg
 
 DEFAULT_STEPS = 6
 #: Time simulated after the last step's landing, so that landing is seen and judged.
@@ -66,11 +68,6 @@ DEFAULT_KP = (400.0, 400.0, 400.0, 400.0, 400.0, 400.0)
 #: Derivative gains, N*m*s/rad, same order (small at the ankles: see the module docstring).
 DEFAULT_KD = (0.25, 8.0, 8.0, 8.0, 8.0, 0.25)
 
-#: Robustness ensemble (``validate --ensemble N``): initial joint angles offset by up to this,
-#: a tenth of a milliradian - an encoder count of a typical joint, 1/300 of the tracking
-#: tolerance - so that a replay that falls only for some of them is balanced on a knife edge.
-ENSEMBLE_PERTURBATION = 1e-4  # rad
-ENSEMBLE_SEED = 20240  # fixed: the ensemble, like every replay, is reproducible bit for bit
 #: Initial depth of the planned contact points: MuJoCo makes no contact at a distance of exactly
 #: zero, and a sole without contact at t = 0 spins under the ankle torque before it lands.
 INITIAL_PENETRATION = 1e-5  # m: 1 % of the solimp width, far below any check's resolution
@@ -157,23 +154,41 @@ def contact_variant(name: str) -> ContactVariant:
 
 @dataclass(frozen=True, kw_only=True)
 class ReplayOptions:
-    """How to replay. Gains per joint in the actuator order (or one number for all six)."""
+    """How to replay. Base gains per joint in the actuator order (or one number for all six);
+    the controller's phase schedule and clock are ``controller``'s."""
 
     steps: int = DEFAULT_STEPS
     kp: tuple[float, ...] = DEFAULT_KP
     kd: tuple[float, ...] = DEFAULT_KD
     feedforward: bool = True          # False: the "zeroed feedforward" failure case
+    #: The planned torques are sent scaled by this (0.6: the "weak plan" case that must fail).
+    feedforward_scale: float = 1.0
     friction: float | None = None     # override mu on the floor and both feet (failure case)
     model_path: str = str(DEFAULT_MODEL_PATH)
     contact: str = "model"            # a CONTACT_VARIANTS name
+    clock: str = "event"              # a controller.CLOCKS name
+    rear_compliance: float = REAR_COMPLIANCE
 
     def __post_init__(self):
         contact_variant(self.contact)
+        check_clock(self.clock)
+        if not (math.isfinite(self.feedforward_scale) and self.feedforward_scale >= 0):
+            raise ValueError(f"feedforward scale must be a non-negative number, got "
+                             f"{self.feedforward_scale!r}")
+        if not (math.isfinite(self.rear_compliance) and self.rear_compliance >= 0):
+            raise ValueError(f"rear compliance must be a non-negative number, got "
+                             f"{self.rear_compliance!r}")
 
     def gains(self) -> tuple[np.ndarray, np.ndarray]:
+        """The base gains (6,) each; ``controller.phase_gains`` schedules them by phase."""
         kp = np.broadcast_to(np.asarray(self.kp, dtype=float), (6,)).copy()
         kd = np.broadcast_to(np.asarray(self.kd, dtype=float), (6,)).copy()
         return kp, kd
+
+    @property
+    def torque_scale(self) -> float:
+        """The factor on the planned torques actually sent."""
+        return self.feedforward_scale if self.feedforward else 0.0
 
 
 @dataclass(frozen=True)
@@ -188,7 +203,13 @@ class SimTrace:
     floor_contacts (n,)      number of contacts of any geom with the floor
     points (n, 2, 3, 3)      world positions of heel, toe, sole sites of each foot
     point_vel (n, 2, 2, 3)   world linear velocity of heel, toe sites
-    ctrl (n, 6)              the controls sent; ``ref`` the plan on the same grid
+    ctrl (n, 6)              the controls sent; ``ref`` the plan on the same grid, on the
+                             replay's clock
+    feedforward (n, 6)       the planned torques sent (scaled), N*m
+    kp, kd (n, 6)            the feedback gains in force at each sample (with any model error)
+    step_start (steps + 1,)  s: when each step's reference started (the last: the final
+                             touchdown, after which the replay runs ``POST_LANDING_TIME`` on)
+    ss_start (steps,)        s: when each step's single-support reference started
     """
 
     t: np.ndarray
@@ -208,6 +229,22 @@ class SimTrace:
     torque_limit: np.ndarray = field(default_factory=lambda: np.zeros(6))
     initial_sink: float = 0.0         # m: planned-contact sites' mismatch at t = 0 (diagnostic)
     weight: float = 0.0               # N: the model's total mass times g
+    feedforward: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)), repr=False)
+    kp: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)), repr=False)
+    kd: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)), repr=False)
+    step_start: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    ss_start: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    clock: str = "event"
+
+    @property
+    def end_time(self) -> float:
+        """s: the end of the replayed steps (the last step's touchdown, sensed or planned)."""
+        return float(self.step_start[-1])
+
+    @property
+    def inside(self) -> np.ndarray:
+        """(n,) bool: the samples of the replayed steps (before the final touchdown)."""
+        return self.t < self.end_time - 1e-9
 
 
 def load_replay_model(*, model_path: str | Path = DEFAULT_MODEL_PATH,
@@ -249,13 +286,16 @@ def load_replay_model(*, model_path: str | Path = DEFAULT_MODEL_PATH,
     return model
 
 
-def with_pd(model: mujoco.MjModel, kp: np.ndarray, kd: np.ndarray) -> mujoco.MjModel:
-    """A copy of ``model`` whose actuators apply ctrl - kp q - kd qd (clamped to forcerange)."""
+def with_pd(model: mujoco.MjModel, kp: np.ndarray, kd: np.ndarray, *,
+            torque_gain: np.ndarray | float = 1.0) -> mujoco.MjModel:
+    """A copy of ``model`` whose actuators apply g (ctrl - kp q - kd qd), clamped to forcerange
+    (g: each actuator's torque gain, 1 for the nominal robot)."""
+    g = np.broadcast_to(np.asarray(torque_gain, dtype=float), (6,))
     servo = copy.deepcopy(model)
     servo.actuator_gaintype[:] = mujoco.mjtGain.mjGAIN_FIXED
-    servo.actuator_gainprm[:, 0] = 1.0
+    servo.actuator_gainprm[:, 0] = g
     servo.actuator_biastype[:] = mujoco.mjtBias.mjBIAS_AFFINE
-    servo.actuator_biasprm[:, :3] = np.stack([np.zeros(6), -kp, -kd], axis=1)
+    servo.actuator_biasprm[:, :3] = np.stack([np.zeros(6), -g * kp, -g * kd], axis=1)
     return servo
 
 
@@ -290,78 +330,249 @@ def initial_state(model: mujoco.MjModel, plan: GaitPlan) -> tuple[np.ndarray, np
 
 
 def control_sequence(ref: Reference, kp: np.ndarray, kd: np.ndarray, *,
-                     feedforward: bool = True) -> np.ndarray:
-    """ctrl (n, 6) = tau_ff + Kp q_ref + Kd qd_ref, actuator order."""
-    tau = ref.torque if feedforward else np.zeros_like(ref.torque)
-    return tau + kp * ref.joint_q + kd * ref.joint_qd
+                     torque_scale: float = 1.0, joint_offset: np.ndarray | float = 0.0
+                     ) -> np.ndarray:
+    """ctrl (n, 6) = s tau_ff + Kp (q_ref - offset) + Kd qd_ref, actuator order.
+
+    With the servo's bias -Kp q - Kd qd this is the PD + feedforward law about the reference;
+    ``joint_offset`` is an encoder error (the controller sees q + offset). kp, kd: (6,) or (n, 6).
+    """
+    return torque_scale * ref.torque + kp * (ref.joint_q - joint_offset) + kd * ref.joint_qd
 
 
-def replay(plan: GaitPlan, options: ReplayOptions = ReplayOptions()) -> SimTrace:
-    """Simulate ``options.steps`` steps of ``plan`` (plus ``POST_LANDING_TIME``) in MuJoCo."""
-    return replay_batch(plan, options, np.zeros((1, 6)))[0]
+#: Samples simulated in one go while the controller waits for an event near a phase's planned
+#: end: each rollout call costs about as much as a few simulated steps, and every sample past
+#: the event is simulated in vain, so a few milliseconds balance the two.
+DETECTION_CHUNK = 6
+#: The first call of a phase with an event stops this many samples before its planned end.
+DETECTION_LOOKAHEAD = 4
 
 
-def perturbations(count: int, *, size: float = ENSEMBLE_PERTURBATION, seed: int = ENSEMBLE_SEED
-                  ) -> np.ndarray:
-    """(count, 6) initial joint-angle offsets, actuator order, uniform in +-size (seeded)."""
-    return np.random.default_rng(seed).uniform(-size, size, (count, 6))
+@dataclass(frozen=True)
+class _Part:
+    """Samples of one phase as replayed: sensordata (m, nsensor), the reference's step index,
+    plan time tau (m,), phase, gains (6,) and controls (m, 6)."""
+
+    sensordata: np.ndarray
+    step: int
+    tau: np.ndarray
+    ds: bool
+    kp: np.ndarray
+    kd: np.ndarray
+    ctrl: np.ndarray
+    feedforward: np.ndarray
 
 
-def replay_batch(plan: GaitPlan, options: ReplayOptions, joint_offsets: np.ndarray,
-                 *, threads: int = 1) -> list[SimTrace]:
-    """One replay per row of ``joint_offsets`` (m, 6): the initial relative joint angles
-    (actuator order) are offset by it. All rows run in one ``mujoco.rollout`` call, on
-    ``threads`` threads (the results do not depend on the thread count)."""
+class _Replayer:
+    """One replay of ``plan`` on ``options.clock`` for one robot (``error``), phase by phase.
+
+    Each phase is one or a few ``mujoco.rollout`` calls on the servo model with that phase's
+    gains; the state at a phase's last kept sample starts the next one, so the physics runs in C
+    throughout and Python only cuts it at the controller's events.
+    """
+
+    def __init__(self, plan: GaitPlan, options: ReplayOptions, error: ModelError):
+        self.plan, self.options, self.error = plan, options, error
+        base = load_replay_model(model_path=options.model_path, friction=options.friction,
+                                 contact=options.contact)
+        if error is not NOMINAL:
+            base = perturbed_model(base, error, contact_geoms=CONTACT_GEOMS)
+        self.base = base
+        self.dt = float(base.opt.timestep)
+        self.weight = float(base.body_mass.sum() * -base.opt.gravity[2])
+        kp, kd = options.gains()
+        self.offset = np.asarray(error.joint_offset, dtype=float)
+        self.models, self.gains = {}, {}
+        for ds in (True, False):
+            for leg in (1, 2):
+                p, d = phase_gains(kp, kd, double_support=ds, stance_leg=leg,
+                                   rear_compliance=options.rear_compliance)
+                # The measurement delay's first-order effect: Kp * delay less damping.
+                d_eff = d - p * error.delay
+                self.gains[(ds, leg)] = (p, d_eff)
+                self.models[(ds, leg)] = with_pd(base, p, d_eff, torque_gain=error.torque_gain)
+        self.data = mujoco.MjData(self.models[(True, 1)])
+        self.sl = sensor_slices(self.models[(True, 1)])
+        self.reaction = REACTION_SAMPLES + int(round(error.delay / self.dt))
+
+    # --- one phase -------------------------------------------------------------------------
+    def _controls(self, step: int, ds: bool, tau: np.ndarray):
+        p, d = self.gains[(ds, int(stance_leg(step)))]
+        ref = reference(self.plan, tau, step=np.full(tau.size, step), tau=tau,
+                        ds=np.full(tau.size, ds))
+        scale = self.options.torque_scale
+        ctrl = control_sequence(ref, p, d, torque_scale=scale, joint_offset=self.offset)
+        return ctrl, scale * ref.torque
+
+    def _rollout(self, model, state: np.ndarray, ctrl: np.ndarray):
+        states, sensordata = mujoco.rollout.rollout(model, self.data, state[None],
+                                                    np.ascontiguousarray(ctrl)[None])
+        return states[0], sensordata[0]
+
+    def _event(self, step: int, detect: str, sensordata: np.ndarray) -> np.ndarray:
+        """(m,) bool: samples at which the controller senses ``detect``."""
+        st = int(stance_leg(step))
+        if detect == "touchdown":
+            force_z = self.sl[f"contact_foot{3 - st}"].start + 3  # found, force xyz, ...
+            return -sensordata[:, force_z] > TOUCHDOWN_LOAD_FRACTION * self.weight
+        toe_z = self.sl[f"pos_toe{st}"].start + 2
+        return sensordata[:, toe_z] <= FOREFOOT_TOE_HEIGHT
+
+    def phase(self, state: np.ndarray, *, step: int, ds: bool, tau0: float, n_planned: int,
+              detect: str | None) -> tuple[_Part, np.ndarray]:
+        """Replay one phase from ``state``; returns its samples and the state after them.
+
+        Without ``detect`` the phase lasts ``n_planned`` samples. With it, it lasts until the
+        controller senses the event (from ``EVENT_GUARD_FRACTION`` of the phase on) and has
+        reacted, or ``LATE_LIMIT`` past its planned end.
+        """
+        dt = self.dt
+        model = self.models[(ds, int(stance_leg(step)))]
+        n_max = n_planned + (int(round(LATE_LIMIT / dt)) if detect else 0)
+        tau = tau0 + np.arange(n_max) * dt
+        ctrl, ff = self._controls(step, ds, tau)
+        if detect is None:
+            states, sd = self._rollout(model, state, ctrl)
+            end = n_max
+        else:
+            guard = int(EVENT_GUARD_FRACTION * n_planned)
+            stop = min(n_max, max(guard + 1, n_planned - DETECTION_LOOKAHEAD))
+            states, sd = self._rollout(model, state, ctrl[:stop])
+            found = None
+            scanned = guard
+            while True:
+                hits = np.flatnonzero(self._event(step, detect, sd[scanned:]))
+                if hits.size:
+                    found = scanned + int(hits[0])
+                    break
+                scanned = len(sd)
+                if scanned >= n_max:
+                    break
+                more = min(n_max, scanned + DETECTION_CHUNK)
+                s2, d2 = self._rollout(model, states[-1], ctrl[scanned:more])
+                states, sd = np.concatenate([states, s2]), np.concatenate([sd, d2])
+            end = n_max if found is None else min(found + 1 + self.reaction, n_max)
+            if len(sd) < end:
+                s2, d2 = self._rollout(model, states[-1], ctrl[len(sd):end])
+                states, sd = np.concatenate([states, s2]), np.concatenate([sd, d2])
+        p, d = self.gains[(ds, int(stance_leg(step)))]
+        part = _Part(sensordata=sd[:end], step=step, tau=tau[:end], ds=ds, kp=p, kd=d,
+                     ctrl=ctrl[:end], feedforward=ff[:end])
+        return part, states[end - 1]
+
+    # --- the whole replay ------------------------------------------------------------------
+    def _plan_clock_phases(self):
+        """(step, ds, tau0, n) of every phase on the plan's clock, and the step starts."""
+        plan, dt = self.plan, self.dt
+        nstep = int(round((self.options.steps * plan.step_time + POST_LANDING_TIME) / dt))
+        t = np.arange(nstep) * dt
+        ref = reference(plan, t)
+        key = ref.step * 2 + (~ref.ds)
+        cuts = np.flatnonzero(np.diff(key)) + 1
+        starts = np.concatenate([[0], cuts])
+        stops = np.concatenate([cuts, [nstep]])
+        return [(int(ref.step[a]), bool(ref.ds[a]), float(ref.tau[a]), int(b - a))
+                for a, b in zip(starts, stops)]
+
+    def run(self, state: np.ndarray) -> tuple[list[_Part], np.ndarray, np.ndarray]:
+        plan, dt, steps = self.plan, self.dt, self.options.steps
+        parts: list[_Part] = []
+        step_start, ss_start = [], []
+        count = 0
+        if self.options.clock == "plan":
+            for step, ds, tau0, n in self._plan_clock_phases():
+                part, state = self.phase(state, step=step, ds=ds, tau0=tau0, n_planned=n,
+                                         detect=None)
+                parts.append(part)
+            step_start = [k * plan.step_time for k in range(steps + 1)]
+            ss_start = [k * plan.step_time + plan.t_ds for k in range(steps)]
+            return parts, np.array(step_start), np.array(ss_start)
+        n_ds = max(1, int(round(plan.t_ds / dt)))
+        n_ss = max(1, int(round(plan.t_ss / dt)))
+        for k in range(steps + 1):
+            step_start.append(count * dt)
+            if k == steps:  # after the last touchdown: the next step's start, for the landing
+                n_tail = int(round(POST_LANDING_TIME / dt))
+                part, state = self.phase(state, step=k, ds=True, tau0=0.0, n_planned=n_tail,
+                                         detect=None)
+                parts.append(part)
+                break
+            part, state = self.phase(state, step=k, ds=True, tau0=0.0, n_planned=n_ds,
+                                     detect="forefoot" if plan.gait == 2 else None)
+            parts.append(part)
+            count += part.tau.size
+            ss_start.append(count * dt)
+            part, state = self.phase(state, step=k, ds=False, tau0=plan.t_ds, n_planned=n_ss,
+                                     detect="touchdown")
+            parts.append(part)
+            count += part.tau.size
+        return parts, np.array(step_start), np.array(ss_start)
+
+
+def _trace(replayer: _Replayer, parts: list[_Part], step_start: np.ndarray,
+           ss_start: np.ndarray, sink: float) -> SimTrace:
+    plan, options, dt = replayer.plan, replayer.options, replayer.dt
+    sd = np.concatenate([p.sensordata for p in parts])
+    n = sd.shape[0]
+    t = np.arange(n) * dt
+    step = np.concatenate([np.full(p.tau.size, p.step) for p in parts])
+    tau = np.concatenate([p.tau for p in parts])
+    ds = np.concatenate([np.full(p.tau.size, p.ds) for p in parts])
+    ref = reference(plan, t, step=step, tau=tau, ds=ds)
+    sl = replayer.sl
+    stack = lambda names: np.stack([sd[:, sl[m]] for m in names], axis=1)  # noqa: E731
+    contact = stack([f"contact_foot{i}" for i in FEET])  # (n, 2, 10): found, force, torque, pos
+    per_sample = lambda attr: np.concatenate(  # noqa: E731
+        [np.broadcast_to(getattr(p, attr), (p.tau.size, 6)) for p in parts])
+    return SimTrace(
+        t=t,
+        qpos=stack([f"qpos_{j}" for j in MUJOCO_JOINTS])[..., 0],
+        qvel=stack([f"qvel_{j}" for j in MUJOCO_JOINTS])[..., 0],
+        torque=stack([f"torque_{a}" for a in ACTUATED_JOINTS])[..., 0],
+        foot_force=-contact[..., 1:4],  # the sensor gives the sole's force on the floor
+        foot_cop=contact[..., 7:10],
+        foot_contacts=np.rint(contact[..., 0]).astype(int),
+        floor_contacts=np.rint(sd[:, sl["contact_floor_all"]][:, 0]).astype(int),
+        points=np.stack([stack([f"pos_{p}{i}" for p in FOOT_POINTS]) for i in FEET], axis=1),
+        point_vel=np.stack([stack([f"vel_{p}{i}" for p in ("heel", "toe")]) for i in FEET], axis=1),
+        ctrl=np.concatenate([p.ctrl for p in parts]), ref=ref, timestep=dt, steps=options.steps,
+        torque_limit=replayer.base.actuator_forcerange[:, 1].copy(), initial_sink=sink,
+        weight=replayer.weight, feedforward=np.concatenate([p.feedforward for p in parts]),
+        kp=per_sample("kp"), kd=per_sample("kd"), step_start=step_start, ss_start=ss_start,
+        clock=options.clock)
+
+
+def replay(plan: GaitPlan, options: ReplayOptions = ReplayOptions(), *,
+           error: ModelError = NOMINAL) -> SimTrace:
+    """Simulate ``options.steps`` steps of ``plan`` (plus ``POST_LANDING_TIME``) in MuJoCo, on
+    the nominal robot or one with ``error``."""
     if options.steps < 1:
         raise ValueError(f"steps must be at least 1, got {options.steps}")
-    base = load_replay_model(model_path=options.model_path, friction=options.friction,
-                             contact=options.contact)
-    kp, kd = options.gains()
-    model = with_pd(base, kp, kd)
-    dt = float(model.opt.timestep)
-    nstep = int(round((options.steps * plan.step_time + POST_LANDING_TIME) / dt))
-    t = np.arange(nstep) * dt
-    ref = reference(plan, t)
-    ctrl = control_sequence(ref, kp, kd, feedforward=options.feedforward)
-
+    replayer = _Replayer(plan, options, error)
+    model = replayer.models[(True, 1)]
     qpos0, qvel0, sink = initial_state(model, plan)
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     data = mujoco.MjData(model)
-    states = []
-    for offset in np.atleast_2d(joint_offsets):
-        data.qpos[:] = qpos0
-        data.qpos[ACTUATOR_QPOS] += offset
-        data.qvel[:] = qvel0
-        state = np.empty(mujoco.mj_stateSize(model, spec))
-        mujoco.mj_getState(model, data, state, spec)
-        states.append(state)
-    datas = [mujoco.MjData(model) for _ in range(max(1, threads))]
-    _, sensordata = mujoco.rollout.rollout(model, datas if threads > 1 else datas[0],
-                                           np.array(states), ctrl[None])
-    sl = sensor_slices(model)
-    joints = ("root_x", "root_z", "root_pitch", "hip1", "knee1", "ankle1", "hip2", "knee2", "ankle2")
-    traces = []
-    for sd in sensordata:
-        stack = lambda names: np.stack([sd[:, sl[n]] for n in names], axis=1)  # noqa: E731
-        contact = stack([f"contact_foot{i}" for i in FEET])  # (n, 2, 10): found, force, torque, pos
-        traces.append(SimTrace(
-            t=t,
-            qpos=stack([f"qpos_{j}" for j in joints])[..., 0],
-            qvel=stack([f"qvel_{j}" for j in joints])[..., 0],
-            torque=stack([f"torque_{a}" for a in ACTUATED_JOINTS])[..., 0],
-            foot_force=-contact[..., 1:4],  # the sensor gives the sole's force on the floor
-            foot_cop=contact[..., 7:10],
-            foot_contacts=np.rint(contact[..., 0]).astype(int),
-            floor_contacts=np.rint(sd[:, sl["contact_floor_all"]][:, 0]).astype(int),
-            points=np.stack([stack([f"pos_{p}{i}" for p in FOOT_POINTS]) for i in FEET], axis=1),
-            point_vel=np.stack([stack([f"vel_{p}{i}" for p in ("heel", "toe")]) for i in FEET], axis=1),
-            ctrl=ctrl, ref=ref, timestep=dt, steps=options.steps,
-            torque_limit=model.actuator_forcerange[:, 1].copy(), initial_sink=sink,
-            weight=float(model.body_mass.sum() * -model.opt.gravity[2]),
-        ))
-    return traces
+    data.qpos[:], data.qvel[:] = qpos0, qvel0
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.empty(mujoco.mj_stateSize(model, spec))
+    mujoco.mj_getState(model, data, state, spec)
+    parts, step_start, ss_start = replayer.run(state)
+    return _trace(replayer, parts, step_start, ss_start, sink)
+
+
+def replay_batch(plan: GaitPlan, options: ReplayOptions, errors, *, threads: int = 1
+                 ) -> list[SimTrace]:
+    """One replay per ``ModelError`` of ``errors``, on ``threads`` threads (MuJoCo releases the
+    interpreter while it simulates; the results do not depend on the thread count)."""
+    errors = list(errors)
+    if threads <= 1 or len(errors) <= 1:
+        return [replay(plan, options, error=e) for e in errors]
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=threads) as pool:
+        return list(pool.map(lambda e: replay(plan, options, error=e), errors))
 
 
 __all__ = ["CONTACT_VARIANTS", "CONTACT_VARIANT_NAMES", "ContactVariant", "DEFAULT_KD",
            "DEFAULT_KP", "DEFAULT_STEPS", "ReplayOptions", "SimTrace", "contact_variant",
-           "load_replay_model", "perturbations", "replay", "replay_batch"]
+           "load_replay_model", "replay", "replay_batch"]

@@ -104,8 +104,11 @@ def _clean(obj):
 
 
 def report_document(plan: GaitPlan, validation: Validation, options: ReplayOptions, *,
-                    source: str, wall_time: float | None = None, sensitivity=()) -> dict:
-    """The JSON report; ``sensitivity``: ``pipeline.contact_sensitivity`` rows, if it ran."""
+                    source: str, wall_time: float | None = None, sensitivity=(),
+                    other_clock=None, ensemble=()) -> dict:
+    """The JSON report; ``sensitivity``: ``pipeline.contact_sensitivity`` rows, if it ran;
+    ``other_clock``: (clock name, Validation) of the same replay on the other clock;
+    ``ensemble``: (ModelError, Validation) per robot of the robustness ensemble."""
     kp, kd = options.gains()
     return _clean({
         "schema": REPORT_SCHEMA,
@@ -116,6 +119,8 @@ def report_document(plan: GaitPlan, validation: Validation, options: ReplayOptio
         "source": source,
         "steps": options.steps,
         "controller": {"kp": kp, "kd": kd, "feedforward": options.feedforward,
+                       "feedforward_scale": options.feedforward_scale, "clock": options.clock,
+                       "rear_compliance": options.rear_compliance,
                        "friction_override": options.friction,
                        "joints": ["ankle1", "knee1", "hip1", "hip2", "knee2", "ankle2"]},
         "model": str(options.model_path),
@@ -131,6 +136,16 @@ def report_document(plan: GaitPlan, validation: Validation, options: ReplayOptio
              "checks": len(r.validation.checks), "failed": [c.name for c in r.validation.failed()],
              "contact_dropouts": len(r.validation.dropouts)}
             for r in sensitivity],
+        "other_clock": None if other_clock is None else {
+            "clock": other_clock[0], "verdict": other_clock[1].status.value,
+            "passed": other_clock[1].passed_count, "checks": len(other_clock[1].checks),
+            "failed": [c.name for c in other_clock[1].failed()]},
+        "ensemble": {
+            "size": len(ensemble),
+            "pass_fraction": (sum(v.status.value == "pass" for _, v in ensemble) / len(ensemble)
+                              if ensemble else None),
+            "robots": [{"error": asdict(e), "verdict": v.status.value, "passed": v.passed_count,
+                        "failed": [c.name for c in v.failed()]} for e, v in ensemble]},
     })
 
 

@@ -1,0 +1,59 @@
+"""The walking controller: the event clock restarts each step at the sensed touchdown, the
+plan clock does not, and the double-support gains schedule the rear leg."""
+
+import numpy as np
+import pytest
+
+from validate.controller import LEG_JOINTS, REAR_COMPLIANCE, check_clock, phase_gains
+from validate.gaitfile import load_gait_file
+from validate.replay import DEFAULT_KD, DEFAULT_KP, ReplayOptions, replay
+
+
+def test_phase_gains_soften_only_the_rear_knee_and_hip_in_double_support():
+    kp, kd = np.array(DEFAULT_KP), np.array(DEFAULT_KD)
+    for leg in (1, 2):
+        p, d = phase_gains(kp, kd, double_support=False, stance_leg=leg)
+        assert np.array_equal(p, kp) and np.array_equal(d, kd)
+        p, d = phase_gains(kp, kd, double_support=True, stance_leg=leg)
+        ankle, knee, hip = LEG_JOINTS[3 - leg]
+        soft = [knee, hip]
+        assert np.allclose(p[soft], kp[soft] * REAR_COMPLIANCE)
+        assert np.allclose(d[soft], kd[soft] * REAR_COMPLIANCE)
+        rest = [j for j in range(6) if j not in soft]
+        assert np.array_equal(p[rest], kp[rest]) and np.array_equal(d[rest], kd[rest])
+
+
+def test_unknown_clock_is_refused():
+    with pytest.raises(ValueError, match="clock must be one of event, plan"):
+        check_clock("wall")
+    with pytest.raises(ValueError, match="clock must be one of"):
+        ReplayOptions(clock="wall")
+
+
+def test_event_clock_restarts_each_step_at_the_sensed_touchdown(robust_gait1_path):
+    plan = load_gait_file(robust_gait1_path)
+    trace = replay(plan, ReplayOptions(steps=4))
+    starts = trace.step_start
+    assert starts.shape == (5,)
+    for k in range(1, 5):
+        i = int(round(starts[k] / trace.timestep))
+        # The reference's step index changes exactly there, and restarts at tau = 0.
+        assert trace.ref.step[i] == k and trace.ref.step[i - 1] == k - 1
+        assert trace.ref.tau[i] == pytest.approx(0.0)
+        # ... shortly after the swing sole took load (the controller's 5 %-of-weight switch).
+        swing = 1 if k % 2 == 0 else 0  # MuJoCo foot index of step k-1's swing leg
+        loaded = trace.foot_force[:i + 1, swing, 2] > 0.05 * trace.weight
+        assert loaded[i - 2: i + 1].any()
+        # Each step is near the plan's duration, not exactly it.
+        assert abs(starts[k] - starts[k - 1] - plan.step_time) < 0.03
+    plan_clock = replay(plan, ReplayOptions(steps=4, clock="plan"))
+    np.testing.assert_allclose(plan_clock.step_start, np.arange(5) * plan.step_time)
+
+
+def test_single_support_reference_starts_where_the_clock_says(robust_gait1_path):
+    plan = load_gait_file(robust_gait1_path)
+    trace = replay(plan, ReplayOptions(steps=2))
+    for k in range(2):
+        i = int(round(trace.ss_start[k] / trace.timestep))
+        assert trace.ref.ds[i - 1] and not trace.ref.ds[i]
+        assert trace.ref.tau[i] == pytest.approx(plan.t_ds)
