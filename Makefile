@@ -15,11 +15,10 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-# The main job: optimise (or reuse the cached) gait 1 at 0.5 m/s and validate it in MuJoCo.
-# Its verdict is the output: a failed check (exit 1) is reported, not a broken demo; bad input
-# or a crash (exit 2 or more) still fails.
+# The main job: optimise (or reuse the cached) walkable gait 1 at 0.5 m/s, validate it in MuJoCo
+# and record the replay for Rerun; it fails unless every check passes.
 demo: setup
-	$(BIN)/validate --gait 1 --speed 0.5 || [ $$? -eq 1 ]
+	$(BIN)/validate --gait 1 --speed 0.5 --rrd build/demo.rrd
 
 test: setup
 	$(BIN)/python -m pytest -q
@@ -33,28 +32,28 @@ check-model: setup
 # Feasible-speed map of both gaits by continuation (reports/feasibility.json and its Fig. 8,
 # reports/figures/cost_vs_speed.png; the golden table is reports/golden_feasibility.json).
 sweep: setup
-	$(BIN)/optimise sweep --gait 1 2 --speeds 0.1:1.2:0.02
+	$(BIN)/optimise sweep --gait 1 2 --speeds 0.1:1.2:0.02 --profile paper
 
 # Re-derive the shipped seeds (optimise/seeds/): a continuation sweep on the 0.05 m/s grid, then
 # every grid speed re-solved cold from those seeds, whose solutions (and solve grids) are shipped.
 seeds: setup
-	$(BIN)/optimise sweep --gait 1 2 --speeds 0.1:1.2:0.05 --write-seeds \
+	$(BIN)/optimise sweep --gait 1 2 --speeds 0.1:1.2:0.05 --profile paper --write-seeds \
 		--out build/seeds_feasibility.json --figure build/seeds_cost.png
-	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --write-seeds \
+	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --profile paper --write-seeds \
 		--out build/seeds_table.json
 
 # The golden feasibility table of the regression tests (reports/golden_feasibility.json):
 # every 0.05 m/s grid speed solved cold from the shipped seeds, then each feasible row replayed
 # in MuJoCo for 6 steps. Deterministic: running it twice gives no diff.
 golden: setup
-	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --out reports/golden_feasibility.json \
+	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --profile paper --out reports/golden_feasibility.json \
 		--gait-files build/golden_gaits
 	$(BIN)/validate table --feasibility reports/golden_feasibility.json --gait-files build/golden_gaits \
 		--figure reports/figures/cost_vs_speed_golden.png
 
 # The same table with the constrained double-support split (the report compares the two; ~8 min).
 split-table: setup
-	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --split constrained \
+	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --profile paper --split constrained \
 		--out reports/feasibility_constrained.json
 
 # The reproduction report, reports/README.md (needs reports/golden_feasibility.json).

@@ -118,8 +118,10 @@ def _add_profile(p: argparse.ArgumentParser) -> None:
     from .problem import PROFILES, ROBUST
 
     # Said from ROBUST itself, so the help cannot drift from the profile.
-    p.add_argument("--profile", choices=tuple(PROFILES), default="paper",
-                   help="paper: the paper's constraints only (default); robust: plus design "
+    p.add_argument("--profile", choices=tuple(PROFILES), default="walkable",
+                   help="walkable (default): design margins for walking in physics, one value "
+                   "for every speed (optimise.problem.WALKABLE); paper: the paper's constraints "
+                   "only; robust: plus design "
                    f"margins for running the plan on a robot (min T_DS "
                    f"{ROBUST.min_ds_duration * 1e3:g} ms, {ROBUST.swing_clearance * 1e2:g} cm "
                    f"swing clearance, landing contact under {ROBUST.max_landing_speed:g} m/s "

@@ -183,7 +183,28 @@ PAPER = ProblemOptions()
 ROBUST = ProblemOptions(min_ds_duration=0.03, swing_clearance=0.01, max_landing_speed=0.2,
                         heel_landing_speed=0.4, friction_margin=0.15, friction_load_reserve=0.02,
                         torque_margin=0.15)
-PROFILES = {"paper": PAPER, "robust": ROBUST}
+#: Margins for walking in physics, one value each for every speed, each from a physical reason
+#: and none fitted to a plan:
+#: - double support at least 30 ms: six 5 ms contact time constants, so the load can move from
+#:   the rear toe to the front foot in the soft contact;
+#: - 1 cm of swing clearance at mid-swing: a few times the swing foot's height error from joint
+#:   tracking errors of a few milliradians over a 0.8 m leg;
+#: - the landing contact under 0.2 m/s in each direction, vertical and horizontal (gait 2's heel:
+#:   0.4 m/s, since the heel must still rotate the foot down): a foot brought to the floor, not
+#:   swung into it and stopped by the impact;
+#: - a flat foot's centre of pressure 2 cm inside both ends of its sole: the soft contact turns a
+#:   corner that carries all the load into a pivot;
+#: - every loaded contact carries at least 2 % of the weight (8.8 N) except the rear toe at its
+#:   planned lift-off: twice the load at which a sole counts as touching, so no planned support
+#:   grazes the floor;
+#: - friction: 15 % reserve on mu, holding with each normal force 2 % of the weight smaller;
+#: - 10 % torque reserve: the feedback's RMS torque on the knees, the tightest joints, is 5-10 %
+#:   of their limit on the validator's replays (``validate``'s feedback check measures it).
+WALKABLE = ProblemOptions(min_ds_duration=0.03, swing_clearance=0.01, max_landing_speed=0.2,
+                          heel_landing_speed=0.4, friction_margin=0.15,
+                          friction_load_reserve=0.02, torque_margin=0.10, zmp_margin=0.02,
+                          min_normal_load=0.02)
+PROFILES = {"walkable": WALKABLE, "paper": PAPER, "robust": ROBUST}
 
 
 class GaitProblem:

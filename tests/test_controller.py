@@ -11,16 +11,20 @@ from validate.replay import DEFAULT_KD, DEFAULT_KP, ReplayOptions, replay
 
 def test_phase_gains_soften_only_the_rear_knee_and_hip_in_double_support():
     kp, kd = np.array(DEFAULT_KP), np.array(DEFAULT_KD)
+    factor = 0.3
     for leg in (1, 2):
-        p, d = phase_gains(kp, kd, double_support=False, stance_leg=leg)
+        p, d = phase_gains(kp, kd, double_support=False, stance_leg=leg, rear_compliance=factor)
         assert np.array_equal(p, kp) and np.array_equal(d, kd)
-        p, d = phase_gains(kp, kd, double_support=True, stance_leg=leg)
+        p, d = phase_gains(kp, kd, double_support=True, stance_leg=leg, rear_compliance=factor)
         ankle, knee, hip = LEG_JOINTS[3 - leg]
         soft = [knee, hip]
-        assert np.allclose(p[soft], kp[soft] * REAR_COMPLIANCE)
-        assert np.allclose(d[soft], kd[soft] * REAR_COMPLIANCE)
+        assert np.allclose(p[soft], kp[soft] * factor)
+        assert np.allclose(d[soft], kd[soft] * factor)
         rest = [j for j in range(6) if j not in soft]
         assert np.array_equal(p[rest], kp[rest]) and np.array_equal(d[rest], kd[rest])
+    # The default leaves every phase at the base gains.
+    p, d = phase_gains(kp, kd, double_support=True, stance_leg=1)
+    assert REAR_COMPLIANCE == 1.0 and np.array_equal(p, kp) and np.array_equal(d, kd)
 
 
 def test_unknown_clock_is_refused():

@@ -131,9 +131,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="gait file to replay (default: the cached optimised gait, "
                    ".cache/gaits/gait{G}_v{V:.3f}.json here, made by the optimiser if missing)")
     p.add_argument("--profile", choices=PROFILES,
-                   help="how the optimiser makes the gait when no --gait-file is given: paper "
-                   "(default, the paper's constraints) or robust (plus design margins; cached as "
-                   ".cache/gaits/gait{G}_v{V:.3f}_robust.json)")
+                   help="how the optimiser makes the gait when no --gait-file is given: walkable "
+                   "(default: design margins for walking in physics, one value for every speed), "
+                   "paper (the paper's constraints only, whose optimum does not walk) or robust "
+                   "(margins fitted at 0.5-0.6 m/s); cached as "
+                   ".cache/gaits/gait{G}_v{V:.3f}_PROFILE.json (no suffix for paper)")
     p.add_argument("--steps", type=_whole_number("steps", 1, MAX_STEPS), default=DEFAULT_STEPS,
                    help="steps to replay (default %(default)s)")
     p.add_argument("--rrd", type=Path, metavar="FILE", help="save a Rerun recording here")
@@ -233,7 +235,7 @@ def _bad(message: str) -> int:
 def _run_replay(argv) -> int:
     args = build_parser().parse_args(argv)
     from .checks import CheckStatus
-    from .gait_source import GaitSourceError, resolve_gait
+    from .gait_source import DEFAULT_PROFILE, GaitSourceError, resolve_gait
     from .mujoco_model import ModelFileError
     from .pipeline import validate_plan
     from .replay import ReplayOptions
@@ -295,12 +297,16 @@ def _run_replay(argv) -> int:
 
         sensitivity = contact_sensitivity(plan, options)
         print(sensitivity_table(sensitivity))
-    path = args.report or report_path(plan, profile=args.profile or "paper")
+    path = args.report or report_path(plan, profile=args.profile or DEFAULT_PROFILE)
     write_report(path, report_document(plan, validation, options, source=str(source.path),
                                        wall_time=outcome.wall_time, sensitivity=sensitivity,
                                        other_clock=(other, other_validation),
                                        ensemble=outcome.ensemble))
-    print(f"wrote {path}" + (f" and {args.rrd}" if args.rrd else ""))
+    print(f"wrote {path}")
+    # The last line is the verdict again, with where to look at the replay.
+    print(f"{validation.status.value.upper()}: gait {plan.gait} at {plan.speed:.3f} m/s, "
+          f"{validation.passed_count}/{len(validation.checks)} checks over {args.steps} steps"
+          + (f"; recording in {args.rrd} (open it with: rerun {args.rrd})" if args.rrd else ""))
     return EXIT_OK if validation.status is CheckStatus.PASS else EXIT_FAIL
 
 
@@ -325,8 +331,66 @@ def _run_table(argv) -> int:
         return EXIT_BAD_INPUT
 
 
+def _speed_grid(text: str) -> list[float]:
+    """START:STOP:STEP in m/s, inclusive of STOP (to rounding)."""
+    parts = text.split(":")
+    if len(parts) != 3:
+        raise argparse.ArgumentTypeError(f"speeds must be START:STOP:STEP, got {text!r}")
+    start, stop = (_speed(p) for p in parts[:2])
+    try:
+        step = float(parts[2])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"speed step must be a number, got {parts[2]!r}") from None
+    if not math.isfinite(step) or step <= 0 or stop < start:
+        raise argparse.ArgumentTypeError(f"speeds {text!r}: need a positive step and STOP >= START")
+    count = int(math.floor((stop - start) / step + 1e-9)) + 1
+    return [round(start + k * step, 6) for k in range(count)]
+
+
+def _run_range(argv) -> int:
+    from .gait_source import DEFAULT_PROFILE, PROFILES
+    from .speed_range import ENSEMBLE_SIZE, run_range
+
+    parser = _Parser(prog="validate range", description="The validated speed range: at every "
+                     "grid speed, optimise with the profile, replay over 10 steps, raise the "
+                     "margin a failed check maps to and try again (at most 3 rounds); record "
+                     "the verdicts, the strict-clock verdict, the weak-plan replays, the "
+                     "model-error ensemble and the cost against the paper's optimum.")
+    parser.add_argument("--gait", type=int, nargs="+", choices=(1, 2), default=[1, 2])
+    parser.add_argument("--speeds", type=_speed_grid, default=_speed_grid("0.2:1.0:0.05"),
+                        help="START:STOP:STEP in m/s (default 0.2:1.0:0.05)")
+    parser.add_argument("--profile", choices=PROFILES, default=DEFAULT_PROFILE)
+    parser.add_argument("--out", type=Path, default=Path("reports/validated_range.json"))
+    parser.add_argument("--gait-dir", type=Path, default=Path("build/validated_gaits"),
+                        help="where the final gait file of every speed is written")
+    parser.add_argument("--paper-table", type=Path, default=Path("reports/golden_feasibility.json"),
+                        help="feasibility table of the paper profile, for the cost of the margins")
+    parser.add_argument("--ensemble", type=_whole_number("ensemble", 0, 64), default=ENSEMBLE_SIZE)
+    parser.add_argument("--figure", type=Path, default=Path("reports/figures/validated_range.png"),
+                        help="the validated against the feasible range (default %(default)s)")
+    args = parser.parse_args(argv)
+    try:
+        doc = run_range(sorted(set(args.gait)), args.speeds, out=args.out, gait_dir=args.gait_dir,
+                        profile=args.profile, paper_table=args.paper_table,
+                        ensemble=args.ensemble)
+    except KeyboardInterrupt:
+        print(f"validate range: interrupted; the speeds finished so far are in {args.out}",
+              file=sys.stderr)
+        return 130
+    from .range_figure import plot_from_files
+
+    plot_from_files(args.out, args.figure, args.paper_table)
+    for gait, entry in sorted(doc["gaits"].items()):
+        print(f"gait {gait}: feasible {entry['feasible_range']}, validated "
+              f"{entry['validated_range']} over {doc['steps']} steps")
+    print(f"wrote {args.out} and {args.figure}")
+    return EXIT_OK
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    if argv and argv[0] == "range":
+        return _run_range(argv[1:])
     if argv and argv[0] == "model":
         return _run_model(argv[1:])
     if argv and argv[0] == "table":

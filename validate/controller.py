@@ -26,10 +26,13 @@ Phase gains. In double support the six joints close a chain through the floor th
 (gait 1: front foot flat, rear toe pivoting) or five (gait 2: front heel pivoting too)
 independent coordinates. The front leg's three joints place the trunk on the front foot and
 the rear ankle sets the rear foot's pitch; the rear knee and hip then follow from the chain.
-Stiff feedback on those two fights the contacts: any error in the plan's closed-chain geometry
-becomes an internal force that lifts the lightly loaded rear toe. So in double support the rear
-leg's knee and hip gains are scaled by ``REAR_COMPLIANCE``; every other joint keeps its gains in
-every phase. The base gains are ``replay.DEFAULT_KP`` / ``DEFAULT_KD`` (their reasons are there).
+Stiff feedback on those two can fight the contacts: an error in the plan's closed-chain geometry
+becomes an internal force on the lightly loaded rear toe. So in double support the rear leg's
+knee and hip gains can be scaled by a compliance factor (``ReplayOptions.rear_compliance``);
+every other joint keeps its gains in every phase. On the event clock a compliant rear leg did
+not help: measured over the walkable plans (docs/decisions.md), 0.3 and 0.6 lost more checks
+than they gained, so ``REAR_COMPLIANCE`` is 1 (no scaling) and the factor stays a designer's
+option. The base gains are ``replay.DEFAULT_KP`` / ``DEFAULT_KD`` (their reasons are there).
 """
 
 from __future__ import annotations
@@ -38,10 +41,9 @@ import numpy as np
 
 #: The reference's clock: restarted at sensed events, or the plan's.
 CLOCKS = ("event", "plan")
-#: The rear leg's knee and hip gains in double support, as a fraction of their base gains:
-#: compliant enough that the closed chain's internal forces stay well below the rear toe's
-#: load, stiff enough to keep the rear leg on its planned shape for the lift-off.
-REAR_COMPLIANCE = 0.3
+#: The rear leg's knee and hip gains in double support, as a fraction of their base gains (1: as
+#: in every other phase; see the module docstring for why).
+REAR_COMPLIANCE = 1.0
 
 #: The controller senses a touchdown when the swing sole carries this fraction of the weight
 #: (22 N): a foot switch's threshold, five times the judge's 1 % load threshold so that a

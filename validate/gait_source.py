@@ -33,7 +33,9 @@ DEFAULT_CACHE_DIR = Path(".cache") / "gaits"
 #: the same gait; a file must match the requested speed to that precision.
 SPEED_MATCH = 5e-4  # m/s
 #: The optimiser's design-margin profiles (``optimise --profile``); "paper" adds none.
-PROFILES = ("paper", "robust")
+PROFILES = ("walkable", "paper", "robust")
+#: The profile of the main job: margins chosen for walking in the validator's physics.
+DEFAULT_PROFILE = "walkable"
 OPTIMISER_TIMEOUT = 1800.0  # s: a single speed solves in seconds to minutes; beyond this it hangs
 
 
@@ -61,7 +63,7 @@ def profile_suffix(profile: str) -> str:
     return "" if profile == "paper" else f"_{profile}"
 
 
-def cache_path(gait: int, speed: float, *, profile: str = "paper",
+def cache_path(gait: int, speed: float, *, profile: str = DEFAULT_PROFILE,
                cache_dir: Path = DEFAULT_CACHE_DIR) -> Path:
     return Path(cache_dir) / f"gait{gait}_v{speed:.3f}{profile_suffix(profile)}.json"
 
@@ -115,13 +117,17 @@ def cache_is_current(path: Path, digest: str | None = None) -> bool:
     return marker.is_file() and marker.read_text().strip() == digest
 
 
-def optimiser_command(gait: int, speed: float, out: Path, *, profile: str = "paper") -> list[str]:
-    """The optimiser's command line (console script if installed beside this Python)."""
+def optimiser_command(gait: int, speed: float, out: Path, *, profile: str = DEFAULT_PROFILE,
+                      margins: dict[str, float] | None = None) -> list[str]:
+    """The optimiser's command line (console script if installed beside this Python);
+    ``margins`` override single design margins of the profile."""
     _check_profile(profile)
     script = shutil.which("optimise", path=str(Path(sys.executable).parent))
     base = [script] if script else [sys.executable, "-m", "optimise.cli"]
+    extra = [arg for name, value in sorted((margins or {}).items())
+             for arg in ("--margin", f"{name}={value!r}")]
     return base + ["--gait", str(gait), "--speed", f"{speed:.3f}", "--profile", profile,
-                   "--out", str(out)]
+                   "--out", str(out)] + extra
 
 
 def _check_match(plan: GaitPlan, gait: int | None, speed: float | None, path: Path) -> None:
@@ -139,10 +145,11 @@ def _load(path: Path) -> GaitPlan:
         raise GaitSourceError(str(exc)) from None
 
 
-def run_optimiser(gait: int, speed: float, out: Path, *, profile: str = "paper", log=print) -> None:
+def run_optimiser(gait: int, speed: float, out: Path, *, profile: str = DEFAULT_PROFILE,
+                  margins: dict[str, float] | None = None, log=print) -> None:
     """Run the optimiser into ``out``; raise ``GaitSourceError`` if it writes no gait file."""
     out.parent.mkdir(parents=True, exist_ok=True)
-    cmd = optimiser_command(gait, speed, out, profile=profile)
+    cmd = optimiser_command(gait, speed, out, profile=profile, margins=margins)
     log(f"running the optimiser: {' '.join(cmd)}")
     try:
         result = subprocess.run(cmd, capture_output=True, text=True, timeout=OPTIMISER_TIMEOUT)
@@ -159,12 +166,12 @@ def resolve_gait(*, gait: int | None, speed: float | None, gait_file: Path | Non
                  profile: str | None = None, cache_dir: Path = DEFAULT_CACHE_DIR,
                  log=print) -> GaitSource:
     """The gait to validate: ``gait_file`` if given (and matching ``gait``/``speed``), else the
-    cached optimised gait of ``profile`` (default "paper"), else a fresh optimiser run cached for
+    cached optimised gait of ``profile`` (default ``DEFAULT_PROFILE``), else a fresh optimiser run cached for
     next time. A profile chooses how the optimiser is run, so it cannot go with a gait file."""
     if gait_file is not None and profile is not None:
         raise GaitSourceError("--profile chooses how the optimiser makes the gait; it cannot be "
                               "combined with --gait-file")
-    profile = profile or "paper"
+    profile = profile or DEFAULT_PROFILE
     if gait_file is not None:
         path = Path(gait_file)
         plan = _load(path)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from .checks import Validation
 from .events import DROPOUT_LOAD_FRACTION, DROPOUT_MAX_TIME
-from .gait_source import profile_suffix
+from .gait_source import DEFAULT_PROFILE, profile_suffix
 from .gaitfile import GaitPlan
 from .replay import ReplayOptions
 
@@ -23,7 +23,7 @@ DEFAULT_REPORT_DIR = Path("reports") / "validation"
 COLUMNS = ("check", "measured", "planned", "tolerance", "result")
 
 
-def report_path(plan: GaitPlan, *, profile: str = "paper",
+def report_path(plan: GaitPlan, *, profile: str = DEFAULT_PROFILE,
                 report_dir: Path = DEFAULT_REPORT_DIR) -> Path:
     return Path(report_dir) / f"gait{plan.gait}_v{plan.speed:.2f}{profile_suffix(profile)}.json"
 

@@ -1,0 +1,192 @@
+"""The design loop: optimise, validate, and where a check fails raise the margin that addresses it.
+
+For one gait and speed, starting from a profile's margins (``optimise --profile``):
+
+1. the optimiser makes the gait (a child process, as ``gait_source`` runs it, with each raised
+   margin passed as ``--margin NAME=VALUE``);
+2. the validator replays it over ``DESIGN_STEPS`` steps on the event clock;
+3. if a check fails, every margin that ``MARGIN_FOR_CHECK`` maps a failed check to is raised
+   once (``raise_margin``), and the loop goes back to 1, for at most ``MAX_ROUNDS`` rounds.
+
+The loop moves only the designer's margins. The judge - the model, its contact settings and every
+check's tolerance - is never touched: a plan passes on the same terms as any other.
+
+The final gait file gets a ``design`` entry: the profile, every raise (round, margin, old and new
+value, the failed checks that caused it), the rounds and the final verdict.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .checks import CheckStatus, Validation
+from .gait_source import GaitSourceError, run_optimiser
+from .gaitfile import GaitFileError, load_gait_file
+from .pipeline import validate_plan
+from .replay import ReplayOptions
+
+#: Steps each round is judged over: the validated range's own length.
+DESIGN_STEPS = 10
+#: Rounds of optimise-validate per speed (the first is the profile as it is).
+MAX_ROUNDS = 3
+
+#: Which margin addresses which failed check, by check-name prefix (first match wins), and how:
+#: (margin, "add" or "scale", amount, bound). One table, in the docs as it is here.
+MARGIN_FOR_CHECK = (
+    # A late or early touchdown, or a foot scraping the floor: lift the swing foot higher.
+    ("impact: touchdown time", "swing_clearance", "add", 0.005, 0.03),
+    ("no fall: only soles touch", "swing_clearance", "add", 0.005, 0.03),
+    # A landing unlike the plan's: bring the landing foot in more slowly.
+    ("impact: landing", "max_landing_speed", "scale", 0.5, 0.05),
+    ("impact: forefoot", "heel_landing_speed", "scale", 0.75, 0.1),
+    # The rear toe lifting or leaving at the wrong time: keep more load on it.
+    ("DS rear foot", "min_normal_load", "add", 0.02, 0.1),
+    ("liftoff", "min_normal_load", "add", 0.02, 0.1),
+    # A flat foot rolling onto an edge: keep its centre of pressure further inside.
+    ("DS front foot", "zmp_margin", "add", 0.01, 0.05),
+    ("SS stance foot", "zmp_margin", "add", 0.01, 0.05),
+    # A slide: more friction reserve.
+    ("slip:", "friction_margin", "add", 0.1, 0.5),
+    # No authority left for the feedback: more torque reserve.
+    ("torque: time at a limit", "torque_margin", "add", 0.05, 0.3),
+    ("feedback:", "torque_margin", "add", 0.05, 0.3),
+    ("tracking:", "torque_margin", "add", 0.05, 0.3),
+    ("no fall:", "torque_margin", "add", 0.05, 0.3),
+)
+
+
+def margin_for(check_name: str):
+    """The ``MARGIN_FOR_CHECK`` row for a check name, or None."""
+    for row in MARGIN_FOR_CHECK:
+        if check_name.startswith(row[0]):
+            return row
+    return None
+
+
+def raise_margin(value: float | None, how: str, amount: float, bound: float) -> float:
+    """The raised value of one margin: ``add`` amount up to ``bound``, or ``scale`` a speed limit
+    by amount down to ``bound`` (an unlimited speed starts at the bound's tenfold)."""
+    if how == "add":
+        return min(bound, (value or 0.0) + amount)
+    if value is None or not math.isfinite(value):
+        value = 10 * bound
+    return max(bound, value * amount)
+
+
+@dataclass(frozen=True)
+class Raise:
+    round: int
+    margin: str
+    before: float | None
+    after: float
+    because: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class DesignResult:
+    """What the loop ended with: ``path`` the final gait file (None if none was feasible),
+    ``validation`` its verdict, ``raises`` every margin raised and why, ``margins`` the
+    overrides of the final round, ``feasible`` whether its optimisation converged."""
+
+    gait: int
+    speed: float
+    profile: str
+    rounds: int
+    feasible: bool
+    path: Path | None
+    validation: Validation | None
+    raises: tuple[Raise, ...] = ()
+    margins: dict = field(default_factory=dict)
+
+    @property
+    def validated(self) -> bool:
+        return self.validation is not None and self.validation.status is CheckStatus.PASS
+
+
+def _profile_margins(gait_file: Path) -> dict:
+    doc = json.loads(Path(gait_file).read_text())
+    return dict(doc.get("solver", {}).get("design_margins", {}))
+
+
+def design_speed(gait: int, speed: float, *, profile: str, out: Path,
+                 max_rounds: int = MAX_ROUNDS, steps: int = DESIGN_STEPS,
+                 options: ReplayOptions | None = None, log=lambda line: None) -> DesignResult:
+    """Run the loop for one gait and speed; the final gait file is written to ``out``."""
+    options = options or ReplayOptions(steps=steps)
+    overrides: dict[str, float] = {}
+    raises: list[Raise] = []
+    validation = None
+    feasible = False
+    out = Path(out)
+    with tempfile.TemporaryDirectory() as tmp:
+        for round_ in range(1, max_rounds + 1):
+            attempt = Path(tmp) / f"round{round_}.json"
+            try:
+                run_optimiser(gait, speed, attempt, profile=profile, margins=overrides, log=log)
+                plan = load_gait_file(attempt)
+            except (GaitSourceError, GaitFileError) as exc:
+                log(f"round {round_}: no feasible gait ({exc})")
+                break
+            feasible = True
+            validation = validate_plan(plan, options).validation
+            out.parent.mkdir(parents=True, exist_ok=True)
+            final_doc = json.loads(attempt.read_text())
+            log(f"round {round_}: {validation.status.value} {validation.passed_count}/"
+                f"{len(validation.checks)} with {overrides or 'the profile'}")
+            current = _profile_margins(attempt)
+            pending: dict[str, list[str]] = {}
+            for check in validation.failed():
+                row = margin_for(check.name)
+                if row is not None:
+                    pending.setdefault(row[1], []).append(check.name)
+            done = validation.status is CheckStatus.PASS or round_ == max_rounds
+            _write(out, final_doc, profile, raises, round_, validation)
+            if done:
+                return DesignResult(gait=gait, speed=speed, profile=profile, rounds=round_,
+                                    feasible=True, path=out, validation=validation,
+                                    raises=tuple(raises), margins=dict(overrides))
+            moved = False
+            for margin, because in pending.items():
+                row = next(r for r in MARGIN_FOR_CHECK if r[1] == margin)
+                before = current.get(margin)
+                after = raise_margin(before, row[2], row[3], row[4])
+                if before is not None and math.isfinite(before) and after == before:
+                    continue  # at its bound already
+                overrides[margin] = after
+                raises.append(Raise(round=round_, margin=margin, before=before, after=after,
+                                    because=tuple(because)))
+                moved = True
+            if not moved:
+                return DesignResult(gait=gait, speed=speed, profile=profile, rounds=round_,
+                                    feasible=True, path=out, validation=validation,
+                                    raises=tuple(raises), margins=dict(overrides))
+    return DesignResult(gait=gait, speed=speed, profile=profile, rounds=round_ - 1,
+                        feasible=feasible and out.is_file(), path=out if out.is_file() else None,
+                        validation=validation if out.is_file() else None, raises=tuple(raises),
+                        margins=dict(overrides))
+
+
+def _write(out: Path, doc: dict, profile: str, raises: list[Raise], rounds: int,
+           validation: Validation) -> None:
+    doc["design"] = {
+        "profile": profile,
+        "rounds": rounds,
+        "verdict": validation.status.value,
+        "raised": [{"round": r.round, "margin": r.margin, "from": _finite(r.before),
+                    "to": r.after, "because": list(r.because)} for r in raises],
+    }
+    tmp = out.with_name(out.name + ".tmp")
+    tmp.write_text(json.dumps(doc, indent=1) + "\n")
+    tmp.replace(out)
+
+
+def _finite(value):
+    return value if value is None or math.isfinite(value) else None
+
+
+__all__ = ["DESIGN_STEPS", "DesignResult", "MARGIN_FOR_CHECK", "MAX_ROUNDS", "Raise",
+           "design_speed", "margin_for", "raise_margin"]

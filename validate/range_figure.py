@@ -1,0 +1,67 @@
+"""The validated range against the feasible range, per gait (``validate range --figure``).
+
+One row of markers per gait and profile: every grid speed at which the paper profile is feasible
+(from the golden feasibility table), at which the walkable profile is feasible, and at which it
+is validated in MuJoCo (every check over the design steps); the contiguous validated range is
+drawn as a bar under its points.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402 - after choosing the headless backend
+
+
+def _speeds(rows: dict, key: str) -> list[float]:
+    return sorted(float(v) for v, r in rows.items() if r.get(key))
+
+
+def plot_validated_range(doc: dict, path: str | Path, *, paper: dict | None = None) -> Path:
+    """Draw the figure for a ``validate range`` document (and the paper's feasibility table)."""
+    gaits = sorted(doc["gaits"], key=int)
+    fig, axes = plt.subplots(len(gaits), 1, figsize=(8, 1.9 * len(gaits) + 0.8), sharex=True,
+                             squeeze=False)
+    for ax, g in zip(axes[:, 0], gaits):
+        entry = doc["gaits"][g]
+        rows = entry["speeds"]
+        lines = []
+        if paper is not None and g in paper.get("gaits", {}):
+            lines.append(("paper: feasible", _speeds(paper["gaits"][g]["speeds"], "feasible"),
+                          "o", "0.6"))
+        lines.append((f"{doc['profile']}: feasible", _speeds(rows, "feasible"), "o", "tab:blue"))
+        lines.append((f"{doc['profile']}: validated", _speeds(rows, "validated"), "s", "tab:green"))
+        for y, (label, speeds, marker, color) in enumerate(lines):
+            ax.plot(speeds, [y] * len(speeds), marker, color=color, ms=6, ls="none")
+        rng = entry.get("validated_range")
+        if rng:
+            y = len(lines) - 1
+            ax.plot(rng, [y - 0.3, y - 0.3], "-", color="tab:green", lw=4)
+            ax.text(rng[1] + 0.01, y - 0.3, f"{rng[0]:.2f}-{rng[1]:.2f} m/s", va="center",
+                    fontsize=8)
+        ax.set_yticks(range(len(lines)), [label for label, *_ in lines])
+        ax.set_ylim(-0.7, len(lines) - 0.4)
+        ax.set_title(f"gait {g}", loc="left", fontsize=10)
+        ax.grid(axis="x", alpha=0.3)
+    axes[-1, 0].set_xlabel("speed (m/s)")
+    fig.suptitle(f"Validated in MuJoCo (every check over {doc['steps']} steps) against feasible",
+                 fontsize=10)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.stem + ".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(path)
+    return path
+
+
+def plot_from_files(range_path: Path, figure: Path, paper_table: Path | None) -> Path:
+    doc = json.loads(Path(range_path).read_text())
+    paper = (json.loads(Path(paper_table).read_text())
+             if paper_table is not None and Path(paper_table).is_file() else None)
+    return plot_validated_range(doc, figure, paper=paper)
