@@ -4,7 +4,14 @@ Times a whole validation of a 10-step replay (replay + checks) without Rerun and
 recording saved to a temporary .rrd, and prints each as a multiple of real time (simulated
 seconds per wall-clock second; targets 100x and 20x). Each is the best of ``--repeat`` runs
 after one warm-up run (so that imports and first-call costs are not counted), and the stages
-(replay, checks, recording) are shown separately. No timing is asserted anywhere.
+(replay, checks, recording) are shown separately.
+
+The replay alone is then compared with MuJoCo's bare rollout of the same model: one
+``mujoco.rollout.rollout`` call over as many steps as the replay simulates, with the replay's own
+controls. Both are medians of ``--repeat`` runs of processor time (``time.process_time``: what
+this process computed, not what other jobs on a shared machine took) measured alternately in
+the same loop; the event clock's replay should run at no less
+than ``TARGET_RATE_RATIO`` of the bare rate. No timing is asserted anywhere.
 """
 
 from __future__ import annotations
@@ -16,6 +23,40 @@ from pathlib import Path
 
 TARGET_PLAIN = 100.0   # x real time without Rerun
 TARGET_RECORDED = 20.0  # x real time with a Rerun recording
+TARGET_RATE_RATIO = 0.9  # the replay's rate against the bare rollout's
+
+
+def _replay_against_bare(plan, options, repeat: int) -> tuple[float, float, float]:
+    """Median processor times (s) of the replay and of the bare rollout, and the simulated time."""
+    import statistics
+    import time
+
+    import mujoco
+    import mujoco.rollout
+    import numpy as np
+
+    from .replay import initial_state, load_replay_model, replay, with_pd
+
+    trace = replay(plan, options)
+    kp, kd = options.gains()
+    model = with_pd(load_replay_model(model_path=options.model_path), kp, kd)
+    data = mujoco.MjData(model)
+    qpos, qvel, _ = initial_state(model, plan)
+    data.qpos[:], data.qvel[:] = qpos, qvel
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.empty(mujoco.mj_stateSize(model, spec))
+    mujoco.mj_getState(model, data, state, spec)
+    ctrl = np.ascontiguousarray(trace.ctrl)[None]
+    replays, bares = [], []
+    for _ in range(repeat):
+        t0 = time.process_time()
+        replay(plan, options)
+        t1 = time.process_time()
+        mujoco.rollout.rollout(model, data, state[None], ctrl)
+        t2 = time.process_time()
+        replays.append(t1 - t0)
+        bares.append(t2 - t1)
+    return statistics.median(replays), statistics.median(bares), float(trace.t.size * trace.timestep)
 
 
 def _best(fn, repeat: int):
@@ -64,6 +105,14 @@ def main(argv: list[str] | None = None) -> int:
               f"{outcome.replay_time * 1e3:.1f} ms, checks {outcome.check_time * 1e3:.1f} ms, "
               f"recording {outcome.record_time * 1e3:.1f} ms")
     print(f"  recording size {size / 1e6:.1f} MB")
+    for clock in ("event", "plan"):
+        replay_time, bare_time, simulated = _replay_against_bare(
+            plan, ReplayOptions(steps=args.steps, clock=clock), max(args.repeat, 5))
+        ratio = bare_time / replay_time
+        print(f"  replay alone, {clock} clock: {simulated / replay_time:6.1f}x real time; bare "
+              f"rollout of the same {simulated:.2f} s {simulated / bare_time:6.1f}x; replay rate "
+              f"{ratio:.0%} of the bare rate (target {TARGET_RATE_RATIO:.0%}: "
+              f"{'met' if ratio >= TARGET_RATE_RATIO else 'NOT met'}; medians of processor time)")
     return 0
 
 

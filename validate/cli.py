@@ -349,6 +349,7 @@ def _speed_grid(text: str) -> list[float]:
 
 def _run_range(argv) -> int:
     from .gait_source import DEFAULT_PROFILE, PROFILES
+    from .design import MAX_ROUNDS
     from .speed_range import ENSEMBLE_SIZE, run_range
 
     parser = _Parser(prog="validate range", description="The validated speed range: at every "
@@ -366,13 +367,16 @@ def _run_range(argv) -> int:
     parser.add_argument("--paper-table", type=Path, default=Path("reports/golden_feasibility.json"),
                         help="feasibility table of the paper profile, for the cost of the margins")
     parser.add_argument("--ensemble", type=_whole_number("ensemble", 0, 64), default=ENSEMBLE_SIZE)
+    parser.add_argument("--rounds", type=_whole_number("rounds", 1, 10), default=MAX_ROUNDS,
+                        help="optimise-validate rounds per speed (default %(default)s; 1: the "
+                             "profile alone)")
     parser.add_argument("--figure", type=Path, default=Path("reports/figures/validated_range.png"),
                         help="the validated against the feasible range (default %(default)s)")
     args = parser.parse_args(argv)
     try:
         doc = run_range(sorted(set(args.gait)), args.speeds, out=args.out, gait_dir=args.gait_dir,
                         profile=args.profile, paper_table=args.paper_table,
-                        ensemble=args.ensemble)
+                        ensemble=args.ensemble, max_rounds=args.rounds)
     except KeyboardInterrupt:
         print(f"validate range: interrupted; the speeds finished so far are in {args.out}",
               file=sys.stderr)

@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import copy
 import math
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -250,7 +251,23 @@ class SimTrace:
 def load_replay_model(*, model_path: str | Path = DEFAULT_MODEL_PATH,
                       friction: float | None = None, contact: str = "model") -> mujoco.MjModel:
     """The biped with the validator's sensors (and optionally friction mu on floor and feet, and
-    the contact settings of a ``CONTACT_VARIANTS`` entry)."""
+    the contact settings of a ``CONTACT_VARIANTS`` entry). A fresh copy each call: the compiled
+    model is kept per file (by its modification time) and settings, since replays load it often."""
+    path = Path(model_path)
+    key = (str(path.resolve()), path.stat().st_mtime_ns if path.is_file() else None, friction,
+           contact)
+    if key not in _COMPILED:
+        _COMPILED.clear()  # one model at a time: a changed file or other settings replace it
+        _COMPILED[key] = _compile_replay_model(model_path=path, friction=friction,
+                                               contact=contact)
+    return copy.deepcopy(_COMPILED[key])
+
+
+_COMPILED: dict = {}
+
+
+def _compile_replay_model(*, model_path: Path, friction: float | None,
+                          contact: str) -> mujoco.MjModel:
     variant = contact_variant(contact)
     path = Path(model_path)
     if not path.is_file():
@@ -340,6 +357,16 @@ def control_sequence(ref: Reference, kp: np.ndarray, kd: np.ndarray, *,
     return torque_scale * ref.torque + kp * (ref.joint_q - joint_offset) + kd * ref.joint_qd
 
 
+#: Rollout runners, one per thread (each runs in its caller's thread).
+_RUNNERS = threading.local()
+
+
+def _runner() -> mujoco.rollout.Rollout:
+    if not hasattr(_RUNNERS, "rollout"):
+        _RUNNERS.rollout = mujoco.rollout.Rollout(nthread=0)
+    return _RUNNERS.rollout
+
+
 #: Samples simulated in one go while the controller waits for an event near a phase's planned
 #: end: each rollout call costs about as much as a few simulated steps, and every sample past
 #: the event is simulated in vain, so a few milliseconds balance the two.
@@ -394,19 +421,36 @@ class _Replayer:
         self.data = mujoco.MjData(self.models[(True, 1)])
         self.sl = sensor_slices(self.models[(True, 1)])
         self.reaction = REACTION_SAMPLES + int(round(error.delay / self.dt))
+        self._control_cache: dict = {}
+        self.nstate = mujoco.mj_stateSize(self.models[(True, 1)],
+                                          mujoco.mjtState.mjSTATE_FULLPHYSICS)
 
     # --- one phase -------------------------------------------------------------------------
     def _controls(self, step: int, ds: bool, tau: np.ndarray):
-        p, d = self.gains[(ds, int(stance_leg(step)))]
-        ref = reference(self.plan, tau, step=np.full(tau.size, step), tau=tau,
-                        ds=np.full(tau.size, ds))
-        scale = self.options.torque_scale
-        ctrl = control_sequence(ref, p, d, torque_scale=scale, joint_offset=self.offset)
-        return ctrl, scale * ref.torque
+        """ctrl and the feedforward sent (m, 6) for ``tau`` (m,) of a phase of ``step``.
+
+        A step's controls depend on the step only through its parity (which leg is which), so
+        each (parity, phase, tau grid) is computed once per replay.
+        """
+        key = (step % 2, ds, float(tau[0]), tau.size)
+        if key not in self._control_cache:
+            p, d = self.gains[(ds, int(stance_leg(step)))]
+            ref = reference(self.plan, tau, step=np.full(tau.size, step % 2), tau=tau,
+                            ds=np.full(tau.size, ds))
+            scale = self.options.torque_scale
+            ctrl = control_sequence(ref, p, d, torque_scale=scale, joint_offset=self.offset)
+            self._control_cache[key] = (ctrl, scale * ref.torque)
+        return self._control_cache[key]
 
     def _rollout(self, model, state: np.ndarray, ctrl: np.ndarray):
-        states, sensordata = mujoco.rollout.rollout(model, self.data, state[None],
-                                                    np.ascontiguousarray(ctrl)[None])
+        # Shapes and types are right by construction, so MuJoCo's own checks are skipped.
+        n = ctrl.shape[0]
+        states = np.empty((1, n, self.nstate))
+        sensordata = np.empty((1, n, model.nsensordata))
+        _runner().rollout([model], [self.data], np.ascontiguousarray(state, dtype=float)[None],
+                         np.ascontiguousarray(ctrl, dtype=float)[None], skip_checks=True,
+                         nstep=n, state=states, sensordata=sensordata,
+                         control_spec=mujoco.mjtState.mjSTATE_CTRL.value)
         return states[0], sensordata[0]
 
     def _event(self, step: int, detect: str, sensordata: np.ndarray) -> np.ndarray:
@@ -461,18 +505,26 @@ class _Replayer:
         return part, states[end - 1]
 
     # --- the whole replay ------------------------------------------------------------------
-    def _plan_clock_phases(self):
-        """(step, ds, tau0, n) of every phase on the plan's clock, and the step starts."""
+    def _run_plan_clock(self, state: np.ndarray) -> list[_Part]:
+        """Every phase on the plan's clock: the reference of the whole replay at once, cut where
+        the step or the phase changes, each piece rolled out on its phase's servo model."""
         plan, dt = self.plan, self.dt
         nstep = int(round((self.options.steps * plan.step_time + POST_LANDING_TIME) / dt))
-        t = np.arange(nstep) * dt
-        ref = reference(plan, t)
+        ref = reference(plan, np.arange(nstep) * dt)
         key = ref.step * 2 + (~ref.ds)
         cuts = np.flatnonzero(np.diff(key)) + 1
-        starts = np.concatenate([[0], cuts])
-        stops = np.concatenate([cuts, [nstep]])
-        return [(int(ref.step[a]), bool(ref.ds[a]), float(ref.tau[a]), int(b - a))
-                for a, b in zip(starts, stops)]
+        scale = self.options.torque_scale
+        parts = []
+        for a, b in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [nstep]])):
+            step, ds = int(ref.step[a]), bool(ref.ds[a])
+            p, d = self.gains[(ds, int(stance_leg(step)))]
+            ff = scale * ref.torque[a:b]
+            ctrl = ff + p * (ref.joint_q[a:b] - self.offset) + d * ref.joint_qd[a:b]
+            states, sd = self._rollout(self.models[(ds, int(stance_leg(step)))], state, ctrl)
+            state = states[-1]
+            parts.append(_Part(sensordata=sd, step=step, tau=ref.tau[a:b], ds=ds, kp=p, kd=d,
+                               ctrl=ctrl, feedforward=ff))
+        return parts
 
     def run(self, state: np.ndarray) -> tuple[list[_Part], np.ndarray, np.ndarray]:
         plan, dt, steps = self.plan, self.dt, self.options.steps
@@ -480,10 +532,7 @@ class _Replayer:
         step_start, ss_start = [], []
         count = 0
         if self.options.clock == "plan":
-            for step, ds, tau0, n in self._plan_clock_phases():
-                part, state = self.phase(state, step=step, ds=ds, tau0=tau0, n_planned=n,
-                                         detect=None)
-                parts.append(part)
+            parts = self._run_plan_clock(state)
             step_start = [k * plan.step_time for k in range(steps + 1)]
             ss_start = [k * plan.step_time + plan.t_ds for k in range(steps)]
             return parts, np.array(step_start), np.array(ss_start)

@@ -28,7 +28,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from .checks import CheckStatus, validate_trace
-from .design import DESIGN_STEPS, design_speed
+from .design import DESIGN_STEPS, MAX_ROUNDS, design_speed
 from .gait_source import DEFAULT_PROFILE
 from .gaitfile import load_gait_file
 from .pipeline import validate_plan
@@ -99,11 +99,11 @@ def judge_speed(plan_path: Path, *, steps: int = DESIGN_STEPS, ensemble: int = E
 
 def run_range(gaits, speeds, *, out: Path, gait_dir: Path, profile: str = DEFAULT_PROFILE,
               paper_table: Path | None = None, ensemble: int = ENSEMBLE_SIZE,
-              log=print) -> dict:
+              max_rounds: int = MAX_ROUNDS, log=print) -> dict:
     """Design and judge every (gait, speed); writes ``out`` after each speed and returns it."""
     costs = _paper_costs(paper_table)
     doc = {"schema": SCHEMA, "profile": profile, "steps": DESIGN_STEPS, "clock": "event",
-           "ensemble_size": ensemble, "gaits": {}}
+           "ensemble_size": ensemble, "max_rounds": max_rounds, "gaits": {}}
     for gait in gaits:
         rows: dict[str, dict] = {}
         doc["gaits"][str(gait)] = {"speeds": rows, "validated_range": None,
@@ -111,7 +111,7 @@ def run_range(gaits, speeds, *, out: Path, gait_dir: Path, profile: str = DEFAUL
         for speed in speeds:
             key = f"{speed:.2f}"
             path = Path(gait_dir) / gait_file_name(gait, speed)
-            result = design_speed(gait, speed, profile=profile, out=path)
+            result = design_speed(gait, speed, profile=profile, out=path, max_rounds=max_rounds)
             row = {"feasible": result.feasible, "validated": False, "rounds": result.rounds,
                    "margins": result.margins,
                    "raised": [{"round": r.round, "margin": r.margin, "to": r.after,
