@@ -5,14 +5,16 @@ For one gait and speed, starting from a profile's margins (``optimise --profile`
 1. the optimiser makes the gait (a child process, as ``gait_source`` runs it, with each raised
    margin passed as ``--margin NAME=VALUE``);
 2. the validator replays it over ``DESIGN_STEPS`` steps on the event clock;
-3. if a check fails, every margin that ``MARGIN_FOR_CHECK`` maps a failed check to is raised
-   once (``raise_margin``), and the loop goes back to 1, for at most ``MAX_ROUNDS`` rounds.
+3. if a check fails, the margin of the first ``MARGIN_FOR_CHECK`` row that matches a failed
+   check (the table is in order of priority) is raised once (``raise_margin``), and the loop goes
+   back to 1, for at most ``MAX_ROUNDS`` rounds. One margin a round, so that each raise is seen
+   to help or not; the round that passed, or else passed the most checks, is the result.
 
 The loop moves only the designer's margins. The judge - the model, its contact settings and every
 check's tolerance - is never touched: a plan passes on the same terms as any other.
 
-The final gait file gets a ``design`` entry: the profile, every raise (round, margin, old and new
-value, the failed checks that caused it), the rounds and the final verdict.
+The result's gait file gets a ``design`` entry: the profile, every raise (round, margin, old and
+new value, the failed checks that caused it), the round it comes from and its verdict.
 """
 
 from __future__ import annotations
@@ -119,9 +121,9 @@ def design_speed(gait: int, speed: float, *, profile: str, out: Path,
     options = options or ReplayOptions(steps=steps)
     overrides: dict[str, float] = {}
     raises: list[Raise] = []
-    validation = None
-    feasible = False
+    best = None  # (validated, checks passed, round, validation, margins)
     out = Path(out)
+    rounds = 0
     with tempfile.TemporaryDirectory() as tmp:
         for round_ in range(1, max_rounds + 1):
             attempt = Path(tmp) / f"round{round_}.json"
@@ -131,50 +133,51 @@ def design_speed(gait: int, speed: float, *, profile: str, out: Path,
             except (GaitSourceError, GaitFileError) as exc:
                 log(f"round {round_}: no feasible gait ({exc})")
                 break
-            feasible = True
+            rounds = round_
             validation = validate_plan(plan, options).validation
-            out.parent.mkdir(parents=True, exist_ok=True)
-            final_doc = json.loads(attempt.read_text())
+            passed = validation.status is CheckStatus.PASS
             log(f"round {round_}: {validation.status.value} {validation.passed_count}/"
                 f"{len(validation.checks)} with {overrides or 'the profile'}")
+            score = (passed, validation.passed_count)
+            if best is None or score > best[0]:
+                best = (score, round_, validation, dict(overrides))
+                _write(out, json.loads(attempt.read_text()), profile, raises, round_, validation)
+            if passed or round_ == max_rounds:
+                break
+            failed = [c.name for c in validation.failed()]
             current = _profile_margins(attempt)
-            pending: dict[str, list[str]] = {}
-            for check in validation.failed():
-                row = margin_for(check.name)
-                if row is not None:
-                    pending.setdefault(row[1], []).append(check.name)
-            done = validation.status is CheckStatus.PASS or round_ == max_rounds
-            _write(out, final_doc, profile, raises, round_, validation)
-            if done:
-                return DesignResult(gait=gait, speed=speed, profile=profile, rounds=round_,
-                                    feasible=True, path=out, validation=validation,
-                                    raises=tuple(raises), margins=dict(overrides))
-            moved = False
-            for margin, because in pending.items():
-                row = next(r for r in MARGIN_FOR_CHECK if r[1] == margin)
+            chosen = None
+            for prefix, margin, how, amount, bound in MARGIN_FOR_CHECK:
+                because = [name for name in failed if name.startswith(prefix)]
+                if not because:
+                    continue
                 before = current.get(margin)
-                after = raise_margin(before, row[2], row[3], row[4])
+                after = raise_margin(before, how, amount, bound)
                 if before is not None and math.isfinite(before) and after == before:
-                    continue  # at its bound already
-                overrides[margin] = after
-                raises.append(Raise(round=round_, margin=margin, before=before, after=after,
-                                    because=tuple(because)))
-                moved = True
-            if not moved:
-                return DesignResult(gait=gait, speed=speed, profile=profile, rounds=round_,
-                                    feasible=True, path=out, validation=validation,
-                                    raises=tuple(raises), margins=dict(overrides))
-    return DesignResult(gait=gait, speed=speed, profile=profile, rounds=round_ - 1,
-                        feasible=feasible and out.is_file(), path=out if out.is_file() else None,
-                        validation=validation if out.is_file() else None, raises=tuple(raises),
-                        margins=dict(overrides))
+                    continue  # at its bound already: the next row's margin
+                chosen = Raise(round=round_, margin=margin, before=before, after=after,
+                               because=tuple(because))
+                break
+            if chosen is None:
+                break
+            overrides[chosen.margin] = chosen.after
+            raises.append(chosen)
+    if best is None:
+        return DesignResult(gait=gait, speed=speed, profile=profile, rounds=rounds,
+                            feasible=False, path=None, validation=None, raises=tuple(raises),
+                            margins=dict(overrides))
+    _, round_, validation, margins = best
+    return DesignResult(gait=gait, speed=speed, profile=profile, rounds=rounds, feasible=True,
+                        path=out, validation=validation,
+                        raises=tuple(r for r in raises if r.round < round_), margins=margins)
 
 
-def _write(out: Path, doc: dict, profile: str, raises: list[Raise], rounds: int,
+def _write(out: Path, doc: dict, profile: str, raises: list[Raise], round_: int,
            validation: Validation) -> None:
+    out.parent.mkdir(parents=True, exist_ok=True)
     doc["design"] = {
         "profile": profile,
-        "rounds": rounds,
+        "round": round_,
         "verdict": validation.status.value,
         "raised": [{"round": r.round, "margin": r.margin, "from": _finite(r.before),
                     "to": r.after, "because": list(r.because)} for r in raises],
