@@ -5,7 +5,7 @@ import pytest
 
 from optimise.gaitfile import gait_document, write_gait_file
 from optimise.parameters import DEFAULT_ROBOT
-from optimise.problem import PAPER, ROBUST, GaitProblem
+from optimise.problem import PAPER, ROBUST, WALKABLE, GaitProblem
 from optimise.sweep import solve_speed
 from validate.gaitfile import load_gait_file
 
@@ -67,3 +67,15 @@ def robust_gait1_path(tmp_path_factory):
 def robust_gait2_path(tmp_path_factory):
     """Gait 2 at 0.6 m/s with the robust profile's design margins, from the shipped seeds."""
     return _robust_gait(tmp_path_factory, 2, ROBUST_CASES[2])
+
+
+@pytest.fixture(scope="session")
+def walkable_gait1_path(tmp_path_factory):
+    """Gait 1 at 0.5 m/s with the walkable profile, the default one (the main job's gait)."""
+    out = tmp_path_factory.mktemp("walkable_gaits") / "gait1_v0.500_walkable.json"
+    return _write_optimised(out, 1, 0.5, WALKABLE, feasible=True)
+
+
+def write_optimised(out, gait: int, speed: float, options, *, feasible: bool = False):
+    """``_write_optimised`` for the test modules (the validated-range regression)."""
+    return _write_optimised(out, gait, speed, options, feasible=feasible)

@@ -90,6 +90,11 @@ def _assert_every_check_passes(plan):
                                  for c in failed)
 
 
+def test_walkable_gait1_at_0p5_passes_every_check_over_6_steps(walkable_gait1_path):
+    # The main job: validate --gait 1 --speed 0.5 (make demo), with the default walkable profile.
+    _assert_every_check_passes(load_gait_file(walkable_gait1_path))
+
+
 def test_robust_gait1_at_0p5_passes_every_check_over_6_steps(robust_gait1_path):
     # The optimiser's gait 1 at 0.5 m/s with the robust profile's design margins
     # (optimise --profile robust; validate --gait 1 --speed 0.5 --profile robust).

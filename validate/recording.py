@@ -172,11 +172,12 @@ def _log_series(rec: rr.RecordingStream, trace: SimTrace) -> None:
 def _event_entries(plan: GaitPlan, trace: SimTrace, validation: Validation):
     """(time, text, level) of the planned phases and the detected events, time-sorted."""
     entries = []
-    T = plan.step_time
+    clock = "the sensed touchdown" if trace.clock == "event" else "the plan's clock"
     for k in range(trace.steps):
-        entries.append((k * T, f"plan: step {k} starts, double support (stance leg "
-                        f"{1 if k % 2 == 0 else 2})", "DEBUG"))
-        entries.append((k * T + plan.t_ds, f"plan: step {k} single support (liftoff)", "DEBUG"))
+        entries.append((float(trace.step_start[k]), f"reference: step {k} starts on {clock}, "
+                        f"double support (stance leg {1 if k % 2 == 0 else 2})", "DEBUG"))
+        entries.append((float(trace.ss_start[k]), f"reference: step {k} single support "
+                        f"(planned liftoff)", "DEBUG"))
     for ev in validation.events:
         if np.isfinite(ev.liftoff):
             entries.append((ev.liftoff, f"sim: step {ev.step} rear foot {ev.swing_leg} lifts off "
@@ -209,7 +210,7 @@ def _log_text(rec: rr.RecordingStream, plan: GaitPlan, trace: SimTrace,
     rec.send_columns("events", indexes=[_time([e[0] for e in entries])],
                      columns=rr.TextLog.columns(text=[e[1] for e in entries],
                                                 level=[e[2] for e in entries]))
-    end = float(trace.steps * plan.step_time)
+    end = trace.end_time
     texts = [f"{c.status.value.upper()}: {c.name}: {c.measured} (plan {c.planned}, tol {c.tolerance})"
              for c in validation.checks]
     levels = ["INFO" if c.passed else "ERROR" for c in validation.checks]
