@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test model check-model sweep seeds golden split-table report bench clean
+.PHONY: setup demo lint test model check-model sweep seeds golden split-table report bench clean
 
 setup: $(STAMP)
 
@@ -21,7 +21,11 @@ $(STAMP): pyproject.toml
 demo: setup
 	$(BIN)/validate --gait 1 --speed 0.5 || [ $$? -eq 1 ]
 
-test: setup
+# Style and static errors (ruff, configured in pyproject.toml); `make test` runs it first.
+lint: setup
+	$(BIN)/ruff check .
+
+test: lint
 	$(BIN)/python -m pytest -q
 
 model: setup

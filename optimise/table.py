@@ -90,7 +90,8 @@ def compare_with_golden(golden: dict, results: dict[int, list[SpeedSolution]]) -
                 compared_old.append(sol.speed)
             where = f"gait {gait} at {key} m/s"
             if old["feasible"] != new["feasible"]:
-                verdict = lambda r: "feasible" if r["feasible"] else f"{r['status']} (binding {', '.join(r['binding'])})"  # noqa: E731
+                verdict = lambda r: ("feasible" if r["feasible"]  # noqa: E731
+                                     else f"{r['status']} (binding {', '.join(r['binding'])})")
                 messages.append(f"{where}: verdict moved {verdict(old)} -> {verdict(new)}")
                 continue
             if not new["feasible"]:

@@ -198,8 +198,8 @@ def test_velocity_terms_from_lagrange_equations(random_states):
 def test_power_balance_without_contact(random_states):
     """Unforced, unconstrained motion conserves energy: d/dt (T + V) = qd . B Gamma = 0."""
     q, dq, _ = random_states
-    ddq = np.linalg.solve(dynamics.mass_matrix(ROBOT, q),
-                          -(dynamics.velocity_terms(ROBOT, q, dq) + dynamics.gravity_terms(ROBOT, q))[..., None])[..., 0]
+    rhs = -(dynamics.velocity_terms(ROBOT, q, dq) + dynamics.gravity_terms(ROBOT, q))
+    ddq = np.linalg.solve(dynamics.mass_matrix(ROBOT, q), rhs[..., None])[..., 0]
     energy = lambda t: (dynamics.kinetic_energy(ROBOT, q + t * dq + 0.5 * t**2 * ddq, dq + t * ddq)  # noqa: E731
                         + dynamics.potential_energy(ROBOT, q + t * dq + 0.5 * t**2 * ddq))
     power = (energy(FD_STEP) - energy(-FD_STEP)) / (2 * FD_STEP)

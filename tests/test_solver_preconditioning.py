@@ -21,8 +21,9 @@ from optimise.solver import GAUSS_NEWTON_REGULARISATION, gauss_newton_map, solve
 REFERENCE_STEP = 1e-4  # scaled variables: Richardson truncation and rounding both ~1e-12
 #: The Hessian the map encodes, M^-T M^-1, against the reference, relative to its largest entry:
 #: the solver's forward-difference Jacobian (step 1e-6) carries a truncation error h r''/2
-#: (measured 2.3e-5 of the largest entry, gait 1 at 0.5 m/s). M^T H M itself is compared more loosely: the map stretches the flat directions by up
-#: to 1/sqrt(1e-6) (the regularisation), which magnifies those errors (measured 1.1e-3).
+#: (measured 2.3e-5 of the largest entry, gait 1 at 0.5 m/s). M^T H M itself is compared more
+#: loosely: the map stretches the flat directions by up to 1/sqrt(1e-6) (the regularisation),
+#: which magnifies those errors (measured 1.1e-3).
 ENCODED_HESSIAN_RTOL = 1e-4
 WHITENING_TOLERANCE = 1e-2
 #: Same optimum: both solves stop at FTOL 1e-6 on the scaled cost, i.e. ~0.001 N^2*m*s.

@@ -2,14 +2,13 @@
 the optimised gaits: gait 1 at 0.5 m/s and (when its file exists) gait 2 at 0.8 m/s must pass
 every check over 6 steps."""
 
-import json
 
 import mujoco
 import numpy as np
 import pytest
 
 from validate.coordinates import mujoco_to_absolute
-from validate.gaitfile import load_gait_file, parse_gait_document
+from validate.gaitfile import load_gait_file
 from validate.pipeline import validate_plan
 from validate.reference import ACTUATOR_QPOS, SWAP_COORDINATES, reference
 from validate.replay import (INITIAL_PENETRATION, ReplayOptions, control_sequence,
@@ -99,8 +98,12 @@ def test_robust_gait2_at_0p6_passes_every_check_over_6_steps(robust_gait2_path):
     _assert_every_check_passes(load_gait_file(robust_gait2_path))
 
 
-KNOWN_REPLAY_FAILURE = pytest.mark.xfail(strict=True, reason=(
-    "KNOWN FAILURE: the paper-profile optima sit exactly on their constraints (swing foot grazing the floor, rear toe at the friction limit, knees at the torque limit); in MuJoCo the swing foot drags, touchdowns drift by tens of ms, feet slip, joints saturate, and both fall. The robust profile's plans pass (test_robust_gait1_at_0p5_..., test_robust_gait2_at_0p6_...). strict: an unexpected pass fails the suite so this marker gets removed."))
+KNOWN_REPLAY_FAILURE = pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+    "KNOWN FAILURE: the paper-profile optima sit exactly on their constraints (swing foot grazing "
+    "the floor, rear toe at the friction limit, knees at the torque limit); in MuJoCo the swing "
+    "foot drags, touchdowns drift by tens of ms, feet slip, joints saturate, and both fall. The "
+    "robust profile's plans pass (test_robust_gait1_at_0p5_..., test_robust_gait2_at_0p6_...). "
+    "strict: an unexpected pass fails the suite so this marker gets removed."))
 
 
 @KNOWN_REPLAY_FAILURE
@@ -110,13 +113,7 @@ def test_gait1_at_0p5_passes_every_check_over_6_steps(gait1):
 
 @KNOWN_REPLAY_FAILURE
 def test_gait2_at_0p8_passes_every_check_over_6_steps(optimised_gaits):
-    path = optimised_gaits / "gait2_v0.800.json"
-    if not path.is_file():
-        pytest.skip(f"{path} does not exist yet")
-    doc = json.loads(path.read_text())
-    if not doc.get("feasible", False):
-        pytest.skip(f"{path} is marked infeasible")
-    _assert_every_check_passes(parse_gait_document(doc, str(path)))
+    _assert_every_check_passes(load_gait_file(optimised_gaits / "gait2_v0.800.json"))
 
 
 def test_actuator_order_matches_qpos():

@@ -32,7 +32,8 @@ Gains (``DEFAULT_KP``, ``DEFAULT_KD``, per joint in the actuator order) and why:
   load drops below 30 % of the plan during 25-70 % of the steps) and the replay falls.
 
 Measured sensitivity (the optimiser's gait 1 at 0.5 m/s and gait 2 at 0.8 m/s, with the former
-solimp 0.95/0.99): the replays are not robust. Of the nine combinations Kp x {0.9, 1, 1.1}, Kd x {0.75, 1, 1.25}, the 6-step gait-1
+solimp 0.95/0.99): the replays are not robust. Of the nine combinations Kp x {0.9, 1, 1.1},
+Kd x {0.75, 1, 1.25}, the 6-step gait-1
 replay stays up in two and gait 2 in one (these defaults); initial joint angles off by 10 urad
 can turn a replay that stays up into a fall. The plans sit on their constraints (swing foot
 grazing the floor, rear toe at the friction limit, knees at their torque limit), where the
