@@ -37,8 +37,10 @@ from pathlib import Path
 
 import numpy as np
 
+from gaitspec import MAX_SPEED, gait_file_name  # noqa: F401  (MAX_SPEED: part of the CLI's API)
+from gaitspec import parse_speed as speed_value
+
 EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT = 0, 1, 2
-MAX_SPEED = 5.0  # m/s: far beyond any walking speed of this robot; larger is a typo
 SUBCOMMANDS = ("sweep", "table", "figure", "robot")
 
 
@@ -47,19 +49,6 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str):  # noqa: D401 - argparse API
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see --help)\n")
-
-
-def speed_value(text: str) -> float:
-    """A walking speed in m/s: finite, positive, at most MAX_SPEED."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"speed must be a number of m/s, got {text!r}") from None
-    if not math.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"speed must be a positive number of m/s, got {text!r}")
-    if value > MAX_SPEED:
-        raise argparse.ArgumentTypeError(f"speed {value:g} m/s exceeds {MAX_SPEED:g} m/s")
-    return value
 
 
 def speed_range(text: str) -> list[float]:
@@ -212,7 +201,7 @@ def _run_solve(argv) -> int:
     for line in summary_lines(sol):
         print(line)
     if sol.result.feasible or args.out is not None:
-        out = args.out or Path(f"gait{args.gait}_v{args.speed:.3f}.json")
+        out = args.out or Path(gait_file_name(args.gait, args.speed))
         problem = GaitProblem(DEFAULT_ROBOT, args.gait, args.speed, options=sol.result.options)
         write_gait_file(out, gait_document(problem, sol.result))
         print(f"  wrote {out}")

@@ -1,4 +1,4 @@
-"""The gait file (CONVENTIONS.md, "The gait file"): the optimiser's output, the validator's input.
+"""The gait file (docs/conventions.md, "The gait file"): the optimiser's output, the validator's input.
 
 ``gait_document`` turns a solved problem into the JSON document; ``write_gait_file`` writes it.
 Samples are taken on a grid at most ``MAX_SAMPLE_SPACING`` apart, both ends of each phase
@@ -20,14 +20,13 @@ from pathlib import Path
 
 import numpy as np
 
+from gaitspec import COORDINATE_NAMES, JOINT_NAMES, SCHEMA, SWAP_COORDINATES
+
 from .impact import point_force_moment
-from .parameters import COORDINATE_NAMES, JOINT_NAMES
 from .problem import FAMILIES, GaitProblem
 from .solver import SolveResult
 
-SCHEMA = "biped-gait/1"
-MAX_SAMPLE_SPACING = 0.004   # s: below the 5 ms that CONVENTIONS.md requires for replay
-_SWAP = [1, 0, 5, 4, 3, 2, 6, 7, 8]  # the relabelling permutation (an involution)
+MAX_SAMPLE_SPACING = 0.004   # s: below the 5 ms that docs/conventions.md requires for replay
 
 
 def _odd_at_least(n: float) -> int:
@@ -94,7 +93,7 @@ def gait_document(problem: GaitProblem, result: SolveResult) -> dict:
         landing_foot_impulse = _wrench(robot, tr.start_q, land.impulse1, 1, "heel")
     rear_toe_impulse = _wrench(robot, tr.start_q, land.impulse2, 2, "toe")
     impacts.append({"t": float(tr.step_time), "kind": "flat" if gait == 1 else "heel",
-                    "dq_minus": tr.landing_dq_minus, "dq_plus": land.dq_plus[_SWAP],
+                    "dq_minus": tr.landing_dq_minus, "dq_plus": land.dq_plus[list(SWAP_COORDINATES)],
                     "impulse1": rear_toe_impulse, "impulse2": landing_foot_impulse,
                     "energy_loss": float(land.energy_loss)})
 

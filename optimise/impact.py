@@ -41,9 +41,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gaitspec import SWAP_COORDINATES
+
 from .dynamics import kinetic_energy, mass_matrix
-from .kinematics import (CONTACT_ROWS, QF1, QF2, Q1, Q2, Q3, Q4, Q5, X, Y, ModelInputError,
-                         as_state, point_position, stacked_contact_jacobian)
+
+from .kinematics import (CONTACT_ROWS, X, ModelInputError, as_state, point_position,
+                         stacked_contact_jacobian)
 from .parameters import RobotParameters
 
 
@@ -124,8 +127,8 @@ def impact(robot: RobotParameters, q, dq_minus, kind: ImpactKind | str) -> Impac
     )
 
 
-# Permutation of Eq. (7) (errata item 1): new[i] = old[_SWAP[i]].
-_SWAP = np.array([QF2, QF1, Q4, Q3, Q2, Q1, Q5, X, Y])
+# Permutation of Eq. (7) (docs/paper.md, erratum 1): new[i] = old[_SWAP[i]].
+_SWAP = np.array(SWAP_COORDINATES)
 
 
 def stance_origin_x(robot: RobotParameters, q) -> np.ndarray:

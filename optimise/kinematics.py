@@ -43,10 +43,11 @@ import functools
 
 import numpy as np
 
+# Indices into q (their home is gaitspec, the gait file's contract).
+from gaitspec import Q1, Q2, Q3, Q4, Q5, QF1, QF2, X, Y  # noqa: F401  (re-exported)
+
 from .parameters import RobotParameters
 
-# Indices into q.
-QF1, QF2, Q1, Q2, Q3, Q4, Q5, X, Y = range(9)
 N_COORDS = 9
 N_ANGLES = 7
 N_JOINTS = 6

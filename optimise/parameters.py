@@ -27,10 +27,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-#: The six actuated joints, in the order of the torque vector Gamma.
-JOINT_NAMES: tuple[str, ...] = ("ankle1", "knee1", "hip1", "hip2", "knee2", "ankle2")
-#: The nine generalised coordinates, paper order, absolute angles.
-COORDINATE_NAMES: tuple[str, ...] = ("qf1", "qf2", "q1", "q2", "q3", "q4", "q5", "x", "y")
+# The six actuated joints in the order of the torque vector Gamma, and the nine generalised
+# coordinates (paper order, absolute angles): the gait file's names, whose home is gaitspec.
+from gaitspec import COORDINATE_NAMES, JOINT_NAMES  # noqa: F401  (re-exported)
+
 #: Joint type of each entry of JOINT_NAMES, used to pick a Table IV column.
 JOINT_TYPES: tuple[str, ...] = ("ankle", "knee", "hip", "hip", "knee", "ankle")
 

@@ -13,14 +13,12 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from gaitspec import gait_file_name
+
 from .gaitfile import gait_document, write_gait_file
 from .parameters import DEFAULT_ROBOT, RobotParameters
 from .problem import GaitProblem, ProblemOptions
 from .sweep import SpeedSolution, solve_speed
-
-
-def gait_file_name(gait: int, speed: float) -> str:
-    return f"gait{gait}_v{speed:.3f}.json"
 
 
 def _solve_job(job) -> SpeedSolution:

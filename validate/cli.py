@@ -27,8 +27,10 @@ import math
 import sys
 from pathlib import Path
 
+from gaitspec import MAX_SPEED  # noqa: F401  (part of the CLI's API)
+from gaitspec import parse_speed as _speed
+
 EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT = 0, 1, 2
-MAX_SPEED = 5.0   # m/s: far beyond any walking speed of this robot; larger is a typo
 MAX_STEPS = 200   # a longer replay is a typo (200 steps is ~2 minutes of walking)
 
 
@@ -37,18 +39,6 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str):  # noqa: D401 - argparse API
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see --help)\n")
-
-
-def _speed(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"speed must be a number of m/s, got {text!r}") from None
-    if not math.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"speed must be a positive number of m/s, got {text!r}")
-    if value > MAX_SPEED:
-        raise argparse.ArgumentTypeError(f"speed {value:g} m/s exceeds {MAX_SPEED:g} m/s")
-    return value
 
 
 def _whole_number(name: str, low: int, high: int):

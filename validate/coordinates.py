@@ -1,4 +1,4 @@
-"""The map between the paper's absolute coordinates and MuJoCo's, written from CONVENTIONS.md.
+"""The map between the paper's absolute coordinates and MuJoCo's, written from docs/conventions.md.
 
 Paper (gait file) order, absolute angles: ``q = [qf1, qf2, q1, q2, q3, q4, q5, x, y]``.
 MuJoCo order (``models/biped_planar.xml``), relative joint angles:
@@ -11,7 +11,8 @@ paper's y. The map is linear and constant, ``q = ABS_FROM_MUJOCO @ qpos``, so it
 accelerations too, and generalised forces by the transpose:
 ``force_mujoco = ABS_FROM_MUJOCO.T @ force_absolute``.
 
-This module is written independently of ``optimise`` on purpose: the cross-check tests compare the
+The names come from ``gaitspec`` (the gait file's contract); the map is written independently of
+``optimise`` on purpose: the cross-check tests compare the
 analytic model with MuJoCo through it.
 """
 
@@ -19,11 +20,13 @@ from __future__ import annotations
 
 import numpy as np
 
-PAPER_COORDINATES = ("qf1", "qf2", "q1", "q2", "q3", "q4", "q5", "x", "y")
+from gaitspec import COORDINATE_NAMES, JOINT_NAMES
+
+PAPER_COORDINATES = COORDINATE_NAMES
 MUJOCO_JOINTS = ("root_x", "root_z", "root_pitch", "hip1", "knee1", "ankle1", "hip2", "knee2",
                  "ankle2")
 #: Actuator (torque) order, equal to the gait file's ``joints``.
-ACTUATED_JOINTS = ("ankle1", "knee1", "hip1", "hip2", "knee2", "ankle2")
+ACTUATED_JOINTS = JOINT_NAMES
 
 
 def _absolute_from_mujoco() -> np.ndarray:

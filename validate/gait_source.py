@@ -26,6 +26,8 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from gaitspec import gait_file_name
+
 from .gaitfile import GaitFileError, GaitPlan, load_gait_file
 
 DEFAULT_CACHE_DIR = Path(".cache") / "gaits"
@@ -63,7 +65,8 @@ def profile_suffix(profile: str) -> str:
 
 def cache_path(gait: int, speed: float, *, profile: str = "paper",
                cache_dir: Path = DEFAULT_CACHE_DIR) -> Path:
-    return Path(cache_dir) / f"gait{gait}_v{speed:.3f}{profile_suffix(profile)}.json"
+    _check_profile(profile)
+    return Path(cache_dir) / gait_file_name(gait, speed, profile)
 
 
 #: What a cache entry's provenance covers: the optimiser's source and its shipped seeds.

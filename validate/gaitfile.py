@@ -1,4 +1,4 @@
-"""Reading a gait file (CONVENTIONS.md, "The gait file") into a ``GaitPlan``, strictly.
+"""Reading a gait file (docs/conventions.md, "The gait file") into a ``GaitPlan``, strictly.
 
 The validator learns everything about the plan from this file (and the MuJoCo model): the step's
 timing, the sampled motion and torques, the planned contact state of each foot and the impacts.
@@ -26,15 +26,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .coordinates import ACTUATED_JOINTS, PAPER_COORDINATES
+from gaitspec import SCHEMA
 
-SCHEMA = "biped-gait/1"
+from .coordinates import ACTUATED_JOINTS, PAPER_COORDINATES
 GAITS = (1, 2)
 CONTACT_KINDS = ("flat", "heel", "toe", "none")
 IMPACT_KINDS = ("flat", "heel", "forefoot")
 #: The impacts each gait's step must contain, in time order (the paper's two walking motions).
 EXPECTED_IMPACTS = {1: ("flat",), 2: ("forefoot", "heel")}
-MAX_SAMPLE_SPACING = 0.005 + 1e-9  # s: CONVENTIONS.md's bound for a faithful interpolation
+MAX_SAMPLE_SPACING = 0.005 + 1e-9  # s: docs/conventions.md's bound for a faithful interpolation
 TIME_TOLERANCE = 1e-9              # s: float round-off allowed between the keys and the samples
 REQUIRED_KEYS = ("schema", "gait", "speed", "feasible", "step_length", "step_time", "t_ss", "t_ds",
                  "robot", "coordinates", "joints", "samples", "impacts")

@@ -6,7 +6,7 @@ replay (t in [k T, (k+1) T), T = step_time) reuses it with
 - time offset k T, forward offset k * step_length (x is measured from the stance foot's stance
   origin, which advances one step length per step);
 - the legs swapped on odd steps: MuJoCo's leg 1 is the paper's foot 1 on even steps and its
-  foot 2 on odd steps (CONVENTIONS.md's relabelling: qf1<->qf2, q1<->q4, q2<->q3; the torques
+  foot 2 on odd steps (``gaitspec.SWAP_COORDINATES``: qf1<->qf2, q1<->q4, q2<->q3; the torques
   [ankle1, knee1, hip1, hip2, knee2, ankle2] reverse their order).
 
 Interpolation is per phase (DS samples for tau < t_ds, SS samples from t_ds on), because the
@@ -21,13 +21,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import gaitspec
+
 from .coordinates import ACTUATED_JOINTS, MUJOCO_JOINTS, absolute_to_mujoco
 from .gaitfile import GaitPlan
 
-#: Relabelling permutation of the paper's coordinates (an involution): qf1<->qf2, q1<->q4, q2<->q3.
-SWAP_COORDINATES = np.array([1, 0, 5, 4, 3, 2, 6, 7, 8])
-#: Relabelling of the torque order [ankle1, knee1, hip1, hip2, knee2, ankle2] (a reversal).
-SWAP_JOINTS = np.array([5, 4, 3, 2, 1, 0])
+#: Relabelling permutation of the paper's coordinates and of the torque order (gaitspec).
+SWAP_COORDINATES = np.array(gaitspec.SWAP_COORDINATES)
+SWAP_JOINTS = np.array(gaitspec.SWAP_JOINTS)
 #: Index in MuJoCo's qpos of each actuated joint, in the actuator order.
 ACTUATOR_QPOS = np.array([MUJOCO_JOINTS.index(j) for j in ACTUATED_JOINTS])
 CONTACT_CODES = {"none": 0, "heel": 1, "toe": 2, "flat": 3}

@@ -15,16 +15,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+from gaitspec import gait_file_name
+
 from .gaitfile import load_gait_file
 from .pipeline import validate_plan
 from .replay import ReplayOptions
 
 DEFAULT_STEPS = 6
-
-
-def gait_file_name(gait: int, speed: float) -> str:
-    """Must match optimise.table.gait_file_name (the file contract between the two halves)."""
-    return f"gait{gait}_v{speed:.3f}.json"
 
 
 def validate_row(path: Path, steps: int) -> dict:

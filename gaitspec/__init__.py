@@ -1,0 +1,66 @@
+"""The contract between the optimiser (which writes gait files) and the validator (which reads them).
+
+Everything both halves must agree on, and nothing else, lives here, so that each has one home:
+
+- the gait file's schema name and the names and order of its coordinates and joints, with named
+  indices for the coordinates;
+- the relabelling of the legs at a landing (``SWAP_COORDINATES``, ``SWAP_JOINTS``);
+- the name of a gait file in a directory of gait files (``gait_file_name``);
+- the speeds a user may ask either command for (``parse_speed``, ``MAX_SPEED``).
+
+It imports only the standard library: ``validate`` uses it without importing ``optimise``, and
+``optimise`` without pulling in MuJoCo. docs/conventions.md describes the file itself.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+#: The ``schema`` value of every gait file this contract describes.
+SCHEMA = "biped-gait/1"
+
+#: Generalised coordinates, paper order, absolute angles (docs/conventions.md).
+COORDINATE_NAMES: tuple[str, ...] = ("qf1", "qf2", "q1", "q2", "q3", "q4", "q5", "x", "y")
+#: Named indices into a state vector ``q`` or ``dq`` of shape (..., 9).
+QF1, QF2, Q1, Q2, Q3, Q4, Q5, X, Y = range(9)
+#: The planar position of the hip within a state vector: ``q[..., HIP]`` is (x, y).
+HIP = slice(X, Y + 1)
+#: Actuated joints, in the order of every torque vector.
+JOINT_NAMES: tuple[str, ...] = ("ankle1", "knee1", "hip1", "hip2", "knee2", "ankle2")
+
+#: Relabelling at a landing (the paper's Eq. 7 as intended, docs/paper.md): the new state is
+#: ``q[..., SWAP_COORDINATES]``, i.e. qf1<->qf2, q1<->q4, q2<->q3, with q5, x and y kept (x is then
+#: re-measured from the new stance foot, which only the optimiser's model can do). An involution.
+SWAP_COORDINATES: tuple[int, ...] = (QF2, QF1, Q4, Q3, Q2, Q1, Q5, X, Y)
+#: The same relabelling of a torque vector [ankle1, knee1, hip1, hip2, knee2, ankle2]: a reversal.
+SWAP_JOINTS: tuple[int, ...] = (5, 4, 3, 2, 1, 0)
+
+#: m/s: far beyond any walking speed of this robot; a larger requested speed is a typo.
+MAX_SPEED = 5.0
+
+
+def gait_file_name(gait: int, speed: float, profile: str = "paper") -> str:
+    """The file name of gait ``gait`` at ``speed`` m/s in a directory of gait files.
+
+    Speeds are written to 3 decimals (two speeds that round alike are the same gait); a design
+    profile other than the paper's adds its name: ``gait1_v0.500.json``, ``gait2_v0.600_robust.json``.
+    """
+    suffix = "" if profile == "paper" else f"_{profile}"
+    return f"gait{gait}_v{speed:.3f}{suffix}.json"
+
+
+def parse_speed(text: str) -> float:
+    """A requested walking speed in m/s: a finite positive number, at most ``MAX_SPEED``.
+
+    An ``argparse`` type: bad input raises ``argparse.ArgumentTypeError`` with a one-line message.
+    """
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"speed must be a number of m/s, got {text!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"speed must be a positive number of m/s, got {text!r}")
+    if value > MAX_SPEED:
+        raise argparse.ArgumentTypeError(f"speed {value:g} m/s exceeds {MAX_SPEED:g} m/s")
+    return value

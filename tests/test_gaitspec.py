@@ -1,0 +1,73 @@
+"""gaitspec: the contract both halves share, and that each half uses it rather than a copy."""
+
+import argparse
+
+import numpy as np
+import pytest
+
+import gaitspec
+from gaitspec import (COORDINATE_NAMES, JOINT_NAMES, MAX_SPEED, SWAP_COORDINATES, SWAP_JOINTS,
+                      gait_file_name, parse_speed)
+
+
+def test_named_indices_follow_the_coordinate_names():
+    for name in COORDINATE_NAMES:
+        assert COORDINATE_NAMES[getattr(gaitspec, name.upper())] == name
+    assert [COORDINATE_NAMES[i] for i in range(9)[gaitspec.HIP]] == ["x", "y"]
+
+
+def test_relabelling_swaps_the_legs_and_is_an_involution():
+    swapped = [COORDINATE_NAMES[i] for i in SWAP_COORDINATES]
+    assert swapped == ["qf2", "qf1", "q4", "q3", "q2", "q1", "q5", "x", "y"]
+    assert [SWAP_COORDINATES[i] for i in SWAP_COORDINATES] == list(range(9))
+    # A torque vector: each joint becomes the same joint of the other leg.
+    other_leg = {"1": "2", "2": "1"}
+    assert [JOINT_NAMES[i] for i in SWAP_JOINTS] == [n[:-1] + other_leg[n[-1]] for n in JOINT_NAMES]
+
+
+def test_the_analytic_relabelling_uses_the_contract():
+    from optimise.impact import relabel
+    from optimise.parameters import DEFAULT_ROBOT
+
+    rng = np.random.default_rng(3)
+    q, dq = rng.normal(size=(5, 9)), rng.normal(size=(5, 9))
+    q_new, dq_new = relabel(DEFAULT_ROBOT, q, dq)
+    angles = list(range(7)) + [gaitspec.Y]  # x is re-measured from the new stance foot
+    np.testing.assert_array_equal(q_new[:, angles], q[:, list(SWAP_COORDINATES)][:, angles])
+    np.testing.assert_array_equal(dq_new, dq[:, list(SWAP_COORDINATES)])
+
+
+def test_gait_file_names():
+    assert gait_file_name(1, 0.5) == "gait1_v0.500.json"
+    assert gait_file_name(2, 0.6, "robust") == "gait2_v0.600_robust.json"
+    # Two speeds that round alike at 3 decimals name one file.
+    assert gait_file_name(1, 0.5004) == gait_file_name(1, 0.5)
+
+
+def test_both_halves_name_gait_files_through_the_contract():
+    import optimise.table
+    import validate.gait_source
+    import validate.table
+
+    assert optimise.table.gait_file_name is gait_file_name
+    assert validate.table.gait_file_name is gait_file_name
+    assert validate.gait_source.cache_path(2, 0.6, profile="robust").name == "gait2_v0.600_robust.json"
+
+
+def test_both_commands_parse_speeds_through_the_contract():
+    import optimise.cli
+    import validate.cli
+
+    assert optimise.cli.speed_value is parse_speed and validate.cli._speed is parse_speed
+    assert optimise.cli.MAX_SPEED == validate.cli.MAX_SPEED == MAX_SPEED
+
+
+@pytest.mark.parametrize("text", ["abc", "nan", "inf", "0", "-0.5", f"{MAX_SPEED * 1.01}"])
+def test_bad_speeds_raise_a_one_line_argparse_error(text):
+    with pytest.raises(argparse.ArgumentTypeError) as err:
+        parse_speed(text)
+    assert "\n" not in str(err.value) and "speed" in str(err.value)
+
+
+def test_good_speeds_parse():
+    assert parse_speed("0.5") == 0.5 and parse_speed(f"{MAX_SPEED}") == MAX_SPEED

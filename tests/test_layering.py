@@ -1,0 +1,58 @@
+"""Which package may import which: validate never imports optimise at run time, and gaitspec,
+their shared contract, imports neither."""
+
+import subprocess
+import sys
+import textwrap
+
+import validate
+
+#: Run in a child process: any import of an ``optimise`` module raises.
+_BLOCK_OPTIMISE = textwrap.dedent("""
+    import importlib.abc, sys
+    class _Block(importlib.abc.MetaPathFinder):
+        def find_spec(self, name, path=None, target=None):
+            if name.split('.')[0] == 'optimise':
+                raise ImportError('validate imported ' + name)
+    sys.meta_path.insert(0, _Block())
+""")
+
+
+def _run(code: str, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", _BLOCK_OPTIMISE + textwrap.dedent(code), *args],
+                          capture_output=True, text=True)
+
+
+def test_no_validate_module_imports_optimise_except_at_build_time():
+    assert validate.BUILD_TIME_MODULES == ("model_builder",)
+    result = _run("""
+        import importlib, pkgutil, validate
+        for m in pkgutil.iter_modules(validate.__path__):
+            if m.name not in validate.BUILD_TIME_MODULES:
+                importlib.import_module('validate.' + m.name)
+    """)
+    assert result.returncode == 0, result.stderr
+
+
+def test_the_model_builder_is_the_build_time_exception():
+    result = _run("import validate.model_builder")
+    assert result.returncode != 0 and "validate imported optimise" in result.stderr
+
+
+def test_a_validation_run_imports_no_optimise_module(gait1_path, tmp_path):
+    # The whole command, not only its imports: one step of the main job's gait file, and the
+    # model checks.
+    result = _run("""
+        import sys
+        from validate import cli
+        code = cli.main(["--gait-file", sys.argv[1], "--steps", "1", "--report", sys.argv[2]])
+        sys.exit(0 if code in (0, 1) else code)
+    """, str(gait1_path), str(tmp_path / "report.json"))
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+
+
+def test_gaitspec_imports_neither_half():
+    code = ("import sys, gaitspec; bad = [m for m in sys.modules if m.split('.')[0] in "
+            "('optimise', 'validate', 'numpy', 'mujoco')]; print(bad); sys.exit(1 if bad else 0)")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0, result.stdout + result.stderr
