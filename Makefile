@@ -48,13 +48,14 @@ seeds: setup
 		--out build/seeds_table.json
 
 # The golden feasibility table of the regression tests (reports/golden_feasibility.json):
-# every 0.05 m/s grid speed solved cold from the shipped seeds, then each feasible row replayed
-# in MuJoCo for 6 steps. Deterministic: running it twice gives no diff.
+# every 0.05 m/s grid speed solved cold from the shipped seeds; then each feasible row replayed
+# in MuJoCo for 6 steps, the verdicts in reports/golden_validation.json. Deterministic: running
+# it twice gives no diff.
 golden: setup
 	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --out reports/golden_feasibility.json \
 		--gait-files build/golden_gaits
 	$(BIN)/validate table --feasibility reports/golden_feasibility.json --gait-files build/golden_gaits \
-		--figure reports/figures/cost_vs_speed_golden.png
+		--out reports/golden_validation.json --figure reports/figures/cost_vs_speed_golden.png
 
 # The same table with the constrained double-support split (the report compares the two; ~8 min).
 split-table: setup

@@ -6,7 +6,9 @@ Everything both halves must agree on, and nothing else, lives here, so that each
   indices for the coordinates;
 - the relabelling of the legs at a landing (``SWAP_COORDINATES``, ``SWAP_JOINTS``);
 - the name of a gait file in a directory of gait files (``gait_file_name``);
-- the speeds a user may ask either command for (``parse_speed``, ``MAX_SPEED``).
+- the speeds a user may ask either command for (``parse_speed``, ``MAX_SPEED``);
+- the schema of the validator's verdicts on a feasibility table, which the optimiser's figures
+  and report read (``VALIDATION_TABLE_SCHEMA``).
 
 It imports only the standard library: ``validate`` uses it without importing ``optimise``, and
 ``optimise`` without pulling in MuJoCo. docs/conventions.md describes the file itself.
@@ -19,6 +21,9 @@ import math
 
 #: The ``schema`` value of every gait file this contract describes.
 SCHEMA = "biped-gait/1"
+
+#: The ``schema`` of ``validate table``'s output (validate/table.py describes its layout).
+VALIDATION_TABLE_SCHEMA = "biped-validation-table/1"
 
 #: Generalised coordinates, paper order, absolute angles (docs/conventions.md).
 COORDINATE_NAMES: tuple[str, ...] = ("qf1", "qf2", "q1", "q2", "q3", "q4", "q5", "x", "y")

@@ -155,6 +155,7 @@ def _figure_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="optimise figure", description="Draw Fig. 8 (cost against speed, feasible "
                 "and validated points) from a feasibility table.")
     p.add_argument("--feasibility", type=Path, default=Path("reports/golden_feasibility.json"))
+    p.add_argument("--validation", type=Path, help="validate table's verdicts on it (validated points)")
     p.add_argument("--out", type=Path, default=Path("reports/figures/cost_vs_speed_golden.png"))
     return p
 
@@ -292,7 +293,7 @@ def _run_figure(argv) -> int:
     from .report import plot_cost_vs_speed
 
     try:
-        doc = read_feasibility(args.feasibility)
+        doc = read_feasibility(args.feasibility, args.validation)
     except (OSError, ValueError) as exc:
         print(f"optimise figure: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

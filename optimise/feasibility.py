@@ -19,6 +19,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from gaitspec import VALIDATION_TABLE_SCHEMA
+
 from .layout import GaitLayout
 from .sweep import SpeedSolution, feasible_range
 
@@ -66,8 +68,27 @@ def write_feasibility(path: str | Path, document: dict) -> Path:
     return path
 
 
-def read_feasibility(path: str | Path) -> dict:
+def read_feasibility(path: str | Path, validation: str | Path | None = None) -> dict:
+    """A feasibility table; with ``validation`` (``validate table``'s output for it), each row and
+    gait also carries the MuJoCo verdict (``validated``, ``checks_passed``, ``validated_range``...)
+    and the document ``validation_steps``, for the figures and the report."""
     doc = json.loads(Path(path).read_text())
     if doc.get("schema") != SCHEMA:
         raise ValueError(f"{path} is not a {SCHEMA} document")
+    if validation is not None:
+        doc = with_validation(doc, json.loads(Path(validation).read_text()), str(validation))
     return doc
+
+
+def with_validation(doc: dict, validation: dict, name: str = "the validation table") -> dict:
+    """``doc`` with the verdicts of ``validation`` merged into its rows (``doc`` is not changed)."""
+    if validation.get("schema") != VALIDATION_TABLE_SCHEMA:
+        raise ValueError(f"{name} is not a {VALIDATION_TABLE_SCHEMA} document")
+    merged = json.loads(json.dumps(doc))
+    for gait_key, gait in merged["gaits"].items():
+        checked = validation["gaits"].get(gait_key, {"speeds": {}, "validated_range": None})
+        gait["validated_range"] = checked["validated_range"]
+        for speed_key, row in gait["speeds"].items():
+            row.update(checked["speeds"].get(speed_key, {}))
+    merged["validation_steps"] = validation["validation_steps"]
+    return merged

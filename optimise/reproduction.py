@@ -24,6 +24,7 @@ from .sweep import solve_speed
 
 #: The golden table (``make golden``) under the reports directory: the report's input.
 GOLDEN_TABLE = "golden_feasibility.json"
+GOLDEN_VALIDATION = "golden_validation.json"  # validate table's verdicts on it
 
 REPORT_SPEED = 0.9  # m/s, the paper's Figs. 9-14
 PAPER = {"range1": (0.22, 1.0), "range2": (0.5, 0.94), "min1": 0.36, "cross": 0.55,
@@ -120,7 +121,8 @@ def split_comparison(closed: dict, constrained: dict) -> list[str]:
 
 
 def build_report(reports: Path, *, speed: float = REPORT_SPEED) -> Path:
-    feas = read_feasibility(reports / GOLDEN_TABLE)
+    validation = reports / GOLDEN_VALIDATION
+    feas = read_feasibility(reports / GOLDEN_TABLE, validation if validation.is_file() else None)
     figures = reports / "figures"
     plot_cost_vs_speed(feas, figures / "cost_vs_speed_golden.png")
     gait_docs: dict[int, dict | None] = {}

@@ -3,7 +3,8 @@
 Unlike the continuation sweep (``optimise.sweep``), each speed here is solved independently, from
 the start points any user gets (``optimise.seeds``), so the table is exactly reproducible and a
 regression test can re-derive any row on its own. ``make golden`` writes it to
-``reports/golden_feasibility.json`` (then ``validate table`` adds the MuJoCo verdicts); the regression
+``reports/golden_feasibility.json`` (``validate table`` writes the MuJoCo verdicts to
+``reports/golden_validation.json``); the regression
 tests re-solve every row and compare.
 """
 

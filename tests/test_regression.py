@@ -1,4 +1,5 @@
-"""Feasibility regression against the committed golden table (reports/golden_feasibility.json).
+"""Feasibility regression against the committed golden table (reports/golden_feasibility.json)
+and its MuJoCo verdicts (reports/golden_validation.json).
 
 Every grid speed of both gaits is re-optimised from the shipped seeds (both cores) and compared
 with the table: the same verdict, cost within 1 %, step length and T_DS within the tolerances of
@@ -14,10 +15,12 @@ import pytest
 
 from optimise.feasibility import read_feasibility
 from optimise.parameters import DEFAULT_ROBOT, ActuatorLimits
+from gaitspec import VALIDATION_TABLE_SCHEMA, gait_file_name
 from optimise.table import compare_with_golden, solve_grid, write_gait_files
-from validate.table import gait_file_name, validate_row
+from validate.table import validate_row
 
 GOLDEN = Path(__file__).resolve().parents[1] / "reports" / "golden_feasibility.json"
+GOLDEN_VALIDATION = GOLDEN.with_name("golden_validation.json")
 
 
 @pytest.fixture(scope="module")
@@ -26,18 +29,27 @@ def golden():
 
 
 @pytest.fixture(scope="module")
+def golden_validation():
+    return json.loads(GOLDEN_VALIDATION.read_text())
+
+
+@pytest.fixture(scope="module")
 def fresh(golden):
     speeds = [float(v) for v in golden["gaits"]["1"]["speeds"]]
     return solve_grid([1, 2], sorted(speeds), processes=2)
 
 
-def test_golden_table_is_complete(golden):
+def test_golden_table_is_complete(golden, golden_validation):
     assert golden["method"] == "cold solve per speed from the shipped seeds"
+    assert golden_validation["schema"] == VALIDATION_TABLE_SCHEMA
+    assert golden_validation["feasibility"] == "reports/golden_feasibility.json"
     for gait in ("1", "2"):
         rows = golden["gaits"][gait]["speeds"]
         assert len(rows) >= 20 and min(map(float, rows)) <= 0.1 and max(map(float, rows)) >= 1.2
         assert any(r["feasible"] for r in rows.values()) and not all(r["feasible"] for r in rows.values())
-        assert all("validated" in r for r in rows.values())
+        # The optimiser's table holds no verdict of the validator's, whose file covers every row.
+        assert not any("validated" in r for r in rows.values())
+        assert set(golden_validation["gaits"][gait]["speeds"]) == set(rows)
 
 
 def test_every_grid_speed_reproduces_the_golden_table(golden, fresh):
@@ -51,11 +63,12 @@ def representative(golden, gait):
 
 
 @pytest.mark.parametrize("gait", [1, 2])
-def test_representative_speeds_revalidate_as_in_the_golden_table(golden, fresh, gait, tmp_path):
+def test_representative_speeds_revalidate_as_in_the_golden_table(golden, golden_validation, fresh, gait,
+                                                                 tmp_path):
     write_gait_files({gait: fresh[gait]}, tmp_path)
     for speed in representative(golden, gait):
-        old = golden["gaits"][str(gait)]["speeds"][f"{speed:.2f}"]
-        new = validate_row(tmp_path / gait_file_name(gait, speed), golden["validation_steps"])
+        old = golden_validation["gaits"][str(gait)]["speeds"][f"{speed:.2f}"]
+        new = validate_row(tmp_path / gait_file_name(gait, speed), golden_validation["validation_steps"])
         assert new["validated"] == old["validated"], (
             f"gait {gait} at {speed:.2f} m/s: MuJoCo verdict moved {old['validated']} -> {new['validated']}")
         assert abs(new["checks_passed"] - old["checks_passed"]) <= 1, (

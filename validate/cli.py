@@ -260,8 +260,9 @@ def _run_table(argv) -> int:
     from .table import DEFAULT_STEPS, run
 
     parser = _Parser(prog="validate table", description="Replay every feasible row of a "
-                     "feasibility table in MuJoCo and record the verdicts in it (make golden).")
+                     "feasibility table in MuJoCo and write the verdicts to --out (make golden).")
     parser.add_argument("--feasibility", type=Path, default=Path("reports/golden_feasibility.json"))
+    parser.add_argument("--out", type=Path, default=Path("reports/golden_validation.json"))
     parser.add_argument("--gait-files", type=Path, required=True,
                         help="directory of gait{G}_v{V:.3f}.json files (optimise table --gait-files)")
     parser.add_argument("--steps", type=int, default=DEFAULT_STEPS)
@@ -271,7 +272,7 @@ def _run_table(argv) -> int:
         print(f"validate table: error: {args.feasibility} not found", file=sys.stderr)
         return EXIT_BAD_INPUT
     try:
-        return run(args.feasibility, args.gait_files, steps=args.steps, figure=args.figure)
+        return run(args.feasibility, args.gait_files, out=args.out, steps=args.steps, figure=args.figure)
     except (OSError, ValueError) as exc:
         print(f"validate table: error: {str(exc).splitlines()[0]}", file=sys.stderr)
         return EXIT_BAD_INPUT

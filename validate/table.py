@@ -1,11 +1,19 @@
-"""``validate table``: add the MuJoCo verdict to every feasible row of a feasibility table.
+"""``validate table``: the MuJoCo verdict of every feasible row of a feasibility table.
 
-For each gait and speed that the table marks feasible, the gait file written beside it
-(``optimise table --gait-files DIR``, named ``gait{g}_v{speed:.3f}.json``) is replayed for
-``steps`` steps; the row gets ``validated`` (every check passed), ``checks_passed`` /
-``checks_total`` and ``failed_checks`` (names). Each gait gets ``validated_range``: the lowest and
-highest speeds whose replay passes every check (null if none). Fig. 8 is redrawn by the
-optimiser's ``optimise figure`` (validate does not import optimise).
+For each gait and speed that the optimiser's table marks feasible, the gait file written beside it
+(``optimise table --gait-files DIR``, named by ``gaitspec.gait_file_name``) is replayed for
+``steps`` steps. The verdicts go to a document of their own (the optimiser's table is only read;
+``make golden`` writes ``reports/golden_validation.json``)::
+
+    {"schema": "biped-validation-table/1", "feasibility": "reports/golden_feasibility.json",
+     "validation_steps": 6,
+     "gaits": {"1": {"validated_range": [lo, hi] | null,
+                     "speeds": {"0.50": {"validated": false, "checks_passed": 3,
+                                         "checks_total": 23, "failed_checks": [...]}, ...}}}}
+
+Every row of the feasibility table has a row here (an infeasible one: not validated, no checks).
+``validated_range`` is the lowest and highest speed whose replay passes every check. Fig. 8 is
+redrawn by the optimiser's ``optimise figure --validation`` (validate does not import optimise).
 """
 
 from __future__ import annotations
@@ -15,7 +23,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from gaitspec import gait_file_name
+from gaitspec import VALIDATION_TABLE_SCHEMA, gait_file_name
 
 from .gaitfile import load_gait_file
 from .pipeline import validate_plan
@@ -33,36 +41,36 @@ def validate_row(path: Path, steps: int) -> dict:
             "checks_total": len(validation.checks), "failed_checks": failed}
 
 
-def add_validation(doc: dict, gait_files: Path, *, steps: int = DEFAULT_STEPS,
-                   only: set[tuple[int, str]] | None = None) -> dict:
-    """Validate the feasible rows of ``doc`` (in place) and return it.
-
-    only: restrict to these (gait, speed key) rows; the others keep what they had.
-    """
-    for gait_key, gait in sorted(doc["gaits"].items()):
+def validation_table(feasibility: dict, gait_files: Path, *, steps: int = DEFAULT_STEPS,
+                     source: str = "") -> dict:
+    """The validation document of the feasibility table ``feasibility`` (which is not changed)."""
+    gaits = {}
+    for gait_key, gait in sorted(feasibility["gaits"].items()):
+        rows = {}
         for speed_key, row in sorted(gait["speeds"].items()):
-            if only is not None and (int(gait_key), speed_key) not in only:
-                continue
             if not row["feasible"]:
-                row.update(validated=False, checks_passed=0, checks_total=0, failed_checks=[])
+                rows[speed_key] = {"validated": False, "checks_passed": 0, "checks_total": 0,
+                                   "failed_checks": []}
                 continue
             path = Path(gait_files) / gait_file_name(int(gait_key), float(speed_key))
-            row.update(validate_row(path, steps))
-        ok = [float(v) for v, r in gait["speeds"].items() if r.get("validated")]
-        gait["validated_range"] = [min(ok), max(ok)] if ok else None
-    doc["validation_steps"] = steps
-    return doc
+            rows[speed_key] = validate_row(path, steps)
+        ok = [float(v) for v, r in rows.items() if r["validated"]]
+        gaits[gait_key] = {"validated_range": [min(ok), max(ok)] if ok else None, "speeds": rows}
+    return {"schema": VALIDATION_TABLE_SCHEMA, "feasibility": source, "validation_steps": steps,
+            "gaits": gaits}
 
 
-def run(feasibility: Path, gait_files: Path, *, steps: int, figure: Path | None) -> int:
-    doc = json.loads(Path(feasibility).read_text())
-    add_validation(doc, gait_files, steps=steps)
-    Path(feasibility).write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
+def run(feasibility: Path, gait_files: Path, *, out: Path, steps: int, figure: Path | None) -> int:
+    doc = validation_table(json.loads(Path(feasibility).read_text()), gait_files, steps=steps,
+                           source=str(feasibility))
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
     for gait_key, gait in sorted(doc["gaits"].items()):
         rng = gait["validated_range"]
-        print(f"gait {gait_key}: feasible {gait['feasible_range']}, validated "
-              f"{rng if rng else 'none'} over {steps} steps")
+        print(f"gait {gait_key}: validated {rng if rng else 'none'} over {steps} steps")
+    print(f"wrote {out}")
     if figure is not None:
         subprocess.run([sys.executable, "-m", "optimise.cli", "figure", "--feasibility",
-                        str(feasibility), "--out", str(figure)], check=True)
+                        str(feasibility), "--validation", str(out), "--out", str(figure)], check=True)
     return 0
