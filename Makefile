@@ -3,6 +3,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+MODEL_STAMP := $(VENV)/.installed-model
 
 .PHONY: setup demo lint test model check-model sweep seeds golden split-table report bench clean
 
@@ -28,10 +29,15 @@ lint: setup
 test: lint
 	$(BIN)/python -m pytest -q
 
-model: setup
+# The model builder needs dm_control, an optional extra installed only for these two targets.
+$(MODEL_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[test,model]'
+	touch $(MODEL_STAMP)
+
+model: $(MODEL_STAMP)
 	$(BIN)/python -m validate.model_builder
 
-check-model: setup
+check-model: $(MODEL_STAMP)
 	$(BIN)/python -m validate.model_builder --check
 
 # Feasible-speed map of both gaits by continuation (reports/feasibility.json and its Fig. 8,

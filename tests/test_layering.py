@@ -1,9 +1,11 @@
 """Which package may import which: validate never imports optimise at run time, and gaitspec,
 their shared contract, imports neither."""
 
+import ast
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import validate
 
@@ -34,9 +36,16 @@ def test_no_validate_module_imports_optimise_except_at_build_time():
     assert result.returncode == 0, result.stderr
 
 
-def test_the_model_builder_is_the_build_time_exception():
-    result = _run("import validate.model_builder")
-    assert result.returncode != 0 and "validate imported optimise" in result.stderr
+def test_the_model_builder_is_the_only_module_that_names_optimise():
+    # Read, not imported: the builder needs the optional dm_control.
+    importers = set()
+    for path in Path(validate.__file__).parent.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import)
+                     else [node.module or ""] if isinstance(node, ast.ImportFrom) and not node.level else [])
+            if any(n.split(".")[0] == "optimise" for n in names):
+                importers.add(path.stem)
+    assert importers == set(validate.BUILD_TIME_MODULES)
 
 
 def test_a_validation_run_imports_no_optimise_module(gait1_path, tmp_path):

@@ -1,20 +1,13 @@
 """models/biped_planar.xml: generated from Table I, loads, stands, and fails loudly when broken."""
 
-import subprocess
-import sys
-
 import pytest
 
 from optimise.parameters import DEFAULT_ROBOT
-from validate.model_builder import MODEL_PATH, model_xml
 from validate.model_check import (PIVOT_SLIP_LIMIT, STEP_ANKLE_KD, STEP_KD, CheckStatus,
                                   standing_check, toe_pivot_check, torque_step_cases,
                                   torque_step_check)
+from validate.mujoco_model import DEFAULT_MODEL_PATH as MODEL_PATH
 from validate.mujoco_model import ModelFileError, load_model
-
-
-def test_committed_model_is_not_stale():
-    assert MODEL_PATH.read_text() == model_xml(), "models/biped_planar.xml is stale: run `make model`"
 
 
 def test_model_matches_table_i_and_iv():
@@ -116,14 +109,3 @@ def test_wrong_model_file(tmp_path):
                      "</worldbody></mujoco>")
     with pytest.raises(ModelFileError, match="is not the planar biped: joints"):
         load_model(other)
-
-
-def test_model_builder_check_detects_a_stale_file(tmp_path):
-    stale = tmp_path / "model.xml"
-    stale.write_text(MODEL_PATH.read_text().replace('mass="29"', 'mass="30"'))
-    result = subprocess.run([sys.executable, "-m", "validate.model_builder", "--check", "--out", str(stale)],
-                            capture_output=True, text=True)
-    assert result.returncode == 1 and "is stale" in result.stderr
-    fresh = subprocess.run([sys.executable, "-m", "validate.model_builder", "--check"],
-                           capture_output=True, text=True)
-    assert fresh.returncode == 0, fresh.stderr
