@@ -92,5 +92,5 @@ def inverse_dynamics_rhs(robot: RobotParameters, q, dq, ddq) -> np.ndarray:
 
 
 def input_matrix() -> np.ndarray:
-    """B of Eq. (1), shape (9, 6), entries -1, 0, 1 (errata item 2)."""
+    """B of Eq. (1), shape (9, 6), entries -1, 0, 1 (docs/paper.md, erratum 2)."""
     return INPUT_MATRIX.copy()

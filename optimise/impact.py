@@ -25,8 +25,8 @@ name            Eq.     contacts after the impact        when
 
 Foot 1 is the landing (front) foot here, i.e. these are written *after* relabelling.
 
-Relabelling (Eq. 7, errata item 1)
-----------------------------------
+Relabelling (Eq. 7, docs/paper.md erratum 1)
+--------------------------------------------
 ``relabel`` swaps qf1<->qf2, q1<->q4, q2<->q3, keeps q5 and y, permutes the rates the same
 way, and measures the new x from the new stance origin: the ground point under the new stance
 foot's ankle when that foot is flat, i.e. its heel's x plus l_f. Both gaits keep foot 1's heel
@@ -152,7 +152,7 @@ def relabel(robot: RobotParameters, q, dq) -> tuple[np.ndarray, np.ndarray]:
 def flat_foot_zmp(wrench) -> np.ndarray:
     """Centre of pressure of a flat foot, l_ZMP = M / r_y, m forward of the sole point.
 
-    wrench: (..., 3) = [r_x, r_y, M], M about the sole point (CONVENTIONS.md). Where r_y <= 0
+    wrench: (..., 3) = [r_x, r_y, M], M about the sole point (docs/conventions.md). Where r_y <= 0
     the foot carries no load and the CoP is undefined: NaN is returned there.
     """
     wrench = as_state(wrench, "wrench", size=3)

@@ -1,7 +1,7 @@
 """Kinematics of the planar biped in the paper's absolute coordinates.
 
-Nomenclature (CONVENTIONS.md)
------------------------------
+Nomenclature (docs/conventions.md)
+----------------------------------
 Frame: x forward, y up, origin on the ground; angles counterclockwise positive (x right, y up).
 
 ``q = [qf1, qf2, q1, q2, q3, q4, q5, x, y]``
@@ -345,7 +345,7 @@ def com_acceleration(robot: RobotParameters, q, dq, ddq) -> np.ndarray:
 
 def _input_matrix() -> np.ndarray:
     # Column j is d(relative angle j)/dq. By virtual work the generalised force of the joint
-    # torques is B Gamma with this B (errata item 2: entries -1, 0, 1).
+    # torques is B Gamma with this B (docs/paper.md, erratum 2: entries -1, 0, 1).
     b = np.zeros((N_COORDS, N_JOINTS))
     pairs = [(QF1, Q1), (Q1, Q2), (Q2, Q5), (Q3, Q5), (Q4, Q3), (QF2, Q4)]  # (distal, proximal)
     for j, (distal, proximal) in enumerate(pairs):

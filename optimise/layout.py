@@ -40,7 +40,7 @@ Totals: gait 1 ``4 n_ds + 6 n_ss - 1`` (31 for the paper's n_ss = 4, n_ds = 2); 
 ``5 n_ds + 6 n_ss - 1`` (32 for n_ss = 3, n_ds = 3), as in Tables II and III. "Knot-major" means
 the entries of the first interior knot come first, in the coordinate order given.
 
-The step length here is the true advance per step (errata item 3), so ``step_length / speed`` is
+The step length here is the true advance per step (docs/paper.md, erratum 3), so ``step_length / speed`` is
 the step time and ``speed`` is the mean forward speed of the hip. The paper's d (front heel to
 rear toe at landing) is ``step_length - L_f`` for gait 1.
 """

@@ -1,6 +1,6 @@
 """A nominal walk built by inverse kinematics, and the decision vector that interpolates it.
 
-The nominal motion (optimiser-notes.md, "A first guess from a nominal walk"), in the step's frame
+The nominal motion (a first guess built by inverse kinematics, docs/design.md), in the step's frame
 (stance origin at x = 0, foot 1 the new stance foot, foot 2 behind at -step_length):
 
 - the hip moves forward at the target speed at a constant height, as high as a 2 cm reach margin

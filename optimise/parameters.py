@@ -3,8 +3,8 @@
 Everything else reads the robot from here: the analytic model in this package, and the MJCF
 generator (`validate.model_builder`) that writes `models/biped_planar.xml`.
 
-Reading of Table I (errata items 7 and 8; the paper's Fig. 5 is missing)
--------------------------------------------------------------------------
+Reading of Table I (docs/paper.md, errata 7 and 8; the paper's Fig. 5 is missing)
+---------------------------------------------------------------------------------
 - Shin CoM ``s1 = s4 = 0.17`` m below the knee, along the shin.
 - Thigh CoM ``s2 = s3 = 0.17`` m below the hip, along the thigh.
 - Trunk CoM ``s5 = 0.2`` m above the hip, along the trunk.
@@ -17,7 +17,7 @@ Reading of Table I (errata items 7 and 8; the paper's Fig. 5 is missing)
 Total mass: 2 * 0.7 + 2 * 2.2 + 2 * 5.0 + 29.0 = 44.8 kg.
 
 Table IV limits apply to the relative joint torques, rates and powers, in the joint order
-``[ankle1, knee1, hip1, hip2, knee2, ankle2]`` (see CONVENTIONS.md).
+``[ankle1, knee1, hip1, hip2, knee2, ankle2]`` (see docs/conventions.md).
 """
 
 from __future__ import annotations

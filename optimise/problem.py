@@ -5,7 +5,7 @@
 computation, vectorised over any leading axes of P.
 
 Sign contract: every constraint is written ``g >= 0`` (SLSQP's convention); negative means
-violated. Each is scaled to be of order one (optimiser-notes.md): forces by the robot's weight
+violated. Each is scaled to be of order one: forces by the robot's weight
 ``W = m g``, impulses by ``m * 0.1 m/s``, moments by ``0.1 m * W``, heights by 1 cm, speeds by
 0.1 m/s, angles by 0.1 rad, and actuator quantities as ``1 -+ value / limit``.
 
@@ -23,8 +23,8 @@ clearance  swing heel and toe heights ``>= 0`` inside single support (Eq. 32); t
            of a foot on its toe and the raised toe of a foot on its heel ``>= 0`` in double
            support; after each impact, the foot that leaves the ground moves up
 knee       no counterflexion: each relative knee angle ``<= 0``; every inverse-kinematics leg at
-           least ``min_reach_margin`` short of straight (optimiser-notes.md, straight knees are
-           singular)
+           least ``min_reach_margin`` short of straight (straight knees are singular for the
+           inverse kinematics)
 torque     ``|Gamma_j| <= tau_max_j`` (Table IV), as two inequalities
 velocity   ``|relative rate_j| <= omega_max_j``, as two inequalities
 power      ``|Gamma_j * rate_j| <= P_max_j``, as two inequalities
@@ -32,7 +32,7 @@ timing     single support at least ``min_ss_duration`` long
 ========== ===================================================================================
 
 Cost: ``C_W = (1 / step_length) * integral of Gamma^T Gamma dt`` over both phases (Eq. 8, with
-the step length as the distance per step, errata item 3), by composite Simpson quadrature on each
+the step length as the distance per step, docs/paper.md erratum 3), by composite Simpson quadrature on each
 phase's uniform sample grid (so each phase needs an odd number of samples).
 """
 

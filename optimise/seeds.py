@@ -5,7 +5,7 @@
 --write-seeds`` or ``optimise table --write-seeds`` from feasible points; ``grids`` is the solve
 grid each seed converged on (a solve from it starts on that grid). A cold start at
 speed v starts from the shipped seed nearest in speed (its step time rescaled by the speed
-ratio, optimiser-notes.md) and, failing that, from the nominal walk (``optimise.nominal``).
+ratio) and, failing that, from the nominal walk (``optimise.nominal``).
 """
 
 from __future__ import annotations

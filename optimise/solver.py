@@ -16,7 +16,7 @@ throughout, no nested differences), so small steps give clean derivatives.
   piecewise smooth (its active set changes between samples), and forward differences lost five of
   gait 1's feasible speeds with it.
 
-Strategy (optimiser-notes.md, "Feasibility first"):
+Strategy (feasibility first, then the cost):
 
 1. feasibility: from the start point, minimise the largest constraint violation s (SLSQP on the
    variables (z, s): minimise s subject to ``g(z) + s >= 0``, ``s >= 0``), which ends on a point
@@ -40,10 +40,10 @@ from scipy.optimize import Bounds, minimize
 from .problem import COST_SCALE, FAMILIES, GaitProblem, ProblemOptions
 
 FD_STEP = 1e-6            # in scaled variables: central-difference error ~1e-12, rounding ~1e-10
-FD_STEP_FORWARD = 1e-8    # truncation h g''/2 and rounding eps g/h balance here (measured: 1e-7
-                          # and 3e-9 both give larger errors, gait 1 at 0.5 m/s)
+FD_STEP_FORWARD = 1e-8    # truncation h g''/2 and rounding eps g/h balance here (larger and
+                          # smaller steps both give larger errors)
 FEASIBILITY_TOL = 1e-4    # scaled constraint units: what "holds" means (e.g. 0.01 % of a limit)
-RECHECK_FACTOR = 4        # the issue's bar: re-check on a grid at least four times finer
+RECHECK_FACTOR = 4        # re-check on a grid four times finer than the solve grid
 RECHECK_TOL = 1e-2        # scaled: between solve samples a limit may be exceeded by at most 1 %
 MAX_ITER = 400
 FEASIBILITY_MAX_ITER = 150  # a start this far from feasible after 150 SQP steps is abandoned
@@ -53,16 +53,14 @@ RESTART_MIN_GAIN = 1e-4   # relative cost gain that makes another restart worth 
 MAX_REFINEMENTS = 2       # solve-grid doublings allowed when the fine re-check fails
 WORKING_SET_MARGIN = 0.5  # scaled: constraints this far from their bound join the working set
 MAX_WORKING_SET_ROUNDS = 5
-STALL_ITERATIONS = 30     # SQP steps without progress that end a run (_StallMonitor); measured
-                          # on the full sweep: 30 and 50 give the same verdicts and costs (within
-                          # 0.5 %), in 84 s and 121 s; without it 304 s (gait 2 at 0.68 m/s: 3
-                          # runs of 400 steps)
+STALL_ITERATIONS = 30     # SQP steps without progress that end a run (_StallMonitor); a longer
+                          # wait gave the same verdicts, only later (docs/decisions.md)
 STALL_VIOLATION_GAIN = 0.01  # relative drop of the largest violation that counts as progress
 GAUSS_NEWTON_STEP = 1e-6  # scaled: forward step of the residual Jacobian (a preconditioner
                           # needs ~1e-3 relative accuracy, not the gradient's)
 GAUSS_NEWTON_REGULARISATION = 1e-6  # of the Gauss-Newton Hessian's mean eigenvalue, added to it
-                          # so that its Cholesky factor exists; measured on gait 2's 0.52-0.66 m/s
-                          # chain: 1e-5..1e-8 equally fast, 1e-4 15 % slower, 1e-2 slower than none
+                          # so that its Cholesky factor exists; small enough not to distort the
+                          # model (larger values were slower, docs/decisions.md)
 
 
 class SolveStatus(str, enum.Enum):
@@ -338,7 +336,7 @@ def solve(problem: GaitProblem, start_params, *, max_iter: int = MAX_ITER,
 
     If the solution holds on the solve grid but not on the grid RECHECK_FACTOR times finer, the
     solve is repeated from it on a grid twice as fine, up to MAX_REFINEMENTS times
-    (optimiser-notes.md: tighten the solve grid only where the fine check fails). The grid that
+    (the solve grid is tightened only where the fine check fails). The grid that
     was finally used is in ``SolveResult.options``.
     """
     t0 = time.perf_counter()

@@ -82,9 +82,8 @@ def _on_grid(problem: GaitProblem, grid: tuple[int, int] | None) -> GaitProblem:
 
 #: Scaled constraint units (1 = a whole limit). A secant predictor whose largest violation is
 #: beyond this, and beyond the plain warm start's, extrapolated through a change of branch and is
-#: dropped: gait 2's 0.18 -> 0.16 m/s step changed branch (cost 1337 -> 1053), the secant to
-#: 0.14 m/s violated a constraint by 6e9, and its feasibility phase took 83 s before failing
-#: (the warm start then took 1.8 s).
+#: dropped: across a branch change the secant lands far outside the feasible set, and its
+#: feasibility phase then costs far more than the plain warm start (docs/decisions.md).
 SECANT_MAX_VIOLATION = 1.0
 
 
@@ -200,13 +199,13 @@ def _continuation(robot: RobotParameters, gait: int, speeds: list[float], *,
                       previous=previous if previous_ok else None)
             previous = warm if sol.result.feasible and previous_ok else None
             # Past a failure the next speed starts from this one's least-violating point, the
-            # nearest start there is (gait 1's 0.92-1.20 m/s tail: 13 s from each neighbour's
-            # minimax point against ~150 s from the last feasible speed, same verdicts).
+            # nearest start there is (much quicker than the last feasible speed's solution, with
+            # the same verdicts).
             warm = (sol.speed, sol.result.params)
             previous_ok = sol.result.feasible
         # Inward pass: failed speeds with a feasible one further out are walked back from it,
-        # as the paper walked inward from its highest speed (gait 2's 0.68-0.72 m/s, where the
-        # double support shortens from 206 to 166 ms, fail upwards and succeed downwards).
+        # as the paper walked inward from its highest speed (where the double support shortens
+        # quickly with speed, a solve can fail upwards and succeed downwards).
         order = list(runs[direction])
         for gap_end in range(len(order) - 1, 0, -1):
             outer, inner = order[gap_end], order[gap_end - 1]
@@ -226,7 +225,6 @@ def _continuation(robot: RobotParameters, gait: int, speeds: list[float], *,
         # A feasible speed costlier than both feasible neighbours sits on a costlier branch than
         # one of them: it is solved again from the cheaper one (a second look: the better
         # result is kept). Walking inward, an improvement is seen by the next speed in.
-        # Gait 2's downward chain: 1337 at 0.18 m/s between 1074 (0.16) and 1216 (0.20).
         cost = lambda i: best[i].result.cost if best[i].result.feasible else None  # noqa: E731
         chain = [mid] + order
         for k in range(len(chain) - 2, 0, -1):

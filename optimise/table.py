@@ -61,7 +61,7 @@ def write_gait_files(results: dict[int, list[SpeedSolution]], directory: Path, *
 
 
 #: Regression tolerances against the golden table.
-COST_RELATIVE_TOLERANCE = 0.01   # the bar: cost within 1 %
+COST_RELATIVE_TOLERANCE = 0.01   # cost within 1 %
 STEP_LENGTH_TOLERANCE = 0.002    # m: 2 mm, well above rounding (0.1 mm), far below a real change
 T_DS_TOLERANCE = 0.002           # s: 2 ms, a quarter of the file's sample spacing
 

@@ -9,7 +9,7 @@ from optimise.problem import PAPER, ROBUST, GaitProblem
 from optimise.sweep import solve_speed
 from validate.gaitfile import load_gait_file
 
-#: The issue's speeds: gait 1 at 0.5 m/s, gait 2 at 0.8 m/s.
+#: The paper-profile test speeds: gait 1 at 0.5 m/s (the main job), gait 2 at 0.8 m/s.
 VALIDATION_CASES = {1: 0.5, 2: 0.8}
 
 
@@ -50,8 +50,8 @@ def _robust_gait(tmp_path_factory, gait: int, speed: float):
     return _write_optimised(out, gait, speed, ROBUST, feasible=True)
 
 
-#: The robust profile's test speeds: gait 1 at the issue's 0.5 m/s; gait 2 at 0.6 m/s, the
-#: nearest speed to the issue's 0.8 m/s at which it is feasible (not at 0.65-0.8 m/s).
+#: The robust profile's test speeds: gait 1 at 0.5 m/s; gait 2 at 0.6 m/s, the nearest speed to
+#: its paper-profile test speed, 0.8 m/s, at which it is feasible (not at 0.65-0.8 m/s).
 ROBUST_CASES = {1: 0.5, 2: 0.6}
 
 

@@ -103,7 +103,7 @@ def test_optimise_does_not_import_mujoco_or_validate():
 
 
 def test_the_sweep_writes_the_feasibility_map_and_the_table_writes_the_golden_one():
-    # The paths for `optimise sweep`; the golden table of `make golden` is a separate
+    # The documented paths of `optimise sweep`; the golden table of `make golden` is a separate
     # file that no sweep overwrites.
     from optimise.cli import _sweep_parser, _table_parser
     sweep_args, table_args = _sweep_parser().parse_args([]), _table_parser().parse_args([])

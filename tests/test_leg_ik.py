@@ -17,7 +17,7 @@ from optimise.parameters import DEFAULT_ROBOT
 UNEQUAL_ROBOT = dataclasses.replace(DEFAULT_ROBOT, shin_length=0.45, thigh_length=0.38)
 ROBOTS = pytest.mark.parametrize("robot", [DEFAULT_ROBOT, UNEQUAL_ROBOT], ids=["paper", "unequal"])
 
-ROUND_TRIP_TOL = 1e-10     # rad: brief's requirement; closed form is ~1e-15 away from singularity
+ROUND_TRIP_TOL = 1e-10     # rad: required of the inverse kinematics; closed form is ~1e-15 away from singularity
 FK_TOL = 1e-14             # m: forward kinematics of recovered angles, a few ulps of ~1 m
 CLOSURE_TOL = 1e-13        # m: as FK_TOL, but nearly folded legs amplify rounding ~1/|sin knee|
 NEAR_STRAIGHT_TOL = 1e-10  # rad: 1-ulp ankle noise / |sin knee| ~ 1e-16 / 4e-3, with margin

@@ -2,7 +2,7 @@
 
 The two share nothing but Table I: MuJoCo builds its dynamics from the MJCF body tree, the analytic
 model from lever tables in absolute coordinates, and the map between the coordinate sets is
-validate.coordinates, written from CONVENTIONS.md.
+validate.coordinates, written from docs/conventions.md.
 """
 
 import mujoco
@@ -16,7 +16,7 @@ from validate.coordinates import (ABS_FROM_MUJOCO, absolute_to_mujoco, force_to_
 from validate.mujoco_model import load_model
 
 N_STATES = 60
-REL_TOL = 1e-8  # the issue's bar: both sides are exact closed forms, so only rounding remains
+REL_TOL = 1e-8  # both sides are exact closed forms, so only rounding remains
 ROBOT = DEFAULT_ROBOT
 
 

@@ -1,6 +1,6 @@
 """The optimised gaits, checked against physics with expressions independent of the optimiser.
 
-Gait 1 at 0.5 m/s and gait 2 at 0.8 m/s (the issue's speeds), solved once per session from the
+Gait 1 at 0.5 m/s and gait 2 at 0.8 m/s (the test speeds, tests/conftest.py), solved once per session from the
 shipped seeds, then written to gait files; every check reads the gait file.
 """
 

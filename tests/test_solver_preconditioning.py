@@ -89,8 +89,8 @@ def test_a_non_finite_residual_falls_back_to_the_plain_variables(monkeypatch):
 
 
 def test_preconditioned_continuation_step_reaches_the_same_optimum_in_fewer_iterations():
-    # Gait 2, 0.52 -> 0.54 m/s, as the sweep's continuation does it (stop 10: 49 SQP iterations
-    # in the plain variables, 21 preconditioned).
+    # Gait 2, 0.52 -> 0.54 m/s, as the sweep's continuation does it (measured when the
+    # preconditioning was added: 49 SQP iterations in the plain variables, 21 preconditioned).
     problem, params = _seeded(2, 0.52)
     base = solve(problem, params)
     assert base.feasible

@@ -8,7 +8,7 @@ from optimise.problem import PAPER
 from optimise.sweep import solve_speed, sweep, sweep_gait
 
 SPEEDS = [0.40, 0.42, 0.44]   # gait 2: the seed at 0.45 converged on a refined grid
-SAME_OPTIMUM = 0.01           # relative cost: the "same cost within 1 %"
+SAME_OPTIMUM = 0.01           # relative cost: the same optimum means the same cost within 1 %
 
 
 @pytest.fixture(scope="module")

@@ -93,7 +93,7 @@ def test_robust_gait1_at_0p5_passes_every_check_over_6_steps(robust_gait1_path):
 
 def test_robust_gait2_at_0p6_passes_every_check_over_6_steps(robust_gait2_path):
     # Gait 2 with the robust margins is feasible at 0.6 m/s and not at 0.65-0.8 m/s: 0.6 m/s is
-    # the nearest feasible speed to the 0.8 m/s (validate --gait 2 --speed 0.6 --profile
+    # the nearest feasible speed to the paper-profile test speed 0.8 m/s (validate --gait 2 --speed 0.6 --profile
     # robust).
     _assert_every_check_passes(load_gait_file(robust_gait2_path))
 

@@ -18,7 +18,7 @@ World: x forward, z up (the paper's y is MuJoCo's z); the robot moves in the x-z
 
 so ``qpos = [x, y, q5, hip1, knee1, ankle1, hip2, knee2, ankle2]`` with x, y the hip's position
 (``validate.coordinates`` holds the map). Every hinge axis is ``0 -1 0``, which makes a positive
-MuJoCo angle counterclockwise in the paper's picture (CONVENTIONS.md). At qpos = 0 every link
+MuJoCo angle counterclockwise in the paper's picture (docs/conventions.md). At qpos = 0 every link
 hangs or stands vertical and the feet are flat; the keyframe ``stand`` lifts the hip to
 l1 + l2 + H_f so that both soles rest exactly on the floor.
 
@@ -41,14 +41,13 @@ for stiff, non-slipping contact:
   normal one, which suppresses the creep that soft MuJoCo friction otherwise shows;
 - ``solref`` (0.005, 1): a 5 ms critically damped contact, stiff yet resolved by a 1 ms step;
 - ``solimp`` (0.5, 0.95, 0.001): impedance 0.5 at zero penetration, rising to MuJoCo's default
-  0.95 from 1 mm (MuJoCo's default width and shape). The standing robot sinks 0.38 mm. Chosen
-  by the model's two plan-free contact checks (``model_check``), as the largest impedance at
-  zero penetration, in steps of 0.1 from MuJoCo's default 0.9, with which both pass: the
-  torque-step check (stop 11 found that (0.95, 0.99), the former setting, lifts a loaded sole
-  for a step in 7 of 24 cases; 0.9 passes) and the toe-pivot check (a toe pressed with
-  40-100 N pivoting to -0.5 rad lifts or slides with 0.9, 0.8, 0.7 and 0.6; with 0.5 it keeps at
-  least 21.8 N and slides at most 10.5 mm/s). The lower the impedance at zero penetration, the
-  deeper a lightly loaded corner sits, and the less it can rise through zero between two steps.
+  0.95 from 1 mm (MuJoCo's default width and shape). Chosen by the model's plan-free contact
+  checks (``model_check``), as the largest impedance at zero penetration, in steps of 0.1 from
+  MuJoCo's default 0.9, with which all pass: a stiffer onset lets a loaded sole lose its force
+  when an ankle torque steps, and lets a pressed toe lift and slide while its foot pivots. The
+  lower the impedance at zero penetration, the deeper a lightly loaded corner sits, and the less
+  it can rise through zero between two steps (docs/validation.md; the measurements are in
+  docs/decisions.md).
 
 Actuators: six ``general`` actuators in the torque order ``[ankle1, knee1, hip1, hip2, knee2,
 ankle2]`` with unit gain, zero bias and ``forcerange`` at the Table IV torque limits. The validator

@@ -140,7 +140,7 @@ CONTACT_VARIANTS = (
                    "0.5 0.95 0.001, 1 ms steps)"),
     ContactVariant("stiff-onset", "MuJoCo's default impedance, 0.9 at zero penetration (0.95 "
                    "from 1 mm): a loaded corner sits nearer zero penetration and can rise through "
-                   "it between two steps (the model's setting until stop 11; standing sink "
+                   "it between two steps (the model's former setting; standing sink "
                    "0.05 mm against 0.38 mm)", solimp=(0.9, 0.95, 0.001, 0.5, 2.0)),
     ContactVariant("half-step", "0.5 ms steps: a foot freed of a contact travels half as far "
                    "before the next contact solve", timestep=0.0005),
