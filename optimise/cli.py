@@ -31,13 +31,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import math
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from gaitspec import MAX_SPEED, gait_file_name  # noqa: F401  (MAX_SPEED: part of the CLI's API)
+from gaitspec import MAX_SPEED, Y, gait_file_name  # noqa: F401  (MAX_SPEED: part of the CLI's API)
 from gaitspec import parse_speed as speed_value
 
 EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT = 0, 1, 2
@@ -303,7 +304,7 @@ def _run_figure(argv) -> int:
 
 def _standing_pose(robot) -> np.ndarray:
     q = np.zeros(9)
-    q[8] = robot.leg_reach + robot.ankle_height
+    q[Y] = robot.leg_reach + robot.ankle_height
     return q
 
 
@@ -328,13 +329,24 @@ def _run_robot(argv) -> int:
           f"{lim.ankle_torque:g} N*m, rate {lim.hip_velocity:g}/{lim.knee_velocity:g}/"
           f"{lim.ankle_velocity:g} rad/s, power {lim.hip_power:g}/{lim.knee_power:g}/"
           f"{lim.ankle_power:g} W")
-    print(f"standing pose: hip height {q[8]:.3f} m, centre of mass at x = {com[0]:+.4f} m, "
+    print(f"standing pose: hip height {q[Y]:.3f} m, centre of mass at x = {com[0]:+.4f} m, "
           f"height {com[1]:.4f} m; trunk-pitch inertia about the hip {inertia[6, 6]:.4f} kg*m^2")
     return EXIT_OK
 
 
+def _show_progress() -> None:
+    """The library logs its progress (logger "optimise"); the command shows it, bare, on stderr."""
+    log = logging.getLogger("optimise")
+    if not log.handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("%(message)s"))
+        log.addHandler(handler)
+        log.setLevel(logging.INFO)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    _show_progress()
     if argv and argv[0] in SUBCOMMANDS:
         return {"sweep": _run_sweep, "table": _run_table, "figure": _run_figure,
                 "robot": _run_robot}[argv[0]](argv[1:])

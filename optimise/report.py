@@ -13,6 +13,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from gaitspec import Q5, QF1, QF2  # noqa: E402
+
 from .layout import GaitLayout  # noqa: E402
 
 GAIT_COLOURS = {1: "tab:green", 2: "tab:red"}  # the paper's Fig. 8: gait 1 green, gait 2 red
@@ -89,7 +91,7 @@ def _limb_points(robot, q):
 
     p = lambda name: point_position(robot, q, name)  # noqa: E731
     hip = p("hip")
-    top = hip + robot.trunk_length * np.array([-np.sin(q[6]), np.cos(q[6])])
+    top = hip + robot.trunk_length * np.array([-np.sin(q[Q5]), np.cos(q[Q5])])
     legs = [np.array([hip, p(f"knee{i}"), p(f"ankle{i}"), p(f"heel{i}"), p(f"toe{i}"), p(f"ankle{i}")])
             for i in (1, 2)]
     return np.array([hip, top]), legs[0], legs[1]
@@ -121,8 +123,8 @@ def plot_foot_orientations(doc: dict, path: str | Path) -> Path:
     t = np.asarray(doc["samples"]["t"])
     q = np.asarray(doc["samples"]["q"])
     fig, ax = plt.subplots(figsize=(7, 3.6), dpi=120)
-    ax.plot(t, np.degrees(q[:, 0]), label="foot 1 (stance) $q_{f1}$")
-    ax.plot(t, np.degrees(q[:, 1]), label="foot 2 (rear, then swing) $q_{f2}$")
+    ax.plot(t, np.degrees(q[:, QF1]), label="foot 1 (stance) $q_{f1}$")
+    ax.plot(t, np.degrees(q[:, QF2]), label="foot 2 (rear, then swing) $q_{f2}$")
     ax.axvline(doc["t_ds"], color="k", ls="--", lw=0.8, label="end of double support")
     ax.set_xlabel("time from landing (s)")
     ax.set_ylabel("sole angle (deg, toe up +)")

@@ -26,7 +26,7 @@ on scheduling (each continuation is sequential and deterministic).
 from __future__ import annotations
 
 import dataclasses
-import sys
+import logging
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
@@ -37,6 +37,8 @@ from .parameters import RobotParameters
 from .problem import GaitProblem, ProblemOptions
 from .seeds import load_seeds, rescale_to_speed, start_points
 from .solver import SolveResult, SolveStatus, solve
+
+_log = logging.getLogger(__name__)  # progress lines; the optimise command shows them on stderr
 
 
 @dataclass(frozen=True)
@@ -145,10 +147,9 @@ def _progress(label: str, done: int, total: int, sol: SpeedSolution) -> None:
     width = 30
     filled = int(round(width * done / total))
     r = sol.result
-    print(f"{label} [{'#' * filled}{'.' * (width - filled)}] {done:3d}/{total} "
-          f"v={sol.speed:.2f} {r.status.value:<14} C={r.cost:9.1f} {sol.wall_time:5.1f}s "
-          f"({sol.starts_text})",
-          file=sys.stderr, flush=True)
+    _log.info(f"{label} [{'#' * filled}{'.' * (width - filled)}] {done:3d}/{total} "
+              f"v={sol.speed:.2f} {r.status.value:<14} C={r.cost:9.1f} {sol.wall_time:5.1f}s "
+              f"({sol.starts_text})")
 
 
 DIRECTIONS = ("up", "down")

@@ -10,7 +10,7 @@ tests re-solve every row and compare.
 
 from __future__ import annotations
 
-import sys
+import logging
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -20,6 +20,8 @@ from .gaitfile import gait_document, write_gait_file
 from .parameters import DEFAULT_ROBOT, RobotParameters
 from .problem import GaitProblem, ProblemOptions
 from .sweep import SpeedSolution, solve_speed
+
+_log = logging.getLogger(__name__)  # progress lines; the optimise command shows them on stderr
 
 
 def _solve_job(job) -> SpeedSolution:
@@ -37,10 +39,9 @@ def solve_grid(gaits, speeds, *, robot: RobotParameters = DEFAULT_ROBOT,
         for k, sol in enumerate(pool.map(_solve_job, jobs), 1):
             sols.append(sol)
             if progress:
-                print(f"[{k:3d}/{len(jobs)}] gait {sol.gait} v={sol.speed:.2f} "
-                      f"{sol.result.status.value:<14} C={sol.result.cost:8.1f} "
-                      f"{sol.wall_time:5.1f}s ({sol.starts_text})", file=sys.stderr,
-                      flush=True)
+                _log.info(f"[{k:3d}/{len(jobs)}] gait {sol.gait} v={sol.speed:.2f} "
+                          f"{sol.result.status.value:<14} C={sol.result.cost:8.1f} "
+                          f"{sol.wall_time:5.1f}s ({sol.starts_text})")
     out: dict[int, list[SpeedSolution]] = {g: [] for g in gaits}
     for s in sols:
         out[s.gait].append(s)
