@@ -1,0 +1,190 @@
+"""optimise.problem: the sign and the scale of every constraint family, on hand-made violations.
+
+Each test takes a shipped seed (a feasible plan), makes one thing violate its limit by a known
+amount (torques scaled up, reactions bent outside the friction cone, a limit lowered, a margin
+raised) and checks that the family goes negative by exactly the amount its documented scaling
+says, while a feasible plan keeps every family at or above zero.
+"""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from optimise import problem as problem_module
+from optimise.kinematics import joint_angles, joint_rates, point_position
+from optimise.layout import GaitLayout
+from optimise.parameters import DEFAULT_ROBOT as ROBOT
+from optimise.parameters import ActuatorLimits
+from optimise.problem import (ANGLE_SCALE, FAMILIES, HEIGHT_SCALE, MOMENT_ARM_SCALE, NORMAL_FORCE_FLOOR,
+                              PAPER, TIME_SCALE, GaitProblem, ProblemOptions)
+from optimise.seeds import load_seeds
+
+SPEED = 0.5
+WEIGHT = ROBOT.total_mass * ROBOT.gravity
+FEASIBLE = -1e-4  # scaled: what the solver's verdict allows (solver.FEASIBILITY_TOL)
+
+
+def _seed(gait):
+    seeds = load_seeds(GaitLayout.for_gait(gait))
+    return seeds[min(seeds, key=lambda v: abs(v - SPEED))]
+
+
+@pytest.fixture(scope="module", params=[1, 2])
+def plan(request):
+    gait = request.param
+    problem = GaitProblem(ROBOT, gait, SPEED, options=PAPER)
+    params = _seed(gait)
+    return problem, params, problem.evaluate(params)
+
+
+def _with(problem, **changes):
+    return problem.with_options(dataclasses.replace(problem.options, **changes))
+
+
+def test_every_family_is_present_and_the_seed_meets_it(plan):
+    problem, _, ev = plan
+    assert set(ev.constraints) == set(FAMILIES)
+    worst = ev.worst()
+    assert all(worst[f] >= FEASIBLE for f in FAMILIES if f != "clearance"), worst
+    assert np.isfinite(ev.cost) and ev.cost > 0
+
+
+def test_torque_is_one_minus_torque_over_limit(plan):
+    problem, params, ev = plan
+    tau = np.concatenate([ev.torques_ds, ev.torques_ss])
+    worst_ratio = np.max(np.abs(tau) / ROBOT.limits.torque)
+    # Half the Table IV limits: the torque family's worst entry is 1 - 2 |tau|/tau_max.
+    half = dataclasses.replace(ROBOT, limits=ActuatorLimits(
+        hip_torque=ROBOT.limits.hip_torque / 2, knee_torque=ROBOT.limits.knee_torque / 2,
+        ankle_torque=ROBOT.limits.ankle_torque / 2))
+    weak = GaitProblem(half, problem.gait, SPEED, options=problem.options).evaluate(params)
+    assert weak.worst()["torque"] == pytest.approx(1 - 2 * worst_ratio, abs=1e-9)
+    assert weak.worst()["torque"] < 0
+    # A torque margin is the same limit scaled down.
+    margin = _with(problem, torque_margin=0.5).evaluate(params)
+    assert margin.worst()["torque"] == pytest.approx(1 - 2 * worst_ratio, abs=1e-9)
+
+
+def test_velocity_and_power_are_one_minus_value_over_limit(plan):
+    problem, params, ev = plan
+    tr = ev.trajectory
+    rates = np.concatenate([joint_rates(tr.ds.dq), joint_rates(tr.ss.dq)])
+    tau = np.concatenate([ev.torques_ds, ev.torques_ss])
+    lim = ROBOT.limits
+    slow = dataclasses.replace(ROBOT, limits=dataclasses.replace(
+        lim, hip_velocity=lim.hip_velocity / 4, knee_velocity=lim.knee_velocity / 4,
+        ankle_velocity=lim.ankle_velocity / 4, hip_power=lim.hip_power / 4,
+        knee_power=lim.knee_power / 4, ankle_power=lim.ankle_power / 4))
+    weak = GaitProblem(slow, problem.gait, SPEED, options=problem.options).evaluate(params).worst()
+    assert weak["velocity"] == pytest.approx(1 - 4 * np.max(np.abs(rates) / lim.velocity), abs=1e-9)
+    assert weak["power"] == pytest.approx(1 - 4 * np.max(np.abs(tau * rates) / lim.power), abs=1e-9)
+    assert weak["velocity"] < ev.worst()["velocity"] and weak["power"] < ev.worst()["power"]
+
+
+def _bent_reactions(monkeypatch, change):
+    """Make problem.evaluate see the single-support reactions of foot 1 changed by ``change``."""
+    original = problem_module.single_support
+
+    def bent(robot, q, dq, ddq):
+        tau, r1 = original(robot, q, dq, ddq)
+        return tau, change(r1.copy())
+
+    monkeypatch.setattr(problem_module, "single_support", bent)
+
+
+def test_unilateral_is_normal_force_over_weight(plan, monkeypatch):
+    problem, params, ev = plan
+
+    def lifted(r1):
+        r1[..., 1] = -0.5 * WEIGHT  # the ground pulling the foot down with half the weight
+        return r1
+
+    _bent_reactions(monkeypatch, lifted)
+    assert problem.evaluate(params).worst()["unilateral"] == pytest.approx(-0.5 - NORMAL_FORCE_FLOOR, abs=1e-12)
+
+
+def test_friction_is_cone_distance_over_weight(plan, monkeypatch):
+    problem, params, ev = plan
+    r_y = ev.grf1_ss[..., 1]
+
+    def sliding(r1):
+        r1[..., 0] = 2 * ROBOT.friction * r1[..., 1]  # twice the cone's tangential force
+        return r1
+
+    _bent_reactions(monkeypatch, sliding)
+    # mu r_y - r_x = -mu r_y, scaled by the weight.
+    expected = -ROBOT.friction * np.max(r_y) / WEIGHT
+    assert problem.evaluate(params).worst()["friction"] == pytest.approx(expected, rel=1e-9)
+    # The load reserve: friction must hold with r_y smaller by reserve * W.
+    monkeypatch.undo()
+    reserve = _with(problem, friction_load_reserve=1.0).evaluate(params).worst()["friction"]
+    assert reserve < -0.5
+
+
+def test_zmp_is_distance_beyond_the_sole_over_a_tenth_of_a_metre_of_weight(plan, monkeypatch):
+    problem, params, ev = plan
+    r_y = ev.grf1_ss[..., 1]
+    toe = ROBOT.toe_ahead_of_ankle
+
+    def tipping(r1):
+        r1[..., 2] = (toe + 0.05) * r1[..., 1]  # centre of pressure 5 cm beyond the toe
+        return r1
+
+    _bent_reactions(monkeypatch, tipping)
+    expected = -0.05 * np.max(r_y) / (MOMENT_ARM_SCALE * WEIGHT)
+    assert problem.evaluate(params).worst()["zmp"] == pytest.approx(expected, rel=1e-9)
+
+
+def test_clearance_is_height_above_the_profile_in_centimetres(plan):
+    problem, params, ev = plan
+    c = 0.5  # a clearance no swing foot can keep
+    worst = _with(problem, swing_clearance=c).evaluate(params).constraints["clearance"]
+    ss = ev.trajectory.ss
+    s = problem.s_ss[1:-1]
+    heights = np.concatenate([point_position(ROBOT, ss.q[1:-1], p)[..., 1] for p in ("heel2", "toe2")])
+    profile = np.concatenate([c * np.sin(np.pi * s)] * 2)
+    assert np.min(worst) == pytest.approx(np.min((heights - profile) / HEIGHT_SCALE), abs=1e-9)
+    assert np.min(worst) < -30
+
+
+def test_landing_speed_is_two_sided_over_the_limit(plan):
+    problem, params, ev = plan
+    limit = 1e-3  # m/s: slower than any landing
+    worst = _with(problem, max_landing_speed=limit, heel_landing_speed=limit).evaluate(params)
+    assert worst.worst()["clearance"] < -1.0
+    assert ev.worst()["clearance"] > worst.worst()["clearance"]
+
+
+def test_knee_is_minus_knee_angle_and_reach_margin(plan):
+    problem, params, ev = plan
+    tr = ev.trajectory
+    knees = np.concatenate([joint_angles(tr.ds.q)[..., [1, 4]], joint_angles(tr.ss.q)[..., [1, 4]]])
+    knee_part = -knees.ravel() / ANGLE_SCALE
+    assert np.min(ev.constraints["knee"][:knee_part.size]) == pytest.approx(np.min(knee_part), abs=1e-12)
+    # A reach margin of a whole leg length: every inverse-kinematics leg is "too straight".
+    far = _with(problem, min_reach_margin=ROBOT.leg_reach).evaluate(params).worst()["knee"]
+    assert far < -ROBOT.leg_reach / HEIGHT_SCALE * 0.9
+
+
+def test_timing_is_duration_beyond_its_minimum_over_a_tenth_of_a_second(plan):
+    problem, params, ev = plan
+    tr = ev.trajectory
+    long_ss = _with(problem, min_ss_duration=10.0).evaluate(params).worst()["timing"]
+    assert long_ss == pytest.approx((float(tr.t_ss) - 10.0) / TIME_SCALE, abs=1e-9)
+    long_ds = _with(problem, min_ds_duration=5.0).evaluate(params).worst()["timing"]
+    assert long_ds == pytest.approx((float(tr.t_ds) - 5.0) / TIME_SCALE, abs=1e-9)
+
+
+def test_cost_residuals_square_to_the_cost(plan):
+    problem, _, ev = plan
+    assert np.sum(problem.cost_residuals(ev) ** 2) == pytest.approx(float(ev.cost), rel=1e-12)
+
+
+def test_options_are_checked():
+    with pytest.raises(ValueError, match="odd"):
+        ProblemOptions(n_ss_samples=30)
+    with pytest.raises(ValueError, match="split"):
+        ProblemOptions(split="magic")
+    with pytest.raises(ValueError, match="speed"):
+        GaitProblem(ROBOT, 1, -0.5)
