@@ -65,3 +65,44 @@ def test_gaitspec_imports_neither_half():
             "('optimise', 'validate', 'numpy', 'mujoco')]; print(bad); sys.exit(1 if bad else 0)")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+#: Modules whose tests live in a module named otherwise, and where (the rest have
+#: tests/test_<module>.py, or tests/test_validate_<module>.py for the validator's).
+TESTED_ELSEWHERE = {
+    "optimise.bench": None,                       # make bench: timings only
+    "optimise.feasibility": "test_regression",
+    "optimise.gaitfile": "test_optimised_gaits",
+    "optimise.layout": "test_trajectory",
+    "optimise.nominal": "test_trajectory",
+    "optimise.report": "test_reproduction",
+    "optimise.solver": "test_solver_gradients",
+    "optimise.table": "test_regression",
+    "validate.bench": None,                       # make bench: timings only
+    "validate.coordinates": "test_mujoco_crosscheck",
+    "validate.model_check": "test_model_file",
+    "validate.mujoco_model": "test_model_file",
+    "validate.pipeline": "test_validate_replay",
+    "validate.reference": "test_validate_replay",
+    "validate.report": "test_validate_cli",
+    "validate.variants": "test_validate_failures",
+    "validate.gait_source": "test_validate_cli",
+}
+
+
+def test_every_module_has_a_test_module():
+    tests = {p.stem for p in Path(__file__).parent.glob("test_*.py")}
+    root = Path(__file__).resolve().parents[1]
+    missing = []
+    for package in ("gaitspec", "optimise", "validate"):
+        for path in sorted((root / package).glob("*.py")):
+            name = package if path.stem == "__init__" else f"{package}.{path.stem}"
+            if path.stem == "__init__" and package != "gaitspec":
+                continue
+            short = name.split(".")[-1]
+            own = {f"test_{short}"} | ({f"test_validate_{short}"} if package == "validate" else set())
+            own &= tests
+            home = TESTED_ELSEWHERE.get(name, "")
+            if not own and home is not None and home not in tests:
+                missing.append(name)
+    assert not missing, f"modules without a test module: {missing}"
