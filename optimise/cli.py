@@ -17,8 +17,8 @@
     Solve every grid speed cold from the shipped seeds (reproducible row by row): the golden
     feasibility table of the regression tests (``make golden``).
 
-``optimise figure [--feasibility F] [--out PNG]``
-    Redraw Fig. 8 from a feasibility table (with validated points when it has them).
+``optimise figure [--feasibility F] [--validation V] [--out PNG]``
+    Redraw Fig. 8 from a feasibility table (with validated points from ``validate table``'s V).
 
 ``optimise robot [--json]``
     Print the robot (Table I, Table IV, mu) and its analytic model at the standing pose.
