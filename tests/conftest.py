@@ -3,6 +3,7 @@
 import optimise  # noqa: F401  (first: it limits BLAS to one thread before numpy loads)
 import pytest
 
+from gaitspec import gait_file_name
 from optimise.gaitfile import gait_document, write_gait_file
 from optimise.parameters import DEFAULT_ROBOT
 from optimise.problem import PAPER, ROBUST, GaitProblem
@@ -29,14 +30,14 @@ def optimised_gaits(tmp_path_factory):
     """A directory with gait1_v0.500.json and gait2_v0.800.json, optimised from the shipped seeds."""
     out = tmp_path_factory.mktemp("optimised_gaits")
     for gait, speed in VALIDATION_CASES.items():
-        _write_optimised(out / f"gait{gait}_v{speed:.3f}.json", gait, speed, PAPER)
+        _write_optimised(out / gait_file_name(gait, speed), gait, speed, PAPER)
     return out
 
 
 @pytest.fixture(scope="session")
 def gait1_path(optimised_gaits):
     """The paper-profile gait file of gait 1 at 0.5 m/s (the main job's gait)."""
-    return optimised_gaits / "gait1_v0.500.json"
+    return optimised_gaits / gait_file_name(1, 0.5)
 
 
 @pytest.fixture(scope="session")
@@ -46,7 +47,7 @@ def gait1(gait1_path):
 
 
 def _robust_gait(tmp_path_factory, gait: int, speed: float):
-    out = tmp_path_factory.mktemp("robust_gaits") / f"gait{gait}_v{speed:.3f}_robust.json"
+    out = tmp_path_factory.mktemp("robust_gaits") / gait_file_name(gait, speed, "robust")
     return _write_optimised(out, gait, speed, ROBUST, feasible=True)
 
 
