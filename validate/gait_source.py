@@ -11,9 +11,10 @@ which writes the file there. Problems raise ``GaitSourceError`` with a one-line 
 
 A cached gait is used only if the optimiser that made it is the one installed now: beside each
 file the cache keeps ``CACHEFILE.optimiser``, a digest of the ``optimise`` package's source and
-shipped seeds when the file was made (``optimiser_digest``; the package is located, not
-imported). A missing or different digest means the gait is optimised again, so a changed
-optimiser (a new design margin, a solver fix) never serves a stale plan.
+shipped seeds (and of ``gaitspec``, the file's contract) when the file was made
+(``optimiser_digest``; the packages are located, not imported). A missing or different digest
+means the gait is optimised again, so a changed optimiser (a new design margin, a solver fix)
+never serves a stale plan.
 """
 
 from __future__ import annotations
@@ -80,10 +81,12 @@ def optimiser_digest(package_dirs: list[Path] | None = None) -> str | None:
     package's directories (default: located with ``importlib.util.find_spec``, which does not
     import it)."""
     if package_dirs is None:
-        spec = importlib.util.find_spec("optimise")
-        if spec is None or not spec.submodule_search_locations:
-            return None
-        package_dirs = [Path(d) for d in spec.submodule_search_locations]
+        package_dirs = []
+        for package in ("optimise", "gaitspec"):  # the optimiser and the file contract it writes to
+            spec = importlib.util.find_spec(package)
+            if spec is None or not spec.submodule_search_locations:
+                return None
+            package_dirs += [Path(d) for d in spec.submodule_search_locations]
     digest = hashlib.sha256()
     for root in package_dirs:
         files = sorted(p for p in Path(root).rglob("*")
