@@ -1,8 +1,9 @@
 """validate.model_builder: the committed model is what the builder writes from Table I.
 
 The builder needs dm_control, the optional ``model`` extra (``make model``, ``make check-model``);
-without it these tests are skipped, and test_model_file still checks the committed model's
-masses, inertias and limits against Table I through MuJoCo.
+without it these tests are skipped. The committed model's physics is still held to Table I
+without dm_control: test_mujoco_crosscheck compares its mass matrix, bias forces, contact points
+and centre of mass with the analytic model's, and test_model_file its limits and friction.
 """
 
 import subprocess
