@@ -6,7 +6,7 @@ Modules (one responsibility each):
 model_builder      writes models/biped_planar.xml from Table I (build time only: ``make model``)
 mujoco_model       loads and checks the MJCF model
 coordinates        paper coordinates <-> MuJoCo qpos
-model_check        the standing check (``validate model``)
+model_check        the plan-free model checks of ``validate model`` (stand, torque steps, toe pivots)
 gaitfile           reads and checks a gait file -> GaitPlan
 gait_source        the gait to validate: given file, cache, or optimiser subprocess
 reference          the plan over N steps (legs swapped, x advanced) at any time
@@ -16,6 +16,7 @@ checks             every check against the plan -> Validation (CheckResult rows)
 pipeline           validate_plan(): replay + checks (+ recording); the API entry point
 recording          the Rerun recording and its blueprint (the only module that logs)
 report             the printed table and the JSON report
+table              ``validate table``: the verdicts on every feasible row of a feasibility table
 variants           gait documents made to fail (tests, demonstrations)
 bench              wall time of a 10-step validation, as multiples of real time
 cli                the ``validate`` command
