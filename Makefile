@@ -3,8 +3,9 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+MODEL_STAMP := $(VENV)/.installed-model
 
-.PHONY: setup demo test model check-model sweep seeds golden split-table report bench clean
+.PHONY: setup demo lint test model check-model sweep seeds golden split-table report bench clean
 
 setup: $(STAMP)
 
@@ -20,13 +21,22 @@ $(STAMP): pyproject.toml
 demo: setup
 	$(BIN)/validate --gait 1 --speed 0.5 --rrd build/demo.rrd
 
-test: setup
+# Style and static errors (ruff, configured in pyproject.toml); `make test` runs it first.
+lint: setup
+	$(BIN)/ruff check .
+
+test: lint
 	$(BIN)/python -m pytest -q
 
-model: setup
+# The model builder needs dm_control, an optional extra installed only for these two targets.
+$(MODEL_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[test,model]'
+	touch $(MODEL_STAMP)
+
+model: $(MODEL_STAMP)
 	$(BIN)/python -m validate.model_builder
 
-check-model: setup
+check-model: $(MODEL_STAMP)
 	$(BIN)/python -m validate.model_builder --check
 
 # Feasible-speed map of both gaits by continuation (reports/feasibility.json and its Fig. 8,
@@ -43,13 +53,14 @@ seeds: setup
 		--out build/seeds_table.json
 
 # The golden feasibility table of the regression tests (reports/golden_feasibility.json):
-# every 0.05 m/s grid speed solved cold from the shipped seeds, then each feasible row replayed
-# in MuJoCo for 6 steps. Deterministic: running it twice gives no diff.
+# every 0.05 m/s grid speed solved cold from the shipped seeds; then each feasible row replayed
+# in MuJoCo for 6 steps, the verdicts in reports/golden_validation.json. Deterministic: running
+# it twice gives no diff.
 golden: setup
 	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --profile paper --out reports/golden_feasibility.json \
 		--gait-files build/golden_gaits
 	$(BIN)/validate table --feasibility reports/golden_feasibility.json --gait-files build/golden_gaits \
-		--figure reports/figures/cost_vs_speed_golden.png
+		--out reports/golden_validation.json --figure reports/figures/cost_vs_speed_golden.png
 
 # The same table with the constrained double-support split (the report compares the two; ~8 min).
 split-table: setup

@@ -17,8 +17,8 @@
     Solve every grid speed cold from the shipped seeds (reproducible row by row): the golden
     feasibility table of the regression tests (``make golden``).
 
-``optimise figure [--feasibility F] [--out PNG]``
-    Redraw Fig. 8 from a feasibility table (with validated points when it has them).
+``optimise figure [--feasibility F] [--validation V] [--out PNG]``
+    Redraw Fig. 8 from a feasibility table (with validated points from ``validate table``'s V).
 
 ``optimise robot [--json]``
     Print the robot (Table I, Table IV, mu) and its analytic model at the standing pose.
@@ -31,14 +31,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import math
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from gaitspec import MAX_SPEED, Y, gait_file_name  # noqa: F401  (MAX_SPEED: part of the CLI's API)
+from gaitspec import parse_speed as speed_value
+
 EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT = 0, 1, 2
-MAX_SPEED = 5.0  # m/s: far beyond any walking speed of this robot; larger is a typo
 SUBCOMMANDS = ("sweep", "table", "figure", "robot")
 
 
@@ -47,19 +50,6 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str):  # noqa: D401 - argparse API
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see --help)\n")
-
-
-def speed_value(text: str) -> float:
-    """A walking speed in m/s: finite, positive, at most MAX_SPEED."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"speed must be a number of m/s, got {text!r}") from None
-    if not math.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"speed must be a positive number of m/s, got {text!r}")
-    if value > MAX_SPEED:
-        raise argparse.ArgumentTypeError(f"speed {value:g} m/s exceeds {MAX_SPEED:g} m/s")
-    return value
 
 
 def speed_range(text: str) -> list[float]:
@@ -189,6 +179,7 @@ def _figure_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="optimise figure", description="Draw Fig. 8 (cost against speed, feasible "
                 "and validated points) from a feasibility table.")
     p.add_argument("--feasibility", type=Path, default=Path("reports/golden_feasibility.json"))
+    p.add_argument("--validation", type=Path, help="validate table's verdicts on it (validated points)")
     p.add_argument("--out", type=Path, default=Path("reports/figures/cost_vs_speed_golden.png"))
     return p
 
@@ -235,7 +226,7 @@ def _run_solve(argv) -> int:
     for line in summary_lines(sol):
         print(line)
     if sol.result.feasible or args.out is not None:
-        out = args.out or Path(f"gait{args.gait}_v{args.speed:.3f}.json")
+        out = args.out or Path(gait_file_name(args.gait, args.speed))
         problem = GaitProblem(DEFAULT_ROBOT, args.gait, args.speed, options=sol.result.options)
         write_gait_file(out, gait_document(problem, sol.result))
         print(f"  wrote {out}")
@@ -326,7 +317,7 @@ def _run_figure(argv) -> int:
     from .report import plot_cost_vs_speed
 
     try:
-        doc = read_feasibility(args.feasibility)
+        doc = read_feasibility(args.feasibility, args.validation)
     except (OSError, ValueError) as exc:
         print(f"optimise figure: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -336,7 +327,7 @@ def _run_figure(argv) -> int:
 
 def _standing_pose(robot) -> np.ndarray:
     q = np.zeros(9)
-    q[8] = robot.leg_reach + robot.ankle_height
+    q[Y] = robot.leg_reach + robot.ankle_height
     return q
 
 
@@ -361,13 +352,24 @@ def _run_robot(argv) -> int:
           f"{lim.ankle_torque:g} N*m, rate {lim.hip_velocity:g}/{lim.knee_velocity:g}/"
           f"{lim.ankle_velocity:g} rad/s, power {lim.hip_power:g}/{lim.knee_power:g}/"
           f"{lim.ankle_power:g} W")
-    print(f"standing pose: hip height {q[8]:.3f} m, centre of mass at x = {com[0]:+.4f} m, "
+    print(f"standing pose: hip height {q[Y]:.3f} m, centre of mass at x = {com[0]:+.4f} m, "
           f"height {com[1]:.4f} m; trunk-pitch inertia about the hip {inertia[6, 6]:.4f} kg*m^2")
     return EXIT_OK
 
 
+def _show_progress() -> None:
+    """The library logs its progress (logger "optimise"); the command shows it, bare, on stderr."""
+    log = logging.getLogger("optimise")
+    if not log.handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("%(message)s"))
+        log.addHandler(handler)
+        log.setLevel(logging.INFO)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    _show_progress()
     if argv and argv[0] in SUBCOMMANDS:
         return {"sweep": _run_sweep, "table": _run_table, "figure": _run_figure,
                 "robot": _run_robot}[argv[0]](argv[1:])

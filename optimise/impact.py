@@ -25,8 +25,8 @@ name            Eq.     contacts after the impact        when
 
 Foot 1 is the landing (front) foot here, i.e. these are written *after* relabelling.
 
-Relabelling (Eq. 7, errata item 1)
-----------------------------------
+Relabelling (Eq. 7, docs/paper.md erratum 1)
+--------------------------------------------
 ``relabel`` swaps qf1<->qf2, q1<->q4, q2<->q3, keeps q5 and y, permutes the rates the same
 way, and measures the new x from the new stance origin: the ground point under the new stance
 foot's ankle when that foot is flat, i.e. its heel's x plus l_f. Both gaits keep foot 1's heel
@@ -41,9 +41,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gaitspec import SWAP_COORDINATES
+
 from .dynamics import kinetic_energy, mass_matrix
-from .kinematics import (CONTACT_ROWS, QF1, QF2, Q1, Q2, Q3, Q4, Q5, X, Y, ModelInputError,
-                         as_state, point_position, stacked_contact_jacobian)
+
+from .kinematics import (CONTACT_ROWS, X, ModelInputError, as_state, point_position,
+                         stacked_contact_jacobian)
 from .parameters import RobotParameters
 
 
@@ -124,8 +127,8 @@ def impact(robot: RobotParameters, q, dq_minus, kind: ImpactKind | str) -> Impac
     )
 
 
-# Permutation of Eq. (7) (errata item 1): new[i] = old[_SWAP[i]].
-_SWAP = np.array([QF2, QF1, Q4, Q3, Q2, Q1, Q5, X, Y])
+# Permutation of Eq. (7) (docs/paper.md, erratum 1): new[i] = old[_SWAP[i]].
+_SWAP = np.array(SWAP_COORDINATES)
 
 
 def stance_origin_x(robot: RobotParameters, q) -> np.ndarray:
@@ -149,7 +152,7 @@ def relabel(robot: RobotParameters, q, dq) -> tuple[np.ndarray, np.ndarray]:
 def flat_foot_zmp(wrench) -> np.ndarray:
     """Centre of pressure of a flat foot, l_ZMP = M / r_y, m forward of the sole point.
 
-    wrench: (..., 3) = [r_x, r_y, M], M about the sole point (CONVENTIONS.md). Where r_y <= 0
+    wrench: (..., 3) = [r_x, r_y, M], M about the sole point (docs/conventions.md). Where r_y <= 0
     the foot carries no load and the CoP is undefined: NaN is returned there.
     """
     wrench = as_state(wrench, "wrench", size=3)

@@ -3,24 +3,25 @@
 Unlike the continuation sweep (``optimise.sweep``), each speed here is solved independently, from
 the start points any user gets (``optimise.seeds``), so the table is exactly reproducible and a
 regression test can re-derive any row on its own. ``make golden`` writes it to
-``reports/golden_feasibility.json`` (then ``validate table`` adds the MuJoCo verdicts); the regression
+``reports/golden_feasibility.json`` (``validate table`` writes the MuJoCo verdicts to
+``reports/golden_validation.json``); the regression
 tests re-solve every row and compare.
 """
 
 from __future__ import annotations
 
-import sys
+import logging
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+
+from gaitspec import gait_file_name
 
 from .gaitfile import gait_document, write_gait_file
 from .parameters import DEFAULT_ROBOT, RobotParameters
 from .problem import GaitProblem, ProblemOptions
 from .sweep import SpeedSolution, solve_speed
 
-
-def gait_file_name(gait: int, speed: float) -> str:
-    return f"gait{gait}_v{speed:.3f}.json"
+_log = logging.getLogger(__name__)  # progress lines; the optimise command shows them on stderr
 
 
 def _solve_job(job) -> SpeedSolution:
@@ -38,10 +39,9 @@ def solve_grid(gaits, speeds, *, robot: RobotParameters = DEFAULT_ROBOT,
         for k, sol in enumerate(pool.map(_solve_job, jobs), 1):
             sols.append(sol)
             if progress:
-                print(f"[{k:3d}/{len(jobs)}] gait {sol.gait} v={sol.speed:.2f} "
-                      f"{sol.result.status.value:<14} C={sol.result.cost:8.1f} "
-                      f"{sol.wall_time:5.1f}s ({sol.starts_text})", file=sys.stderr,
-                      flush=True)
+                _log.info(f"[{k:3d}/{len(jobs)}] gait {sol.gait} v={sol.speed:.2f} "
+                          f"{sol.result.status.value:<14} C={sol.result.cost:8.1f} "
+                          f"{sol.wall_time:5.1f}s ({sol.starts_text})")
     out: dict[int, list[SpeedSolution]] = {g: [] for g in gaits}
     for s in sols:
         out[s.gait].append(s)
@@ -62,7 +62,7 @@ def write_gait_files(results: dict[int, list[SpeedSolution]], directory: Path, *
 
 
 #: Regression tolerances against the golden table.
-COST_RELATIVE_TOLERANCE = 0.01   # the issue's bar: cost within 1 %
+COST_RELATIVE_TOLERANCE = 0.01   # cost within 1 %
 STEP_LENGTH_TOLERANCE = 0.002    # m: 2 mm, well above rounding (0.1 mm), far below a real change
 T_DS_TOLERANCE = 0.002           # s: 2 ms, a quarter of the file's sample spacing
 
@@ -90,7 +90,8 @@ def compare_with_golden(golden: dict, results: dict[int, list[SpeedSolution]]) -
                 compared_old.append(sol.speed)
             where = f"gait {gait} at {key} m/s"
             if old["feasible"] != new["feasible"]:
-                verdict = lambda r: "feasible" if r["feasible"] else f"{r['status']} (binding {', '.join(r['binding'])})"  # noqa: E731
+                verdict = lambda r: ("feasible" if r["feasible"]  # noqa: E731
+                                     else f"{r['status']} (binding {', '.join(r['binding'])})")
                 messages.append(f"{where}: verdict moved {verdict(old)} -> {verdict(new)}")
                 continue
             if not new["feasible"]:

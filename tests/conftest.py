@@ -3,13 +3,14 @@
 import optimise  # noqa: F401  (first: it limits BLAS to one thread before numpy loads)
 import pytest
 
+from gaitspec import gait_file_name
 from optimise.gaitfile import gait_document, write_gait_file
 from optimise.parameters import DEFAULT_ROBOT
 from optimise.problem import PAPER, ROBUST, WALKABLE, GaitProblem
 from optimise.sweep import solve_speed
 from validate.gaitfile import load_gait_file
 
-#: The issue's speeds: gait 1 at 0.5 m/s, gait 2 at 0.8 m/s.
+#: The paper-profile test speeds: gait 1 at 0.5 m/s (the main job), gait 2 at 0.8 m/s.
 VALIDATION_CASES = {1: 0.5, 2: 0.8}
 
 
@@ -29,14 +30,14 @@ def optimised_gaits(tmp_path_factory):
     """A directory with gait1_v0.500.json and gait2_v0.800.json, optimised from the shipped seeds."""
     out = tmp_path_factory.mktemp("optimised_gaits")
     for gait, speed in VALIDATION_CASES.items():
-        _write_optimised(out / f"gait{gait}_v{speed:.3f}.json", gait, speed, PAPER)
+        _write_optimised(out / gait_file_name(gait, speed), gait, speed, PAPER)
     return out
 
 
 @pytest.fixture(scope="session")
 def gait1_path(optimised_gaits):
     """The paper-profile gait file of gait 1 at 0.5 m/s (the main job's gait)."""
-    return optimised_gaits / "gait1_v0.500.json"
+    return optimised_gaits / gait_file_name(1, 0.5)
 
 
 @pytest.fixture(scope="session")
@@ -46,12 +47,12 @@ def gait1(gait1_path):
 
 
 def _robust_gait(tmp_path_factory, gait: int, speed: float):
-    out = tmp_path_factory.mktemp("robust_gaits") / f"gait{gait}_v{speed:.3f}_robust.json"
+    out = tmp_path_factory.mktemp("robust_gaits") / gait_file_name(gait, speed, "robust")
     return _write_optimised(out, gait, speed, ROBUST, feasible=True)
 
 
-#: The robust profile's test speeds: gait 1 at the issue's 0.5 m/s; gait 2 at 0.6 m/s, the
-#: nearest speed to the issue's 0.8 m/s at which it is feasible (not at 0.65-0.8 m/s).
+#: The robust profile's test speeds: gait 1 at 0.5 m/s; gait 2 at 0.6 m/s, the nearest speed to
+#: its paper-profile test speed, 0.8 m/s, at which it is feasible (not at 0.65-0.8 m/s).
 ROBUST_CASES = {1: 0.5, 2: 0.6}
 
 

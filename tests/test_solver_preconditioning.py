@@ -21,8 +21,9 @@ from optimise.solver import GAUSS_NEWTON_REGULARISATION, gauss_newton_map, solve
 REFERENCE_STEP = 1e-4  # scaled variables: Richardson truncation and rounding both ~1e-12
 #: The Hessian the map encodes, M^-T M^-1, against the reference, relative to its largest entry:
 #: the solver's forward-difference Jacobian (step 1e-6) carries a truncation error h r''/2
-#: (measured 2.3e-5 of the largest entry, gait 1 at 0.5 m/s). M^T H M itself is compared more loosely: the map stretches the flat directions by up
-#: to 1/sqrt(1e-6) (the regularisation), which magnifies those errors (measured 1.1e-3).
+#: (measured 2.3e-5 of the largest entry, gait 1 at 0.5 m/s). M^T H M itself is compared more
+#: loosely: the map stretches the flat directions by up to 1/sqrt(1e-6) (the regularisation),
+#: which magnifies those errors (measured 1.1e-3).
 ENCODED_HESSIAN_RTOL = 1e-4
 WHITENING_TOLERANCE = 1e-2
 #: Same optimum: both solves stop at FTOL 1e-6 on the scaled cost, i.e. ~0.001 N^2*m*s.
@@ -88,8 +89,8 @@ def test_a_non_finite_residual_falls_back_to_the_plain_variables(monkeypatch):
 
 
 def test_preconditioned_continuation_step_reaches_the_same_optimum_in_fewer_iterations():
-    # Gait 2, 0.52 -> 0.54 m/s, as the sweep's continuation does it (stop 10: 49 SQP iterations
-    # in the plain variables, 21 preconditioned).
+    # Gait 2, 0.52 -> 0.54 m/s, as the sweep's continuation does it (measured when the
+    # preconditioning was added: 49 SQP iterations in the plain variables, 21 preconditioned).
     problem, params = _seeded(2, 0.52)
     base = solve(problem, params)
     assert base.feasible

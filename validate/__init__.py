@@ -3,10 +3,10 @@
 Modules (one responsibility each):
 
 =================  ===========================================================================
-model_builder      writes models/biped_planar.xml from Table I (build time only)
+model_builder      writes models/biped_planar.xml from Table I (build time only: ``make model``)
 mujoco_model       loads and checks the MJCF model
 coordinates        paper coordinates <-> MuJoCo qpos
-model_check        the standing check (``validate model``)
+model_check        the plan-free model checks of ``validate model`` (stand, torque steps, toe pivots)
 gaitfile           reads and checks a gait file -> GaitPlan
 gait_source        the gait to validate: given file, cache, or optimiser subprocess
 reference          the plan over N steps (legs swapped, x advanced) at any time
@@ -16,8 +16,17 @@ checks             every check against the plan -> Validation (CheckResult rows)
 pipeline           validate_plan(): replay + checks (+ recording); the API entry point
 recording          the Rerun recording and its blueprint (the only module that logs)
 report             the printed table and the JSON report
+table              ``validate table``: the verdicts on every feasible row of a feasibility table
 variants           gait documents made to fail (tests, demonstrations)
 bench              wall time of a 10-step validation, as multiples of real time
 cli                the ``validate`` command
 =================  ===========================================================================
+
+At run time ``validate`` imports nothing from ``optimise``: it reads gait files, shares only the
+file's contract (``gaitspec``) and runs the optimiser as a child process when it needs a gait.
+The one exception is build time: ``model_builder`` reads Table I from ``optimise.parameters`` to
+write the model file (``BUILD_TIME_MODULES``; ``tests/test_layering.py`` holds both to this).
 """
+
+#: Modules run only to build the shipped files, never by the validator itself.
+BUILD_TIME_MODULES = ("model_builder",)

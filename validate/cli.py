@@ -27,8 +27,10 @@ import math
 import sys
 from pathlib import Path
 
+from gaitspec import MAX_SPEED  # noqa: F401  (part of the CLI's API)
+from gaitspec import parse_speed as _speed
+
 EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT = 0, 1, 2
-MAX_SPEED = 5.0   # m/s: far beyond any walking speed of this robot; larger is a typo
 MAX_STEPS = 200   # a longer replay is a typo (200 steps is ~2 minutes of walking)
 
 
@@ -37,18 +39,6 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str):  # noqa: D401 - argparse API
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see --help)\n")
-
-
-def _speed(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"speed must be a number of m/s, got {text!r}") from None
-    if not math.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"speed must be a positive number of m/s, got {text!r}")
-    if value > MAX_SPEED:
-        raise argparse.ArgumentTypeError(f"speed {value:g} m/s exceeds {MAX_SPEED:g} m/s")
-    return value
 
 
 def _whole_number(name: str, low: int, high: int):
@@ -314,8 +304,9 @@ def _run_table(argv) -> int:
     from .table import DEFAULT_STEPS, run
 
     parser = _Parser(prog="validate table", description="Replay every feasible row of a "
-                     "feasibility table in MuJoCo and record the verdicts in it (make golden).")
+                     "feasibility table in MuJoCo and write the verdicts to --out (make golden).")
     parser.add_argument("--feasibility", type=Path, default=Path("reports/golden_feasibility.json"))
+    parser.add_argument("--out", type=Path, default=Path("reports/golden_validation.json"))
     parser.add_argument("--gait-files", type=Path, required=True,
                         help="directory of gait{G}_v{V:.3f}.json files (optimise table --gait-files)")
     parser.add_argument("--steps", type=int, default=DEFAULT_STEPS)
@@ -325,7 +316,7 @@ def _run_table(argv) -> int:
         print(f"validate table: error: {args.feasibility} not found", file=sys.stderr)
         return EXIT_BAD_INPUT
     try:
-        return run(args.feasibility, args.gait_files, steps=args.steps, figure=args.figure)
+        return run(args.feasibility, args.gait_files, out=args.out, steps=args.steps, figure=args.figure)
     except (OSError, ValueError) as exc:
         print(f"validate table: error: {str(exc).splitlines()[0]}", file=sys.stderr)
         return EXIT_BAD_INPUT
