@@ -1,5 +1,4 @@
-"""The design loop's table and rules (validate.design), and the validated range's bookkeeping
-(validate.speed_range), on made-up inputs."""
+"""The design loop's table and rules (validate.design)."""
 
 import math
 
@@ -7,7 +6,6 @@ import pytest
 
 from validate.checks import validate_trace
 from validate.design import MARGIN_FOR_CHECK, margin_for, raise_margin
-from validate.speed_range import contiguous_range
 
 #: Every check a replay of either gait reports (gait 2's names include gait 1's).
 MARGIN_FIELDS = ("min_ds_duration", "swing_clearance", "max_landing_speed", "heel_landing_speed",
@@ -42,11 +40,3 @@ def test_raising_adds_up_to_the_bound_and_scales_down_to_it():
     assert raise_margin(0.2, "scale", 0.5, 0.05) == pytest.approx(0.1)
     assert raise_margin(0.06, "scale", 0.5, 0.05) == pytest.approx(0.05)
     assert raise_margin(math.inf, "scale", 0.5, 0.05) == pytest.approx(0.25)
-
-
-def test_contiguous_range_is_the_longest_run():
-    rows = {f"{v:.2f}": {"validated": ok} for v, ok in
-            ((0.2, True), (0.25, False), (0.3, True), (0.35, True), (0.4, True), (0.45, False),
-             (0.5, True))}
-    assert contiguous_range(rows) == [0.3, 0.4]
-    assert contiguous_range({"0.20": {"validated": False}}) is None

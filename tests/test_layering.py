@@ -87,6 +87,7 @@ TESTED_ELSEWHERE = {
     "validate.report": "test_validate_cli",
     "validate.variants": "test_validate_failures",
     "validate.gait_source": "test_validate_cli",
+    "validate.range_figure": "test_speed_range",
 }
 
 

@@ -59,7 +59,7 @@ from .mujoco_model import DEFAULT_MODEL_PATH, ModelFileError, check_model
 from .controller import (EVENT_GUARD_FRACTION, FOREFOOT_TOE_HEIGHT, LATE_LIMIT, REACTION_SAMPLES,
                          REAR_COMPLIANCE, TOUCHDOWN_LOAD_FRACTION, check_clock, phase_gains)
 from .model_errors import NOMINAL, ModelError, perturbed_model
-from .reference import ACTUATOR_QPOS, Reference, reference, stance_leg
+from .reference import Reference, reference, stance_leg
 
 DEFAULT_STEPS = 6
 #: Time simulated after the last step's landing, so that landing is seen and judged.

@@ -1,0 +1,45 @@
+"""The robustness ensemble's robots (validate.model_errors): seeded, within their ranges, and
+applied to the model as physics says (masses and inertias scale, friction is set on every
+contact geom)."""
+
+import numpy as np
+import pytest
+
+from validate.model_errors import (DELAY_RANGE, FRICTION_RANGE, JOINT_OFFSET, MASS_SPREAD,
+                                   NOMINAL, ROBOT_BODIES, TORQUE_GAIN_SPREAD, ModelError,
+                                   perturbed_model, sample_model_errors)
+from validate.replay import CONTACT_GEOMS, load_replay_model
+
+
+def test_the_ensemble_is_seeded_and_nested():
+    a, b = sample_model_errors(6), sample_model_errors(6)
+    assert a == b
+    assert sample_model_errors(3) != sample_model_errors(3, seed=1)
+    with pytest.raises(ValueError, match="non-negative"):
+        sample_model_errors(-1)
+
+
+def test_every_robot_is_inside_the_stated_ranges():
+    for e in sample_model_errors(32):
+        assert np.all(np.abs(np.array(e.mass_scale) - 1) <= MASS_SPREAD)
+        assert FRICTION_RANGE[0] <= e.friction <= FRICTION_RANGE[1]
+        assert np.all(np.abs(e.joint_offset) <= JOINT_OFFSET)
+        assert np.all(np.abs(np.array(e.torque_gain) - 1) <= TORQUE_GAIN_SPREAD)
+        assert DELAY_RANGE[0] <= e.delay <= DELAY_RANGE[1]
+
+
+def test_perturbed_model_scales_each_body_and_sets_friction():
+    model = load_replay_model()
+    scale = tuple(1.0 + 0.01 * (i + 1) for i in range(len(ROBOT_BODIES)))
+    out = perturbed_model(model, ModelError(mass_scale=scale, friction=0.55),
+                          contact_geoms=CONTACT_GEOMS)
+    for name, s in zip(ROBOT_BODIES, scale):
+        b = model.body(name).id
+        assert out.body_mass[b] == pytest.approx(model.body_mass[b] * s)
+        np.testing.assert_allclose(out.body_inertia[b], model.body_inertia[b] * s)
+    for name in CONTACT_GEOMS:
+        assert out.geom_friction[out.geom(name).id, 0] == pytest.approx(0.55)
+    # The source model is untouched, and the nominal robot changes nothing.
+    assert model.geom_friction[model.geom("floor").id, 0] != pytest.approx(0.55)
+    same = perturbed_model(model, NOMINAL, contact_geoms=CONTACT_GEOMS)
+    assert np.array_equal(same.body_mass, model.body_mass)
