@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from .atomic import write_json_atomic
 from .layout import GaitLayout
 from .sweep import SpeedSolution, feasible_range
 
@@ -60,10 +61,7 @@ def feasibility_document(results: dict[int, list[SpeedSolution]], grid: tuple[fl
 
 
 def write_feasibility(path: str | Path, document: dict) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(document, indent=1, sort_keys=True) + "\n")
-    return path
+    return write_json_atomic(path, document, sort_keys=True)
 
 
 def read_feasibility(path: str | Path) -> dict:

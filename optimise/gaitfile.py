@@ -14,12 +14,12 @@ at ``t = step_time``, whose landing foot is foot 2.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from pathlib import Path
 
 import numpy as np
 
+from .atomic import write_json_atomic
 from .impact import point_force_moment
 from .parameters import COORDINATE_NAMES, JOINT_NAMES
 from .problem import FAMILIES, GaitProblem
@@ -152,9 +152,6 @@ def _jsonable(obj):
 
 
 def write_gait_file(path: str | Path, document: dict) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(document, indent=1) + "\n")
-    return path
+    return write_json_atomic(path, document)
 
 

@@ -13,6 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .atomic import atomic_path  # noqa: E402
 from .layout import GaitLayout  # noqa: E402
 
 GAIT_COLOURS = {1: "tab:green", 2: "tab:red"}  # the paper's Fig. 8: gait 1 green, gait 2 red
@@ -37,12 +38,14 @@ def double_support_collapsed(gait: int, speed: float, entry: dict) -> bool:
 
 
 def _save(fig, path: str | Path) -> Path:
-    """Lay out, write (creating the folder) and close ``fig``."""
+    """Lay out, write atomically (creating the folder) and close ``fig``."""
     fig.tight_layout()
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp)
+    finally:
+        plt.close(fig)
     return path
 
 

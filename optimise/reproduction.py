@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .atomic import write_text_atomic
 from .feasibility import read_feasibility
 from .gaitfile import gait_document, write_gait_file
 from .kinematics import point_jacobian
@@ -241,7 +242,7 @@ def build_report(reports: Path, *, speed: float = REPORT_SPEED) -> Path:
         "",
     ]
     out = reports / "README.md"
-    out.write_text("\n".join(lines))
+    write_text_atomic(out, "\n".join(lines))
     return out
 
 

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .atomic import write_json_atomic
 from .layout import GaitLayout
 from .nominal import nominal_parameters
 from .parameters import RobotParameters
@@ -74,10 +75,8 @@ def start_points(robot: RobotParameters, layout: GaitLayout, speed: float
 def write_seeds(gait: int, layout: GaitLayout, seeds: dict[float, np.ndarray], path: Path | None = None,
                 grids: dict[float, tuple[int, int]] | None = None) -> Path:
     path = seed_path(gait) if path is None else path
-    path.parent.mkdir(parents=True, exist_ok=True)
     doc = {"gait": gait, "n_ss": layout.n_ss, "n_ds": layout.n_ds,
            "P_names": list(layout.entry_names),
            "seeds": {f"{v:.2f}": [float(x) for x in p] for v, p in sorted(seeds.items())},
            "grids": {f"{v:.2f}": list(g) for v, g in sorted((grids or {}).items())}}
-    path.write_text(json.dumps(doc, indent=1) + "\n")
-    return path
+    return write_json_atomic(path, doc)

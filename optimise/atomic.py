@@ -1,0 +1,50 @@
+"""Atomic file writes: the one home of how the optimiser puts a file in place.
+
+Every file is written under a temporary name in its own folder and renamed over the target
+(``os.replace``, atomic on POSIX within one file system), so a reader, a concurrent writer or an
+interruption never sees a half-written file: the target is either the old file or the new one.
+The journals (``optimise.journal``) are the one exception: they are appended to, line by line.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import tempfile
+from pathlib import Path
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path):
+    """Yield a temporary path beside ``path`` (same suffix, so writers that infer a format from
+    it still do); on success it is renamed onto ``path``, on an exception it is removed."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}")
+    os.close(fd)
+    tmp = Path(tmp)
+    try:
+        yield tmp
+        os.chmod(tmp, 0o644)   # mkstemp makes it private; a written report is not
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def write_text_atomic(path: str | Path, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically (flushed to disk before the rename)."""
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+    return path
+
+
+def write_json_atomic(path: str | Path, document, *, indent: int | None = 1,
+                      sort_keys: bool = False) -> Path:
+    """Write ``document`` as JSON (one trailing newline) to ``path`` atomically."""
+    return write_text_atomic(path, json.dumps(document, indent=indent, sort_keys=sort_keys) + "\n")
