@@ -19,6 +19,7 @@ import time
 
 import numpy as np
 
+from .cluster import dask_client
 from .parameters import DEFAULT_ROBOT
 from .problem import GaitProblem, ProblemOptions
 from .seeds import rescale_to_speed
@@ -86,9 +87,10 @@ def main(argv=None) -> int:
         walls = []
         for run in range(args.sweep_repeats):
             t0 = time.perf_counter()
-            # As ``optimise sweep`` runs it: each gait's two directions as jobs on two processes.
-            results = sweep(DEFAULT_ROBOT, (1, 2), speeds, options=options, processes=2,
-                            progress=False)
+            # As ``optimise sweep`` runs it: each gait's two directions as chains on two workers.
+            with dask_client(workers=2) as client:
+                results = sweep(DEFAULT_ROBOT, (1, 2), speeds, options=options, client=client,
+                                progress=False)
             walls.append(time.perf_counter() - t0)
             solves = ", ".join(f"gait {g} {sum(s.result.feasible for s in sols)}/{len(speeds)} "
                                f"feasible in {sum(s.wall_time for s in sols):.0f} s of solves"

@@ -1,21 +1,26 @@
 """Command line of the optimiser: ``optimise``.
 
-``optimise --gait {1,2} --speed V [--out FILE] [--split S] [--n-ss N] [--n-ds N]``
+``optimise --gait {1,2} --speed V [--out FILE] [--split S] [--profile P]`` (or ``optimise solve ...``)
     Find the periodic gait of minimum sthenic cost at speed V from the shipped seeds (no guess
     needed) and print a summary. Feasible: writes the gait file (default
     ``gait{g}_v{V:.3f}.json`` in the current directory) and exits 0. Infeasible: names the binding
     constraint families, writes the file (marked ``"feasible": false``) only if ``--out`` was
     given, and exits 1.
 
-``optimise sweep --gait 1 2 --speeds START:STOP:STEP [--out F] [--figure F] [--processes N]``
-    Map each gait's feasible speeds by continuation, in parallel, with a progress bar; write
+``optimise sweep [--gait 1 2] [--speeds START:STOP:STEP] [--out F] [--figure F] [RUN OPTIONS]``
+    Map each gait's feasible speeds by continuation, with a progress line per solve; write
     ``reports/feasibility.json`` (the feasibility schema) and ``reports/figures/cost_vs_speed.png``
     (the paper's Fig. 8). The golden table of the regression tests is a separate file,
     ``reports/golden_feasibility.json``, made only by ``make golden``.
 
-``optimise table [--speeds START:STOP:STEP] [--out F] [--gait-files DIR]``
+``optimise table [--gait 1 2] [--speeds START:STOP:STEP] [--out F] [--gait-files DIR] [RUN OPTIONS]``
     Solve every grid speed cold from the shipped seeds (reproducible row by row): the golden
     feasibility table of the regression tests (``make golden``).
+
+``optimise study --param NAME=START:STOP:STEP [--param NAME=...] [--gait 1 2] [--speeds ...] [RUN OPTIONS]``
+    Each gait's feasible speeds against one or two robot parameters (any field of the robot or
+    of its actuator limits): writes ``reports/study_NAMES.json`` and the heat map
+    ``reports/figures/study_NAMES.png`` (``optimise.study``).
 
 ``optimise figure [--feasibility F] [--out PNG]``
     Redraw Fig. 8 from a feasibility table (with validated points when it has them).
@@ -23,23 +28,33 @@
 ``optimise robot [--json]``
     Print the robot (Table I, Table IV, mu) and its analytic model at the standing pose.
 
-Bad usage (unknown gait, a speed that is not a positive number, an empty or reversed range)
-prints one line and exits 2.
+RUN OPTIONS of sweep, table and study: their independent chains of solves run as tasks on Dask
+distributed, by default on a local cluster of ``--workers`` processes (one per core), with
+``--scheduler tcp://HOST:PORT`` on a running cluster, with ``--serial`` in this process; the
+result is the same bit for bit. Each finished solve is appended to ``OUT.journal.jsonl`` beside
+the output ``OUT.json``; Ctrl-C stops the run (exit 130) and ``--resume`` continues it from
+there to the same result (docs/distributed.md).
+
+Bad usage (unknown gait or parameter, a speed that is not a positive number, an empty or
+reversed range, a scheduler that does not answer) prints one line and exits 2.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
+import signal
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 
-EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 MAX_SPEED = 5.0  # m/s: far beyond any walking speed of this robot; larger is a typo
-SUBCOMMANDS = ("sweep", "table", "figure", "robot")
+SUBCOMMANDS = ("solve", "sweep", "table", "study", "figure", "robot")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -111,11 +126,7 @@ def _add_profile(p: argparse.ArgumentParser) -> None:
                    f"{ROBUST.torque_margin * 100:g} %% torque reserve; optimise.problem.ROBUST)")
 
 
-def _solve_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="optimise", description="Optimal periodic gaits of the seven-link planar "
-                "biped with feet (the paper's method, analytic model, no MuJoCo).",
-                epilog="Other commands: 'optimise sweep --help', 'optimise table --help', "
-                "'optimise figure --help', 'optimise robot --help'.")
+def _add_solve_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gait", type=int, choices=(1, 2), required=True,
                    help="1: flat-foot landing, rear foot on its toe; 2: heel landing, both feet "
                    "rotating, then a forefoot impact")
@@ -124,57 +135,103 @@ def _solve_parser() -> argparse.ArgumentParser:
                    "an infeasible gait is written only when --out is given)")
     _add_split(p)
     _add_profile(p)
+
+
+def _add_grid_args(p: argparse.ArgumentParser, default_speeds: str) -> None:
+    p.add_argument("--gait", type=int, nargs="+", choices=(1, 2), default=[1, 2])
+    p.add_argument("--speeds", type=speed_range, default=speed_range(default_speeds),
+                   help=f"START:STOP:STEP in m/s (default {default_speeds})")
+
+
+def _add_run_args(p: argparse.ArgumentParser) -> None:
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="size of the local Dask cluster (default: one "
+                       "worker process per core)")
+    where.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                       help="run on this running Dask scheduler's cluster (docs/distributed.md)")
+    where.add_argument("--serial", action="store_true",
+                       help="no Dask: solve every chain in this process, one after another")
+    p.add_argument("--resume", action="store_true",
+                   help="continue an interrupted run from the journal beside the output file")
+    _add_split(p)
+    _add_profile(p)
+
+
+SOLVE_DESCRIPTION = ("Optimal periodic gaits of the seven-link planar biped with feet (the "
+                     "paper's method, analytic model, no MuJoCo).")
+
+
+def _solve_parser() -> argparse.ArgumentParser:
+    """The plain form, ``optimise --gait G --speed V``."""
+    p = _Parser(prog="optimise", description=SOLVE_DESCRIPTION + " Other commands: "
+                "optimise {sweep,table,study,figure,robot} --help.")
+    _add_solve_args(p)
     return p
 
 
-def _sweep_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="optimise sweep", description="Map the feasible speeds of each gait by "
-                "continuation and draw the paper's Fig. 8.")
-    p.add_argument("--gait", type=int, nargs="+", choices=(1, 2), default=[1, 2])
-    p.add_argument("--speeds", type=speed_range, default=speed_range("0.1:1.2:0.02"),
-                   help="START:STOP:STEP in m/s (default 0.1:1.2:0.02)")
+def build_parser() -> argparse.ArgumentParser:
+    """``optimise COMMAND ...``: every subcommand."""
+    top = _Parser(prog="optimise", description=SOLVE_DESCRIPTION,
+                  epilog="Without a command, 'optimise --gait G --speed V' is 'optimise solve'.")
+    sub = top.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser,
+                             required=True)
+    p = sub.add_parser("solve", help="one gait at one speed", description=SOLVE_DESCRIPTION)
+    _add_solve_args(p)
+
+    p = sub.add_parser("sweep", help="feasible speeds by continuation (Fig. 8)",
+                       description="Map the feasible speeds of each gait by continuation and "
+                       "draw the paper's Fig. 8.")
+    _add_grid_args(p, "0.1:1.2:0.02")
     p.add_argument("--out", type=Path, default=Path("reports/feasibility.json"),
                    help="feasibility table to write (default %(default)s; the golden table of "
                    "make golden is reports/golden_feasibility.json)")
-    p.add_argument("--figure", type=Path, default=Path("reports/figures/cost_vs_speed.png"))
-    p.add_argument("--processes", type=int, default=2, help="worker processes (default 2)")
-    _add_split(p)
+    p.add_argument("--figure", type=Path, default=Path("reports/figures/cost_vs_speed.png"),
+                   help="Fig. 8 to draw (default %(default)s)")
     p.add_argument("--write-seeds", action="store_true",
                    help="also replace the shipped seeds (optimise/seeds/) by the feasible points")
-    _add_profile(p)
-    return p
+    _add_run_args(p)
 
-
-def _table_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="optimise table", description="Solve every grid speed cold from the shipped "
-                "seeds (reproducible, row by row) and write the feasibility table; the golden "
-                "table of the regression tests (make golden).")
-    p.add_argument("--gait", type=int, nargs="+", choices=(1, 2), default=[1, 2])
-    p.add_argument("--speeds", type=speed_range, default=speed_range("0.1:1.2:0.05"),
-                   help="START:STOP:STEP in m/s (default 0.1:1.2:0.05)")
-    p.add_argument("--out", type=Path, default=Path("reports/golden_feasibility.json"))
+    p = sub.add_parser("table", help="every grid speed solved cold (the golden table)",
+                       description="Solve every grid speed cold from the shipped seeds "
+                       "(reproducible, row by row) and write the feasibility table; the golden "
+                       "table of the regression tests (make golden).")
+    _add_grid_args(p, "0.1:1.2:0.05")
+    p.add_argument("--out", type=Path, default=Path("reports/golden_feasibility.json"),
+                   help="feasibility table to write (default %(default)s)")
     p.add_argument("--gait-files", type=Path, help="also write a gait file per feasible row here")
     p.add_argument("--write-seeds", action="store_true",
                    help="also replace the shipped seeds (optimise/seeds/) by the feasible rows")
-    p.add_argument("--processes", type=int, default=2)
-    _add_split(p)
-    _add_profile(p)
-    return p
+    _add_run_args(p)
 
+    p = sub.add_parser("study", help="feasible speeds against robot parameters (heat map)",
+                       description="Map each gait's feasible speeds (by continuation, as sweep) "
+                       "against one or two robot parameters; write a JSON table and a heat map.")
+    p.add_argument("--param", action="append", required=True, metavar="NAME=START:STOP:STEP",
+                   help="a robot parameter and its values (or NAME=V1,V2,...): any field of "
+                   "the robot (e.g. friction, trunk_mass) or of its actuator limits (e.g. "
+                   "knee_torque, hip_power); once or twice")
+    _add_grid_args(p, "0.1:1.2:0.05")
+    p.add_argument("--out", type=Path,
+                   help="study table to write (default reports/study_NAMES.json)")
+    p.add_argument("--figure", type=Path,
+                   help="heat map to draw (default reports/figures/study_NAMES.png)")
+    _add_run_args(p)
 
-def _figure_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="optimise figure", description="Draw Fig. 8 (cost against speed, feasible "
-                "and validated points) from a feasibility table.")
+    p = sub.add_parser("figure", help="redraw Fig. 8 from a feasibility table",
+                       description="Draw Fig. 8 (cost against speed, feasible and validated "
+                       "points) from a feasibility table.")
     p.add_argument("--feasibility", type=Path, default=Path("reports/golden_feasibility.json"))
     p.add_argument("--out", type=Path, default=Path("reports/figures/cost_vs_speed_golden.png"))
-    return p
 
-
-def _robot_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="optimise robot", description="Print Table I, Table IV and mu as the "
-                "optimiser uses them, and the analytic model evaluated at the standing pose.")
+    p = sub.add_parser("robot", help="the robot's parameters and analytic model",
+                       description="Print Table I, Table IV and mu as the optimiser uses them, "
+                       "and the analytic model evaluated at the standing pose.")
     p.add_argument("--json", action="store_true", help="print the parameters as JSON")
-    return p
+    return top
+
+
+class _BadInput(Exception):
+    """Bad input found after parsing: one line, exit 2."""
 
 
 def summary_lines(sol) -> list[str]:
@@ -201,8 +258,7 @@ def summary_lines(sol) -> list[str]:
     ]
 
 
-def _run_solve(argv) -> int:
-    args = _solve_parser().parse_args(argv)
+def _run_solve(args) -> int:
     from .gaitfile import gait_document, write_gait_file
     from .parameters import DEFAULT_ROBOT
     from .problem import GaitProblem
@@ -235,78 +291,163 @@ def _write_seeds(results) -> None:
         print(f"  wrote {write_seeds(gait, GaitLayout.for_gait(gait), seeds, grids=grids)}")
 
 
-def _run_sweep(argv) -> int:
-    args = _sweep_parser().parse_args(argv)
-    from .feasibility import feasibility_document, write_feasibility
-    from .parameters import DEFAULT_ROBOT
-    from .report import plot_cost_vs_speed
-    from .sweep import feasible_range, sweep
-    import time
-
-    if args.processes < 1:
-        print("optimise sweep: error: --processes must be at least 1", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    t0 = time.perf_counter()
-    results = sweep(DEFAULT_ROBOT, sorted(set(args.gait)), args.speeds,
-                    options=_problem_options(args), processes=args.processes)
-    wall = time.perf_counter() - t0
-    speeds = args.speeds
+def _grid(speeds) -> tuple[float, float, float]:
     step = round(speeds[1] - speeds[0], 6) if len(speeds) > 1 else 0.0
-    doc = feasibility_document(results, (speeds[0], speeds[-1], step),
+    return speeds[0], speeds[-1], step
+
+
+def _run_identity(args, **more) -> dict:
+    """What a batch's result depends on: a resumed run must match it (the journal's header)."""
+    import dataclasses
+
+    from .parameters import DEFAULT_ROBOT
+
+    return {"gaits": sorted(set(args.gait)), "speeds": list(args.speeds),
+            "options": dataclasses.asdict(_problem_options(args)),
+            "robot": DEFAULT_ROBOT.to_dict(), **more}
+
+
+def _batch(args, command: str, identity: dict, compute):
+    """Run ``compute(client, journal)`` journaled beside ``args.out``, on the cluster the run
+    options name; returns its result, or raises SystemExit with the exit status (2: bad input,
+    130: interrupted, after saying what was finished and where it is)."""
+    from .cluster import ClusterError, dask_client, exit_now
+    from .journal import Journal, JournalError, journal_path
+
+    prog = f"optimise {command}"
+    if args.workers is not None and args.workers < 1:
+        raise _BadInput("--workers must be at least 1")
+    try:
+        journal = Journal(journal_path(args.out), command, identity, resume=args.resume)
+    except JournalError as exc:
+        raise _BadInput(str(exc)) from None
+    if args.resume:
+        print(f"{prog}: resuming from {journal.path}: {journal.summary()}", file=sys.stderr)
+    where = (contextlib.nullcontext(None) if args.serial
+             else dask_client(scheduler=args.scheduler, workers=args.workers))
+    try:
+        with where as client:
+            result = compute(client, journal)
+    except ClusterError as exc:
+        if journal.finished:
+            journal.close()
+        else:
+            journal.remove()   # nothing to resume: leave no journal behind
+        raise _BadInput(str(exc)) from None
+    except KeyboardInterrupt:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)   # a second Ctrl-C: no traceback
+        journal.close()
+        print(f"\n{prog}: interrupted: {journal.summary()} finished, journaled in "
+              f"{journal.path}; the same command with --resume continues from there",
+              file=sys.stderr)
+        if not args.serial:
+            exit_now(EXIT_INTERRUPTED)
+        raise SystemExit(EXIT_INTERRUPTED) from None
+    except Exception as exc:
+        from .chains import ReplayMismatch
+
+        journal.close()
+        if isinstance(exc, ReplayMismatch):
+            raise _BadInput(f"{exc}: delete {journal.path} to start again") from None
+        raise
+    return result, journal
+
+
+def _print_ranges(results) -> None:
+    from .sweep import feasible_range
+
+    for gait, sols in results.items():
+        rng = feasible_range(sols)
+        print(f"gait {gait}: feasible {f'{rng[0]:.2f}-{rng[1]:.2f} m/s' if rng else 'none'} "
+              f"({sum(s.result.feasible for s in sols)}/{len(sols)} speeds)")
+
+
+def _run_sweep(args) -> int:
+    from .parameters import DEFAULT_ROBOT
+    from .sweep import sweep
+
+    t0 = time.perf_counter()
+    results, journal = _batch(args, "sweep", _run_identity(args), lambda client, journal: sweep(
+        DEFAULT_ROBOT, sorted(set(args.gait)), args.speeds, options=_problem_options(args),
+        client=client, journal=journal))
+    from .feasibility import feasibility_document, write_feasibility
+    from .report import plot_cost_vs_speed   # matplotlib: after the batch, not before it
+
+    doc = feasibility_document(results, _grid(args.speeds),
                                extra={"split": args.split, "profile": args.profile})
     write_feasibility(args.out, doc)
     plot_cost_vs_speed(doc, args.figure)
-    for gait, sols in results.items():
-        rng = feasible_range(sols)
-        text = f"{rng[0]:.2f}-{rng[1]:.2f} m/s" if rng else "none"
-        print(f"gait {gait}: feasible {text} ({sum(s.result.feasible for s in sols)}/{len(sols)} speeds)")
+    journal.remove()
+    _print_ranges(results)
     if args.write_seeds:
         _write_seeds(results)
-    print(f"wrote {args.out} and {args.figure} in {wall:.1f} s")
+    print(f"wrote {args.out} and {args.figure} in {time.perf_counter() - t0:.1f} s")
     return EXIT_OK
 
 
-def _run_table(argv) -> int:
-    args = _table_parser().parse_args(argv)
+def _run_table(args) -> int:
     from .feasibility import feasibility_document, write_feasibility
-    from .sweep import feasible_range
     from .table import solve_grid, write_gait_files
-    import time
 
-    if args.processes < 1:
-        print("optimise table: error: --processes must be at least 1", file=sys.stderr)
-        return EXIT_BAD_INPUT
     t0 = time.perf_counter()
-    results = solve_grid(sorted(set(args.gait)), args.speeds, options=_problem_options(args),
-                         processes=args.processes, progress=True)
-    speeds = args.speeds
-    step = round(speeds[1] - speeds[0], 6) if len(speeds) > 1 else 0.0
-    doc = feasibility_document(results, (speeds[0], speeds[-1], step),
+    results, journal = _batch(args, "table", _run_identity(args), lambda client, journal: solve_grid(
+        sorted(set(args.gait)), args.speeds, options=_problem_options(args), client=client,
+        journal=journal, progress=True))
+    doc = feasibility_document(results, _grid(args.speeds),
                                extra={"split": args.split, "profile": args.profile,
                                       "method": "cold solve per speed from the shipped seeds"})
     write_feasibility(args.out, doc)
     if args.gait_files:
         write_gait_files(results, args.gait_files)
+    journal.remove()
     if args.write_seeds:
         _write_seeds(results)
-    for gait, sols in results.items():
-        rng = feasible_range(sols)
-        print(f"gait {gait}: feasible {f'{rng[0]:.2f}-{rng[1]:.2f} m/s' if rng else 'none'} "
-              f"({sum(s.result.feasible for s in sols)}/{len(sols)} speeds)")
+    _print_ranges(results)
     print(f"wrote {args.out} in {time.perf_counter() - t0:.1f} s")
     return EXIT_OK
 
 
-def _run_figure(argv) -> int:
-    args = _figure_parser().parse_args(argv)
+def _run_study(args) -> int:
+    from .atomic import write_json_atomic
+    from .parameters import DEFAULT_ROBOT
+    from .study import (check_parameters, default_stem, parse_parameter, plot_study, run_study,
+                        study_document)   # plot_study imports matplotlib only when drawing
+
+    try:
+        params = [parse_parameter(text) for text in args.param]
+        check_parameters(DEFAULT_ROBOT, params)
+    except ValueError as exc:
+        raise _BadInput(str(exc)) from None
+    stem = default_stem(params)
+    args.out = args.out or Path("reports") / f"{stem}.json"
+    args.figure = args.figure or Path("reports/figures") / f"{stem}.png"
+    identity = _run_identity(args, parameters=[{"name": p.name, "values": list(p.values)}
+                                               for p in params])
+    t0 = time.perf_counter()
+    result, journal = _batch(args, "study", identity, lambda client, journal: run_study(
+        DEFAULT_ROBOT, sorted(set(args.gait)), args.speeds, params,
+        options=_problem_options(args), client=client, journal=journal))
+    doc = study_document(result, extra={"split": args.split, "profile": args.profile})
+    write_json_atomic(args.out, doc, sort_keys=True)
+    plot_study(doc, args.figure)
+    journal.remove()
+    fmt = lambda r: f"{r[0]:.2f}-{r[1]:.2f} m/s" if r else "none"  # noqa: E731
+    for cell in doc["cells"]:
+        ranges = ", ".join(f"gait {g} {fmt(e['feasible_range'])}"
+                           for g, e in sorted(cell["gaits"].items()))
+        print(" ".join(f"{k}={v:g}" for k, v in cell["values"].items()) + f": {ranges}")
+    print(f"wrote {args.out} and {args.figure} in {time.perf_counter() - t0:.1f} s")
+    return EXIT_OK
+
+
+def _run_figure(args) -> int:
     from .feasibility import read_feasibility
     from .report import plot_cost_vs_speed
 
     try:
         doc = read_feasibility(args.feasibility)
     except (OSError, ValueError) as exc:
-        print(f"optimise figure: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        raise _BadInput(str(exc)) from None
     print(f"wrote {plot_cost_vs_speed(doc, args.out)}")
     return EXIT_OK
 
@@ -317,8 +458,7 @@ def _standing_pose(robot) -> np.ndarray:
     return q
 
 
-def _run_robot(argv) -> int:
-    args = _robot_parser().parse_args(argv)
+def _run_robot(args) -> int:
     from .dynamics import mass_matrix
     from .kinematics import com_position
     from .parameters import DEFAULT_ROBOT
@@ -343,12 +483,28 @@ def _run_robot(argv) -> int:
     return EXIT_OK
 
 
+RUNNERS = {"solve": _run_solve, "sweep": _run_sweep, "table": _run_table, "study": _run_study,
+           "figure": _run_figure, "robot": _run_robot}
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    if argv and argv[0] in SUBCOMMANDS:
-        return {"sweep": _run_sweep, "table": _run_table, "figure": _run_figure,
-                "robot": _run_robot}[argv[0]](argv[1:])
-    return _run_solve(argv)
+    if argv and (argv[0] in SUBCOMMANDS or argv[0] in ("-h", "--help")):
+        args = build_parser().parse_args(argv)
+        prog = "optimise" if args.command == "solve" else f"optimise {args.command}"
+    else:
+        args = _solve_parser().parse_args(argv)
+        args.command, prog = "solve", "optimise"
+    try:
+        return RUNNERS[args.command](args)
+    except _BadInput as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    except KeyboardInterrupt:
+        print(f"\n{prog}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

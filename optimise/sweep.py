@@ -19,15 +19,15 @@ that a chain stuck on a costlier branch can leave it. An inward pass from the
 grid's ends themselves would start from the same cold points as the outward pass, so it would
 repeat solves already made.
 
-Each gait's upward and downward continuations run as parallel jobs; the result does not depend
-on scheduling (each continuation is sequential and deterministic).
+Each gait's upward and downward continuations are separate chains (``optimise.chains``), run in
+this process or as tasks on a Dask cluster; the result does not depend on where or in which
+order they run (each continuation is sequential and deterministic).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -155,10 +155,13 @@ def _progress(label: str, done: int, total: int, sol: SpeedSolution) -> None:
 DIRECTIONS = ("up", "down")
 
 
-def _continuation(robot: RobotParameters, gait: int, speeds: list[float], *,
-                  options: ProblemOptions, progress: bool,
-                  directions: tuple[str, ...] = DIRECTIONS) -> dict[int, SpeedSolution]:
-    """The start speed, then the continuation in each of ``directions``: {index: solution}."""
+def continuation_chain(robot: RobotParameters, gait: int, speeds: list[float], *,
+                       options: ProblemOptions, progress: bool,
+                       directions: tuple[str, ...] = DIRECTIONS, label: str | None = None):
+    """The start speed, then the continuation in each of ``directions``, as a chain
+    (``optimise.chains``): it yields each solve's request and returns {index: solution}."""
+    from .chains import SolveRequest
+
     layout = GaitLayout.for_gait(gait)
     seeds = load_seeds(layout)
     centre = 0.5 * (min(seeds) + max(seeds)) if seeds else 0.5 * (speeds[0] + speeds[-1])
@@ -166,15 +169,16 @@ def _continuation(robot: RobotParameters, gait: int, speeds: list[float], *,
     runs = {"up": range(mid + 1, len(speeds)), "down": range(mid - 1, -1, -1)}
     best: dict[int, SpeedSolution] = {}
     total = 1 + sum(len(runs[d]) for d in directions)
-    label = f"gait {gait}" + ("" if len(directions) > 1 else f" {directions[0]}")
+    if label is None:
+        label = f"gait {gait}" + ("" if len(directions) > 1 else f" {directions[0]}")
     done = 0
     grids: dict[float, tuple[int, int]] = {}   # speed -> the grid its feasible solve ended on
 
     def run(index: int, warm, cold: bool, previous=None, inward: bool = False):
         nonlocal done, total
-        sol = solve_speed(robot, gait, speeds[index], options=options, warm=warm, cold=cold,
-                          layout=layout, previous=previous,
-                          warm_grid=grids.get(warm[0]) if warm is not None else None)
+        sol = yield SolveRequest(robot=robot, gait=gait, speed=speeds[index], options=options,
+                                 warm=warm, cold=cold, previous=previous,
+                                 warm_grid=grids.get(warm[0]) if warm is not None else None)
         if sol.result.feasible:
             grids[sol.speed] = (sol.result.options.n_ds_samples, sol.result.options.n_ss_samples)
         if inward:  # a second look at a solved speed: keep the better, count both looks
@@ -190,14 +194,14 @@ def _continuation(robot: RobotParameters, gait: int, speeds: list[float], *,
             _progress(label + (" inward" if inward else ""), done, total, sol)
         return sol
 
-    first = run(mid, None, True)
+    first = yield from run(mid, None, True)
     for direction in directions:
         warm = (first.speed, first.result.params) if first.result.feasible else None
         previous, previous_ok = None, first.result.feasible
         for index in runs[direction]:
             # The secant predictor only through adjacent feasible points.
-            sol = run(index, warm, cold=previous_ok or warm is None,
-                      previous=previous if previous_ok else None)
+            sol = yield from run(index, warm, cold=previous_ok or warm is None,
+                                 previous=previous if previous_ok else None)
             previous = warm if sol.result.feasible and previous_ok else None
             # Past a failure the next speed starts from this one's least-violating point, the
             # nearest start there is (gait 1's 0.92-1.20 m/s tail: 13 s from each neighbour's
@@ -219,7 +223,7 @@ def _continuation(robot: RobotParameters, gait: int, speeds: list[float], *,
             for k in range(gap_end - 1, -1, -1):
                 if best[order[k]].result.feasible:
                     break
-                sol = run(order[k], warm, cold=False, previous=previous, inward=True)
+                sol = yield from run(order[k], warm, cold=False, previous=previous, inward=True)
                 if not sol.result.feasible:
                     break
                 previous, warm = warm, (sol.speed, sol.result.params)
@@ -234,45 +238,68 @@ def _continuation(robot: RobotParameters, gait: int, speeds: list[float], *,
             if None in (here, inner, outer) or here <= max(inner, outer):
                 continue
             source = chain[k + 1] if outer <= inner else chain[k - 1]
-            run(chain[k], (speeds[source], best[source].result.params), cold=False, inward=True)
+            yield from run(chain[k], (speeds[source], best[source].result.params), cold=False,
+                           inward=True)
     return best
 
 
 def sweep_gait(robot: RobotParameters, gait: int, speeds, *, options: ProblemOptions = ProblemOptions(),
                progress: bool = True) -> list[SpeedSolution]:
-    """Continuation over ``speeds`` (ascending) for one gait; one SpeedSolution per speed."""
+    """Continuation over ``speeds`` (ascending) for one gait, both directions in one chain, in
+    this process; one SpeedSolution per speed."""
+    from .chains import run_chains
+
     speeds = [float(v) for v in speeds]
-    best = _continuation(robot, gait, speeds, options=options, progress=progress)
+    chain = continuation_chain(robot, gait, speeds, options=options, progress=progress)
+    best = run_chains({"sweep": chain})["sweep"]
     return [best[i] for i in range(len(speeds))]
 
 
-def _sweep_worker(args):
-    robot, gait, speeds, options, direction, progress = args
-    return _continuation(robot, gait, speeds, options=options, progress=progress,
-                         directions=(direction,))
+def sweep_chains(robot: RobotParameters, gaits, speeds, *, options: ProblemOptions,
+                 progress: bool = True, prefix: str = "") -> dict[tuple[int, str], tuple[str, object]]:
+    """The chains of a sweep: {(gait, direction): (chain name, chain)}.
+
+    Each gait's two directions from its start speed are independent continuations, so they are
+    separate chains (the start speed is solved in both, identically): four chains for two gaits
+    keep two workers busy until near the end, where one per gait would leave one idle while the
+    slower gait finishes.
+    """
+    speeds = [float(v) for v in speeds]
+    out = {}
+    for g in gaits:
+        for d in DIRECTIONS:
+            name = f"{prefix}gait {g} {d}"
+            out[(g, d)] = (name, continuation_chain(robot, g, speeds, options=options,
+                                                    progress=progress, directions=(d,),
+                                                    label=name))
+    return out
+
+
+def merge_directions(parts: dict[str, dict[int, SpeedSolution]], n_speeds: int) -> list[SpeedSolution]:
+    """One gait's per-direction results, {direction: {index: solution}}, as a list by speed."""
+    merged: dict[int, SpeedSolution] = {}
+    for d in DIRECTIONS:
+        merged.update(parts[d])    # the start speed's two solves are identical
+    return [merged[i] for i in range(n_speeds)]
 
 
 def sweep(robot: RobotParameters, gaits, speeds, *, options: ProblemOptions = ProblemOptions(),
-          processes: int = 2, progress: bool = True) -> dict[int, list[SpeedSolution]]:
+          client=None, journal=None, progress: bool = True) -> dict[int, list[SpeedSolution]]:
     """Sweep several gaits. Returns {gait: [SpeedSolution per speed]}.
 
-    Each gait's two directions from its start speed are independent continuations, so they run
-    as separate jobs (the start speed is solved in both, identically): four jobs for two gaits
-    keep both processes busy until near the end, where one job per gait would leave a core idle
-    while the slower gait finishes. The result does not depend on the number of processes.
+    ``client``: a ``distributed.Client`` to run the chains on (``optimise.cluster``), or None to
+    run them here one after another; ``journal``: an ``optimise.journal.Journal`` that records
+    each finished solve and replays an interrupted run's. The result does not depend on either.
     """
+    from .chains import run_chains
+
     gaits = list(gaits)
     speeds = [float(v) for v in speeds]
-    jobs = [(robot, g, speeds, options, d, progress) for d in DIRECTIONS for g in gaits]
-    if processes <= 1:
-        parts = [_sweep_worker(job) for job in jobs]
-    else:
-        with ProcessPoolExecutor(max_workers=min(processes, len(jobs))) as pool:
-            parts = list(pool.map(_sweep_worker, jobs))
-    merged: dict[int, dict[int, SpeedSolution]] = {g: {} for g in gaits}
-    for job, part in zip(jobs, parts):
-        merged[job[1]].update(part)   # the start speed's two solves are identical
-    return {g: [merged[g][i] for i in range(len(speeds))] for g in gaits}
+    chains = sweep_chains(robot, gaits, speeds, options=options, progress=progress)
+    done = run_chains({name: chain for name, chain in chains.values()}, client=client,
+                      journal=journal)
+    return {g: merge_directions({d: done[chains[(g, d)][0]] for d in DIRECTIONS}, len(speeds))
+            for g in gaits}
 
 
 def feasible_range(solutions: list[SpeedSolution]) -> tuple[float, float] | None:

@@ -1,4 +1,4 @@
-"""The feasibility table: every grid speed solved cold from the shipped seeds, in parallel.
+"""The feasibility table: every grid speed solved cold from the shipped seeds, each its own chain.
 
 Unlike the continuation sweep (``optimise.sweep``), each speed here is solved independently, from
 the start points any user gets (``optimise.seeds``), so the table is exactly reproducible and a
@@ -10,41 +10,47 @@ tests re-solve every row and compare.
 from __future__ import annotations
 
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from .gaitfile import gait_document, write_gait_file
 from .parameters import DEFAULT_ROBOT, RobotParameters
 from .problem import GaitProblem, ProblemOptions
-from .sweep import SpeedSolution, solve_speed
+from .sweep import SpeedSolution
 
 
 def gait_file_name(gait: int, speed: float) -> str:
     return f"gait{gait}_v{speed:.3f}.json"
 
 
-def _solve_job(job) -> SpeedSolution:
-    robot, gait, speed, options = job
-    return solve_speed(robot, gait, speed, options=options)
+def cold_chain(robot: RobotParameters, gait: int, speed: float, *, options: ProblemOptions,
+               progress: bool, counter: list[int] | None = None):
+    """One cold solve as a chain (``optimise.chains``): returns its SpeedSolution."""
+    from .chains import SolveRequest
+
+    sol = yield SolveRequest(robot=robot, gait=gait, speed=speed, options=options)
+    if progress:
+        counter[0] += 1
+        print(f"[{counter[0]:3d}/{counter[1]}] gait {sol.gait} v={sol.speed:.2f} "
+              f"{sol.result.status.value:<14} C={sol.result.cost:8.1f} "
+              f"{sol.wall_time:5.1f}s ({sol.starts_text})", file=sys.stderr, flush=True)
+    return sol
 
 
 def solve_grid(gaits, speeds, *, robot: RobotParameters = DEFAULT_ROBOT,
-               options: ProblemOptions = ProblemOptions(), processes: int = 2,
+               options: ProblemOptions = ProblemOptions(), client=None, journal=None,
                progress: bool = False) -> dict[int, list[SpeedSolution]]:
-    """Cold solves of every (gait, speed), over ``processes`` worker processes; deterministic."""
-    jobs = [(robot, g, float(v), options) for g in gaits for v in speeds]
-    sols = []
-    with ProcessPoolExecutor(max_workers=max(1, processes)) as pool:
-        for k, sol in enumerate(pool.map(_solve_job, jobs), 1):
-            sols.append(sol)
-            if progress:
-                print(f"[{k:3d}/{len(jobs)}] gait {sol.gait} v={sol.speed:.2f} "
-                      f"{sol.result.status.value:<14} C={sol.result.cost:8.1f} "
-                      f"{sol.wall_time:5.1f}s ({sol.starts_text})", file=sys.stderr,
-                      flush=True)
+    """Cold solves of every (gait, speed), each an independent chain, on ``client``'s cluster or
+    here (None), journaled in ``journal`` if given; deterministic."""
+    from .chains import run_chains
+
+    keys = [(g, float(v)) for g in gaits for v in speeds]
+    counter = [0, len(keys)]
+    chains = {f"gait {g} {v:.2f}": cold_chain(robot, g, v, options=options, progress=progress,
+                                               counter=counter) for g, v in keys}
+    done = run_chains(chains, client=client, journal=journal)
     out: dict[int, list[SpeedSolution]] = {g: [] for g in gaits}
-    for s in sols:
-        out[s.gait].append(s)
+    for g, v in keys:
+        out[g].append(done[f"gait {g} {v:.2f}"])
     return out
 
 

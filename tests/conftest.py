@@ -67,3 +67,13 @@ def robust_gait1_path(tmp_path_factory):
 def robust_gait2_path(tmp_path_factory):
     """Gait 2 at 0.6 m/s with the robust profile's design margins, from the shipped seeds."""
     return _robust_gait(tmp_path_factory, 2, ROBUST_CASES[2])
+
+
+@pytest.fixture(scope="session")
+def dask_client():
+    """A Dask client on a 2-worker LocalCluster (optimise.cluster), shared by the tests that run
+    chains on it (about 2 s to start)."""
+    from optimise.cluster import dask_client as start
+
+    with start(workers=2) as client:
+        yield client

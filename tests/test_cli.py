@@ -105,8 +105,49 @@ def test_optimise_does_not_import_mujoco_or_validate():
 def test_the_sweep_writes_the_feasibility_map_and_the_table_writes_the_golden_one():
     # The issue's paths for `optimise sweep`; the golden table of `make golden` is a separate
     # file that no sweep overwrites.
-    from optimise.cli import _sweep_parser, _table_parser
-    sweep_args, table_args = _sweep_parser().parse_args([]), _table_parser().parse_args([])
+    from optimise.cli import build_parser
+    sweep_args = build_parser().parse_args(["sweep"])
+    table_args = build_parser().parse_args(["table"])
     assert sweep_args.out == Path("reports/feasibility.json")
     assert sweep_args.figure == Path("reports/figures/cost_vs_speed.png")
     assert table_args.out == Path("reports/golden_feasibility.json")
+
+
+def test_every_option_the_help_names_is_accepted():
+    """The module docstring (the command's manual) names only options its parsers take."""
+    import re
+
+    import optimise.cli as cli
+    parser = cli.build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command")
+    for line in cli.__doc__.splitlines():
+        match = re.match(r"``optimise (\w+)?", line)
+        if not match:
+            continue
+        command = match.group(1) if match.group(1) in cli.SUBCOMMANDS else "solve"
+        accepted = set(sub.choices[command]._option_string_actions)
+        for option in re.findall(r"--[a-z][a-z-]*", line):
+            assert option in accepted, (command, option)
+
+
+@pytest.mark.parametrize("args", [["sweep", "--help"], ["study", "--help"], ["solve", "--help"]])
+def test_subcommand_help_exits_zero(args):
+    result = run("optimise.cli", *args)
+    assert result.returncode == 0 and result.stdout.startswith(f"usage: optimise {args[0]}")
+
+
+@pytest.mark.parametrize("args,expected", [
+    (["study"], "optimise study: error: the following arguments are required: --param"),
+    (["study", "--param", "knee_torque=5:30:5", "--param", "knee_torque=1,2"],
+     "optimise study: error: a parameter is given twice"),
+    (["study", "--param", "friction=-1,0.5"],
+     "optimise study: error: robot parameter friction must be non-negative"),
+    (["sweep", "--workers", "0"], "optimise sweep: error: --workers must be at least 1"),
+    (["sweep", "--serial", "--workers", "2"], "optimise sweep: error: argument --workers: not allowed with argument --serial"),
+])
+def test_bad_batch_options_are_one_line_and_exit_2(args, expected, tmp_path):
+    result = subprocess.run([sys.executable, "-m", "optimise.cli", *args], capture_output=True,
+                            text=True, timeout=120, cwd=tmp_path)
+    assert result.returncode == 2, result.stdout + result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(expected), result.stderr

@@ -1,6 +1,6 @@
 """Feasibility regression against the committed golden table (reports/golden_feasibility.json).
 
-Every grid speed of both gaits is re-optimised from the shipped seeds (both cores) and compared
+Every grid speed of both gaits is re-optimised from the shipped seeds (on a 2-worker Dask cluster) and compared
 with the table: the same verdict, cost within 1 %, step length and T_DS within the tolerances of
 optimise.table; the slowest, middle and fastest feasible speeds of each gait are replayed in
 MuJoCo again and must give the golden verdict. A deliberately perturbed problem must be caught.
@@ -26,9 +26,9 @@ def golden():
 
 
 @pytest.fixture(scope="module")
-def fresh(golden):
+def fresh(golden, dask_client):
     speeds = [float(v) for v in golden["gaits"]["1"]["speeds"]]
-    return solve_grid([1, 2], sorted(speeds), processes=2)
+    return solve_grid([1, 2], sorted(speeds), client=dask_client)
 
 
 def test_golden_table_is_complete(golden):
@@ -62,11 +62,11 @@ def test_representative_speeds_revalidate_as_in_the_golden_table(golden, fresh, 
             f"gait {gait} at {speed:.2f} m/s: checks passed moved {old['checks_passed']} -> {new['checks_passed']}")
 
 
-def test_the_net_catches_a_weaker_knee(golden):
+def test_the_net_catches_a_weaker_knee(golden, dask_client):
     """Table IV's knee limit lowered to 5 N*m must move gait 1's frontier, and be named."""
     weak = dataclasses.replace(DEFAULT_ROBOT, limits=ActuatorLimits(knee_torque=5.0))
     speeds = representative(golden, 1)
-    results = solve_grid([1], speeds, robot=weak, processes=2)
+    results = solve_grid([1], speeds, robot=weak, client=dask_client)
     moved = compare_with_golden(golden, results)
     assert any(m.startswith("gait 1: feasible frontier moved") for m in moved), moved
     assert any(m.startswith(f"gait 1 at {speeds[-1]:.2f} m/s:") for m in moved), moved

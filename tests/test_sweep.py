@@ -44,14 +44,14 @@ def test_continuation_reaches_the_cold_solves_optimum(continuation):
     assert warm.cost == pytest.approx(cold.result.cost, rel=SAME_OPTIMUM)
 
 
-def test_parallel_directions_give_the_sequential_continuation():
+def test_separate_direction_chains_give_the_sequential_continuation():
     # Gait 1's seeds span 0.10-0.85 m/s, centre 0.475: 0.48 starts, one speed on each side, each
-    # direction its own job in sweep().
+    # direction its own chain in sweep().
     speeds = [0.46, 0.48, 0.50]
     sequential = sweep_gait(DEFAULT_ROBOT, 1, speeds, options=PAPER, progress=False)
-    parallel = sweep(DEFAULT_ROBOT, [1], speeds, options=PAPER, processes=2, progress=False)[1]
-    assert [s.start for s in parallel] == [s.start for s in sequential]
-    assert [s.result.cost for s in parallel] == [s.result.cost for s in sequential]
+    chains = sweep(DEFAULT_ROBOT, [1], speeds, options=PAPER, progress=False)[1]
+    assert [s.start for s in chains] == [s.start for s in sequential]
+    assert [s.result.cost for s in chains] == [s.result.cost for s in sequential]
     assert sequential[0].start == sequential[2].start == "warm from 0.48 m/s"
 
 
