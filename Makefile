@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test model check-model sweep seeds golden split-table report bench clean
+.PHONY: setup demo test model check-model sweep study seeds golden split-table report bench clean
 
 setup: $(STAMP)
 
@@ -35,6 +35,12 @@ check-model: setup
 sweep: setup
 	$(BIN)/optimise sweep --gait 1 2 --speeds 0.1:1.2:0.02
 
+# The design study of the report: both gaits' feasible speeds against the knee torque limit
+# (reports/study_knee_torque.json and reports/figures/study_knee_torque.png; Ctrl-C, then the
+# same command with --resume, continues it). Deterministic: running it twice gives no diff.
+study: setup
+	$(BIN)/optimise study --param knee_torque=5:30:5 --gait 1 2 --speeds 0.1:1.2:0.05
+
 # Re-derive the shipped seeds (optimise/seeds/): a continuation sweep on the 0.05 m/s grid, then
 # every grid speed re-solved cold from those seeds, whose solutions (and solve grids) are shipped.
 seeds: setup
@@ -57,7 +63,8 @@ split-table: setup
 	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --split constrained \
 		--out reports/feasibility_constrained.json
 
-# The reproduction report, reports/README.md (needs reports/golden_feasibility.json).
+# The reproduction report, reports/README.md (needs reports/golden_feasibility.json; shows
+# reports/study_knee_torque.json when it is there).
 report: setup
 	$(BIN)/python -m optimise.reproduction
 

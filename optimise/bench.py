@@ -8,7 +8,12 @@
 - full sweep: both gaits over 0.1:1.2:0.02 m/s, two processes, as ``optimise sweep`` runs it,
   the median of ``--sweep-repeats`` runs (``--no-sweep`` skips it);
 - gradient: one batched forward-difference Jacobian (the closed-form split's) against the
-  batched central one (the constrained split's) and against 2n + 1 single evaluations.
+  batched central one (the constrained split's) and against 2n + 1 single evaluations;
+- study: the design study of ``reports/`` (both gaits against the knee torque limit; a smaller
+  one with ``--study-param``/``--study-speeds``) as the plain serial loop over its chains, then on
+  a 1-worker and a 2-worker Dask LocalCluster: the wall times, the 1-to-2-worker ratio, and the
+  Dask overhead (the 1-worker run against the serial loop, per solve, and the cluster's start
+  apart). ``--only-study`` skips the rest.
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from contextlib import nullcontext
 
 import numpy as np
 
@@ -39,13 +45,65 @@ def _median_time(fn, repeats: int) -> tuple[float, list]:
     return statistics.median(times), outs
 
 
+#: The study of reports/study_knee_torque.json (make study).
+STUDY_PARAM, STUDY_SPEEDS = "knee_torque=5:30:5", "0.1:1.2:0.05"
+
+
+class _Counter:
+    """Stands in for a journal: counts the finished solves (the tasks a cluster ran)."""
+
+    def __init__(self):
+        self.records, self.count = {}, 0
+
+    def append(self, chain, step, sol):
+        self.count += 1
+
+
+def _study_runs(params_text: list[str], speeds_text: str) -> None:
+    from .cli import speed_range
+    from .study import parse_parameter, run_study
+
+    params = [parse_parameter(p) for p in params_text]
+    speeds = speed_range(speeds_text)
+    label = f"study {' '.join(params_text)} over {speeds_text} m/s, both gaits"
+    walls, params_of = {}, {}
+    for name, workers in (("serial loop", None), ("1 worker", 1), ("2 workers", 2)):
+        counter = _Counter()
+        t0 = time.perf_counter()
+        with (nullcontext(None) if workers is None else dask_client(workers=workers)) as client:
+            started = time.perf_counter()
+            result = run_study(DEFAULT_ROBOT, (1, 2), speeds, params, client=client,
+                               journal=counter, progress=False)
+            walls[name] = time.perf_counter() - started
+        params_of[name] = [s.result.params.tobytes() for c in result.cells
+                           for sols in c.solutions.values() for s in sols]
+        print(f"{label}: {name}: {walls[name]:.0f} s for {counter.count} solves"
+              + (f" (the cluster's start, {started - t0:.1f} s, apart)" if workers else ""),
+              flush=True)
+    same = all(v == params_of["serial loop"] for v in params_of.values())
+    overhead = walls["1 worker"] - walls["serial loop"]
+    print(f"{label}: 2 workers {walls['1 worker'] / walls['2 workers']:.2f}x as fast as 1; Dask "
+          f"on 1 worker against the serial loop: {overhead:+.1f} s ({1e3 * overhead / counter.count:+.0f} "
+          f"ms per solve task, {100 * overhead / walls['serial loop']:+.1f} %); results "
+          f"{'identical' if same else 'DIFFERENT'} bit for bit")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m optimise.bench")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--no-sweep", action="store_true", help="skip the full-sweep benchmark")
     parser.add_argument("--sweep-repeats", type=int, default=3,
                         help="full sweeps to take the median of (default 3; about 2 min each)")
+    parser.add_argument("--no-study", action="store_true", help="skip the study benchmark")
+    parser.add_argument("--only-study", action="store_true", help="the study benchmark alone")
+    parser.add_argument("--study-param", action="append",
+                        help=f"the study's parameter (default {STUDY_PARAM}; repeatable)")
+    parser.add_argument("--study-speeds", default=STUDY_SPEEDS,
+                        help=f"the study's speed grid (default {STUDY_SPEEDS})")
     args = parser.parse_args(argv)
+    if args.only_study:
+        _study_runs(args.study_param or [STUDY_PARAM], args.study_speeds)
+        return 0
     options = ProblemOptions()
     for gait, (v0, v1) in CASES.items():
         base = solve_speed(DEFAULT_ROBOT, gait, v0, options=options)
@@ -96,8 +154,10 @@ def main(argv=None) -> int:
                                f"feasible in {sum(s.wall_time for s in sols):.0f} s of solves"
                                for g, sols in results.items())
             print(f"full sweep run {run + 1}: {walls[-1]:.0f} s ({solves})")
-        print(f"full sweep, both gaits, 0.1:1.2:0.02 m/s on 2 processes: median "
+        print(f"full sweep, both gaits, 0.1:1.2:0.02 m/s on 2 workers: median "
               f"{statistics.median(walls):.0f} s of {len(walls)} runs (target 120 s)")
+    if not args.no_study:
+        _study_runs(args.study_param or [STUDY_PARAM], args.study_speeds)
     return 0
 
 

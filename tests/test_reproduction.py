@@ -43,3 +43,22 @@ def test_fig8_marks_a_collapsed_double_support_and_nothing_in_the_golden_table()
     collapsed = {"t_ds": 0.0049, "step_length": 0.4501, "feasible": True}
     assert double_support_collapsed(2, 0.80, collapsed)
     assert collapse_fraction(2) == pytest.approx(0.02)
+
+
+def test_the_study_section_lists_each_limit_and_gait_with_its_grid():
+    from optimise.reproduction import study_section
+
+    def gait(rng, n):
+        return {"feasible_range": rng, "feasible_speeds": n,
+                "speeds": {f"{0.1 * k:.2f}": {} for k in range(1, 4)}}
+    study = {"grid": {"start": 0.1, "stop": 0.3, "step": 0.1},
+             "parameters": [{"name": "knee_torque", "values": [5.0, 10.0]}],
+             "cells": [{"values": {"knee_torque": 5.0}, "gaits": {"1": gait(None, 0), "2": gait(None, 0)}},
+                       {"values": {"knee_torque": 10.0},
+                        "gaits": {"1": gait([0.1, 0.3], 2), "2": gait([0.2, 0.2], 1)}}]}
+    text = "\n".join(study_section(study))
+    assert "speed grid 0.1:0.3:0.1 m/s (3 speeds)" in text
+    assert "The paper's value (Table IV) is 10." in text
+    assert "| 5 | none (0 of 3) | none (0 of 3) |" in text
+    assert "| 10 | 0.10–0.30 m/s (2 of 3) | 0.20–0.20 m/s (1 of 3) |" in text
+    assert "![design study](figures/study_knee_torque.png)" in text
