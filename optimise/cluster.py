@@ -117,7 +117,7 @@ def _kill(client, cluster) -> None:
 def exit_now(status: int) -> None:
     """End the process with ``status`` after a KeyboardInterrupt out of ``dask_client``:
     flush the output and skip the interpreter's shutdown, whose handlers would wait for the
-    killed cluster to close (about 10 s)."""
+    killed cluster to close."""
     import sys
 
     sys.stdout.flush()
