@@ -21,6 +21,7 @@ from pathlib import Path
 
 from gaitspec import VALIDATION_TABLE_SCHEMA
 
+from .atomic import write_json_atomic
 from .layout import GaitLayout
 from .sweep import SpeedSolution, feasible_range
 
@@ -62,10 +63,7 @@ def feasibility_document(results: dict[int, list[SpeedSolution]], grid: tuple[fl
 
 
 def write_feasibility(path: str | Path, document: dict) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(document, indent=1, sort_keys=True) + "\n")
-    return path
+    return write_json_atomic(path, document, sort_keys=True)
 
 
 def read_feasibility(path: str | Path, validation: str | Path | None = None) -> dict:

@@ -14,7 +14,6 @@ at ``t = step_time``, whose landing foot is foot 2.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from pathlib import Path
 
@@ -22,6 +21,7 @@ import numpy as np
 
 from gaitspec import COORDINATE_NAMES, JOINT_NAMES, SCHEMA, SWAP_COORDINATES
 
+from .atomic import write_json_atomic
 from .impact import point_force_moment
 from .problem import FAMILIES, GaitProblem
 from .solver import SolveResult
@@ -151,9 +151,6 @@ def _jsonable(obj):
 
 
 def write_gait_file(path: str | Path, document: dict) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(document, indent=1) + "\n")
-    return path
+    return write_json_atomic(path, document)
 
 

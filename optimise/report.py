@@ -15,6 +15,7 @@ import numpy as np  # noqa: E402
 
 from gaitspec import Q5, QF1, QF2  # noqa: E402
 
+from .atomic import atomic_path  # noqa: E402
 from .layout import GaitLayout  # noqa: E402
 
 GAIT_COLOURS = {1: "tab:green", 2: "tab:red"}  # the paper's Fig. 8: gait 1 green, gait 2 red
@@ -39,12 +40,14 @@ def double_support_collapsed(gait: int, speed: float, entry: dict) -> bool:
 
 
 def _save(fig, path: str | Path) -> Path:
-    """Lay out, write (creating the folder) and close ``fig``."""
+    """Lay out, write atomically (creating the folder) and close ``fig``."""
     fig.tight_layout()
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp)
+    finally:
+        plt.close(fig)
     return path
 
 

@@ -80,3 +80,13 @@ def walkable_gait1_path(tmp_path_factory):
 def write_optimised(out, gait: int, speed: float, options, *, feasible: bool = False):
     """``_write_optimised`` for the test modules (the validated-range regression)."""
     return _write_optimised(out, gait, speed, options, feasible=feasible)
+
+
+@pytest.fixture(scope="session")
+def dask_client():
+    """A Dask client on a 2-worker LocalCluster (optimise.cluster), shared by the tests that run
+    chains on it (about 2 s to start)."""
+    from optimise.cluster import dask_client as start
+
+    with start(workers=2) as client:
+        yield client
