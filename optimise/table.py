@@ -11,7 +11,6 @@ tests re-solve every row and compare.
 from __future__ import annotations
 
 import logging
-import sys
 from pathlib import Path
 
 from gaitspec import gait_file_name
