@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 MODEL_STAMP := $(VENV)/.installed-model
 
-.PHONY: setup demo lint test model check-model sweep study seeds golden split-table report bench clean
+.PHONY: setup demo lint test model check-model sweep study seeds golden golden-paper range split-table report bench clean
 
 setup: $(STAMP)
 
@@ -58,15 +58,26 @@ seeds: setup
 	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --profile paper --write-seeds \
 		--out build/seeds_table.json
 
-# The golden feasibility table of the regression tests (reports/golden_feasibility.json):
-# every 0.05 m/s grid speed solved cold from the shipped seeds; then each feasible row replayed
-# in MuJoCo for 6 steps, the verdicts in reports/golden_validation.json. Deterministic: running
-# it twice gives no diff.
-golden: setup
+# The golden tables of the regression tests, both profiles. Paper profile
+# (reports/golden_feasibility.json): every 0.05 m/s grid speed solved cold from the shipped seeds,
+# each feasible row replayed in MuJoCo for 10 steps, the verdicts in
+# reports/golden_validation.json. Walkable profile: make range. Deterministic: running it twice
+# gives no diff.
+golden: golden-paper range
+
+golden-paper: setup
 	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --profile paper --out reports/golden_feasibility.json \
 		--gait-files build/golden_gaits
 	$(BIN)/validate table --feasibility reports/golden_feasibility.json --gait-files build/golden_gaits \
 		--out reports/golden_validation.json --figure reports/figures/cost_vs_speed_golden.png
+
+# The validated speed range of the walkable profile (reports/validated_range.json and
+# reports/figures/validated_range.png): at each 0.05 m/s speed the design loop (optimise,
+# validate over 10 steps, raise the margin a failed check maps to; 3 rounds), the strict-clock
+# verdict, the weak-plan replays, the model-error ensemble and the cost against the paper's
+# optimum. Long: about a minute per round and speed on 2 cores.
+range: setup
+	$(BIN)/validate range --gait 1 2 --speeds 0.2:0.9:0.05
 
 # The same table with the constrained double-support split (the report compares the two; ~8 min).
 split-table: setup

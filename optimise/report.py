@@ -51,11 +51,23 @@ def _save(fig, path: str | Path) -> Path:
     return path
 
 
-def plot_cost_vs_speed(doc: dict, path: str | Path) -> Path:
+def plot_cost_vs_speed(doc: dict, path: str | Path, *, walkable: dict | None = None) -> Path:
     """Fig. 8: sthenic cost against speed for each gait; feasible points filled, those whose
     double support collapsed towards its bound crossed, validated points (where the document has
-    them) ringed, infeasible speeds ticked along the axis."""
+    them) ringed, infeasible speeds ticked along the axis. ``walkable``: a ``validate range``
+    document, whose feasible costs are drawn dashed and its validated points ringed too."""
     fig, ax = plt.subplots(figsize=(7.5, 4.5), dpi=120)
+    for gait_key, gait in sorted((walkable or {}).get("gaits", {}).items()):
+        g = int(gait_key)
+        pts = sorted((float(v), e) for v, e in gait["speeds"].items() if e.get("feasible"))
+        if pts:
+            ax.plot([v for v, _ in pts], [e["cost"] for _, e in pts], "--", color=GAIT_COLOURS[g],
+                    alpha=0.6, label=f"gait {g}: {walkable['profile']} profile, feasible")
+        val = [(v, e["cost"]) for v, e in pts if e.get("validated")]
+        if val:
+            v, c = zip(*val)
+            ax.plot(v, c, "D", mfc="none", mec=GAIT_COLOURS[g], ms=8, mew=1.5,
+                    label=f"gait {g}: {walkable['profile']}, validated in MuJoCo")
     for gait_key, gait in sorted(doc["gaits"].items()):
         g = int(gait_key)
         pts = sorted((float(v), e) for v, e in gait["speeds"].items())

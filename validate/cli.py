@@ -1,23 +1,30 @@
 """Command line of the validator: ``validate``.
 
-``validate --gait {1,2} --speed V [--gait-file FILE] [--steps N] [--rrd FILE] [--spawn]``
-    Replay an optimised gait in MuJoCo for N steps (default 6) under feedforward + PD control,
-    detect the contact events from the simulation and check them against the plan. Without
-    ``--gait-file`` the gait is the cached one, ``.cache/gaits/gait{g}_v{V:.3f}.json`` under the
-    current directory, or else a fresh ``optimise --gait G --speed V --out CACHEFILE`` run (a
-    subprocess; the path is printed). With ``--gait-file``, ``--gait`` and ``--speed`` may be
-    left out and must match the file when given. Prints a table of checks, writes
-    ``reports/validation/gait{g}_v{speed:.2f}.json``, and with ``--rrd`` a Rerun recording
-    (``--spawn`` opens the viewer); ``--ensemble N`` adds a robustness check over N replays
-    from slightly perturbed initial states. Exit 0 if every check passes, 1 if any fails.
+``validate --gait {1,2} --speed V [--profile P] [--gait-file FILE] [--steps N] [--clock C] [--rrd FILE]``
+    Replay an optimised gait in MuJoCo for N steps (default 6) under PD + feedforward control on
+    the event clock (or ``--clock plan``, the strict mode), detect the contact events from the
+    simulation and check them against the plan. Without ``--gait-file`` the gait is the cached
+    one of the profile (default walkable), ``.cache/gaits/gait{g}_v{V:.3f}_{profile}.json`` under
+    the current directory, or else a fresh ``optimise`` run (a subprocess; the path is printed).
+    With ``--gait-file``, ``--gait`` and ``--speed`` may be left out and must match the file when
+    given. Prints a table of checks, the verdict and the verdict on the other clock, writes
+    ``reports/validation/gait{g}_v{speed:.2f}_{profile}.json``, and with ``--rrd`` a Rerun
+    recording (``--spawn`` opens the viewer); ``--ensemble N`` replays N robots with model errors.
+    Exit 0 if every check passes, 1 if any fails.
 
 ``validate model [--model PATH]``
-    Load the MuJoCo model, print its bodies, actuators and contact settings, and check that it
-    stands: held in its ``stand`` keyframe by PD servos for 2 s, the floor must carry its weight
-    through the soles only, with no slip. Exit 0 if it stands, 1 if not.
+    Load the MuJoCo model, print its bodies, actuators and contact settings, and run the three
+    plan-free model checks (standing, ankle torque steps, toe pivots). Exit 0 if all pass.
+
+``validate table --feasibility F --gait-files DIR --out V``
+    Replay every feasible row of a feasibility table (``make golden``) and write the verdicts.
+
+``validate range [--gait 1 2] [--speeds START:STOP:STEP] [--rounds N]``
+    The validated speed range: the design loop at every grid speed (``make range``).
 
 Bad input (unknown gait, bad speed, a missing, corrupt, wrong-schema or infeasible gait file,
-mismatched --gait/--speed) prints one line and exits 2.
+mismatched --gait/--speed) prints one line and exits 2; Ctrl-C stops ``validate range`` with
+status 130, keeping the speeds it finished.
 """
 
 from __future__ import annotations
@@ -92,8 +99,10 @@ def _model_parser() -> argparse.ArgumentParser:
 
     # prog "validate": bad usage reads "validate: error: ..." as for the replay command.
     model = _Parser(prog="validate", usage="validate model [--model PATH]",
-                    description="Load the MJCF model, print a summary, "
-                    "and hold it standing for 2 s: weight on the soles, no slip, no other contact.")
+                    description="Load the MJCF model, print a summary, and run the three plan-free "
+                    "model checks: standing for 2 s (weight on the soles, no slip, no other "
+                    "contact), ankle torque steps (no loaded sole lifts) and toe pivots (the "
+                    "pressed toe neither lifts nor slides).")
     model.add_argument("--model", type=Path, default=DEFAULT_MODEL_PATH,
                        help="MJCF file (default: %(default)s)")
     return model
@@ -108,12 +117,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = _Parser(prog="validate", formatter_class=argparse.RawDescriptionHelpFormatter,
                 usage="validate --gait {1,2} --speed V [--profile P] [--gait-file FILE] [--steps N] "
-                      "[--rrd FILE] [--spawn] [options]\n       validate model [--model PATH]",
+                      "[--rrd FILE] [--spawn] [options]\n       validate model [--model PATH]"
+                      "\n       validate table --feasibility F --gait-files DIR --out V"
+                      "\n       validate range [--gait 1 2] [--speeds START:STOP:STEP]",
                 description="Replay an optimised gait in MuJoCo and check that the planned contact "
                 "events happen (impacts, heel/toe rotations, liftoff, no slip, no fall, tracking).",
-                epilog="Subcommand: 'validate model' describes the MuJoCo model and checks that it "
-                "stands (validate model --help).\nExit status: 0 every check passes, 1 a check "
-                "fails, 2 bad input.")
+                epilog="Subcommands: 'validate model' describes the MuJoCo model and runs its "
+                "plan-free checks; 'validate table' validates a feasibility table's rows; "
+                "'validate range' maps the validated speeds (each has --help).\nExit status: 0 "
+                "every check passes, 1 a check fails, 2 bad input, 130 interrupted.")
     p.add_argument("--gait", type=int, choices=(1, 2),
                    help="1: flat-foot landing; 2: heel landing then forefoot impact")
     p.add_argument("--speed", type=_speed, help="mean forward speed, m/s")

@@ -6,7 +6,7 @@ For each gait and speed that the optimiser's table marks feasible, the gait file
 ``make golden`` writes ``reports/golden_validation.json``)::
 
     {"schema": "biped-validation-table/1", "feasibility": "reports/golden_feasibility.json",
-     "validation_steps": 6,
+     "validation_steps": 10,
      "gaits": {"1": {"validated_range": [lo, hi] | null,
                      "speeds": {"0.50": {"validated": false, "checks_passed": 3,
                                          "checks_total": 23, "failed_checks": [...]}, ...}}}}
@@ -29,7 +29,7 @@ from .gaitfile import load_gait_file
 from .pipeline import validate_plan
 from .replay import ReplayOptions
 
-DEFAULT_STEPS = 6
+DEFAULT_STEPS = 10  # the validated range's own length (design.DESIGN_STEPS)
 
 
 def validate_row(path: Path, steps: int) -> dict:
