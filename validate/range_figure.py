@@ -37,6 +37,14 @@ def plot_validated_range(doc: dict, path: str | Path, *, paper: dict | None = No
         lines.append((f"{doc['profile']}: validated", _speeds(rows, "validated"), "s", "tab:green"))
         for y, (label, speeds, marker, color) in enumerate(lines):
             ax.plot(speeds, [y] * len(speeds), marker, color=color, ms=6, ls="none")
+        # Speeds the range tried: not feasible (x on the feasible row), feasible but not
+        # validated (x on the validated row).
+        y_feasible, y_validated = len(lines) - 2, len(lines) - 1
+        tried_infeasible = sorted(float(v) for v, r in rows.items() if not r.get("feasible"))
+        not_validated = sorted(float(v) for v, r in rows.items()
+                               if r.get("feasible") and not r.get("validated"))
+        ax.plot(tried_infeasible, [y_feasible] * len(tried_infeasible), "x", color="0.4", ms=6)
+        ax.plot(not_validated, [y_validated] * len(not_validated), "x", color="0.4", ms=6)
         rng = entry.get("validated_range")
         if rng:
             y = len(lines) - 1
@@ -48,8 +56,8 @@ def plot_validated_range(doc: dict, path: str | Path, *, paper: dict | None = No
         ax.set_title(f"gait {g}", loc="left", fontsize=10)
         ax.grid(axis="x", alpha=0.3)
     axes[-1, 0].set_xlabel("speed (m/s)")
-    fig.suptitle(f"Validated in MuJoCo (every check over {doc['steps']} steps) against feasible",
-                 fontsize=10)
+    fig.suptitle(f"Validated in MuJoCo (every check over {doc['steps']} steps) against feasible; "
+                 "x: tried, not so", fontsize=10)
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
