@@ -50,8 +50,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 MAX_SPEED = 5.0  # m/s: far beyond any walking speed of this robot; larger is a typo
 SUBCOMMANDS = ("solve", "sweep", "table", "study", "figure", "robot")
@@ -296,57 +294,68 @@ def _grid(speeds) -> tuple[float, float, float]:
     return speeds[0], speeds[-1], step
 
 
-def _run_identity(args, **more) -> dict:
-    """What a batch's result depends on: a resumed run must match it (the journal's header)."""
-    import dataclasses
+def _run_identity(args, **more):
+    """What a batch's result depends on, for the journal's header (a resumed run must match):
+    a function, called once connected (it imports the solver's modules)."""
+    def identity() -> dict:
+        import dataclasses
 
-    from .parameters import DEFAULT_ROBOT
+        from .parameters import DEFAULT_ROBOT
 
-    return {"gaits": sorted(set(args.gait)), "speeds": list(args.speeds),
-            "options": dataclasses.asdict(_problem_options(args)),
-            "robot": DEFAULT_ROBOT.to_dict(), **more}
+        return {"gaits": sorted(set(args.gait)), "speeds": list(args.speeds),
+                "options": dataclasses.asdict(_problem_options(args)),
+                "robot": DEFAULT_ROBOT.to_dict(), **more}
+    return identity
 
 
-def _batch(args, command: str, identity: dict, compute):
+def _batch(args, command: str, identity, compute):
     """Run ``compute(client, journal)`` journaled beside ``args.out``, on the cluster the run
-    options name; returns its result, or raises SystemExit with the exit status (2: bad input,
-    130: interrupted, after saying what was finished and where it is)."""
+    options name; returns its result and the journal, or raises SystemExit with the exit status
+    (130: interrupted, after saying what was finished and where it is) or _BadInput.
+
+    The cluster is reached before anything slow is imported, so that a scheduler that does not
+    answer is reported within seconds; a journal left by an interrupted run is noticed before.
+    """
     from .cluster import ClusterError, dask_client, exit_now
-    from .journal import Journal, JournalError, journal_path
+    from .journal import Journal, JournalError, journal_path, refusal
 
     prog = f"optimise {command}"
     if args.workers is not None and args.workers < 1:
         raise _BadInput("--workers must be at least 1")
-    try:
-        journal = Journal(journal_path(args.out), command, identity, resume=args.resume)
-    except JournalError as exc:
-        raise _BadInput(str(exc)) from None
-    if args.resume:
-        print(f"{prog}: resuming from {journal.path}: {journal.summary()}", file=sys.stderr)
+    path = journal_path(args.out)
+    if path.exists() and not args.resume:
+        raise _BadInput(refusal(path))
     where = (contextlib.nullcontext(None) if args.serial
              else dask_client(scheduler=args.scheduler, workers=args.workers))
+    journal = None
     try:
         with where as client:
+            journal = Journal(path, command, identity(), resume=args.resume)
+            if args.resume:
+                print(f"{prog}: resuming from {journal.path}: {journal.summary()}",
+                      file=sys.stderr)
             result = compute(client, journal)
-    except ClusterError as exc:
-        if journal.finished:
+    except (ClusterError, JournalError) as exc:
+        if journal is not None:
             journal.close()
-        else:
-            journal.remove()   # nothing to resume: leave no journal behind
         raise _BadInput(str(exc)) from None
     except KeyboardInterrupt:
         signal.signal(signal.SIGINT, signal.SIG_IGN)   # a second Ctrl-C: no traceback
-        journal.close()
-        print(f"\n{prog}: interrupted: {journal.summary()} finished, journaled in "
-              f"{journal.path}; the same command with --resume continues from there",
-              file=sys.stderr)
+        if journal is None:
+            print(f"\n{prog}: interrupted before any solve", file=sys.stderr)
+        else:
+            journal.close()
+            print(f"\n{prog}: interrupted: {journal.summary()} finished, journaled in "
+                  f"{journal.path}; the same command with --resume continues from there",
+                  file=sys.stderr)
         if not args.serial:
             exit_now(EXIT_INTERRUPTED)
         raise SystemExit(EXIT_INTERRUPTED) from None
     except Exception as exc:
         from .chains import ReplayMismatch
 
-        journal.close()
+        if journal is not None:
+            journal.close()
         if isinstance(exc, ReplayMismatch):
             raise _BadInput(f"{exc}: delete {journal.path} to start again") from None
         raise
@@ -363,13 +372,15 @@ def _print_ranges(results) -> None:
 
 
 def _run_sweep(args) -> int:
-    from .parameters import DEFAULT_ROBOT
-    from .sweep import sweep
+    def compute(client, journal):
+        from .parameters import DEFAULT_ROBOT
+        from .sweep import sweep
+
+        return sweep(DEFAULT_ROBOT, sorted(set(args.gait)), args.speeds,
+                     options=_problem_options(args), client=client, journal=journal)
 
     t0 = time.perf_counter()
-    results, journal = _batch(args, "sweep", _run_identity(args), lambda client, journal: sweep(
-        DEFAULT_ROBOT, sorted(set(args.gait)), args.speeds, options=_problem_options(args),
-        client=client, journal=journal))
+    results, journal = _batch(args, "sweep", _run_identity(args), compute)
     from .feasibility import feasibility_document, write_feasibility
     from .report import plot_cost_vs_speed   # matplotlib: after the batch, not before it
 
@@ -386,13 +397,17 @@ def _run_sweep(args) -> int:
 
 
 def _run_table(args) -> int:
-    from .feasibility import feasibility_document, write_feasibility
-    from .table import solve_grid, write_gait_files
+    def compute(client, journal):
+        from .table import solve_grid
+
+        return solve_grid(sorted(set(args.gait)), args.speeds, options=_problem_options(args),
+                          client=client, journal=journal, progress=True)
 
     t0 = time.perf_counter()
-    results, journal = _batch(args, "table", _run_identity(args), lambda client, journal: solve_grid(
-        sorted(set(args.gait)), args.speeds, options=_problem_options(args), client=client,
-        journal=journal, progress=True))
+    results, journal = _batch(args, "table", _run_identity(args), compute)
+    from .feasibility import feasibility_document, write_feasibility
+    from .table import write_gait_files
+
     doc = feasibility_document(results, _grid(args.speeds),
                                extra={"split": args.split, "profile": args.profile,
                                       "method": "cold solve per speed from the shipped seeds"})
@@ -452,7 +467,9 @@ def _run_figure(args) -> int:
     return EXIT_OK
 
 
-def _standing_pose(robot) -> np.ndarray:
+def _standing_pose(robot):
+    import numpy as np
+
     q = np.zeros(9)
     q[8] = robot.leg_reach + robot.ankle_height
     return q

@@ -69,7 +69,7 @@ def dask_client(*, scheduler: str | None = None, workers: int | None = None):
             try:
                 cluster = LocalCluster(n_workers=workers or local_workers(),
                                        threads_per_worker=1, processes=True,
-                                       dashboard_address=None, silence_logs=logging.ERROR)
+                                       dashboard_address=":0", silence_logs=logging.ERROR)
                 client = Client(cluster)
             finally:
                 signal.signal(signal.SIGINT, previous)

@@ -22,11 +22,8 @@ import json
 import os
 from pathlib import Path
 
-import numpy as np
-
-from .problem import ProblemOptions
-from .solver import SolveResult, SolveStatus
-from .sweep import SpeedSolution
+# The solver's modules are imported where solutions are read: a journal is opened before the
+# command connects to its cluster, and that should not wait for scipy.
 
 SCHEMA = "biped-journal/1"
 
@@ -41,7 +38,13 @@ def journal_path(out: str | Path) -> Path:
     return out.with_name(f"{out.stem}.journal.jsonl")
 
 
-def solution_to_json(sol: SpeedSolution) -> dict:
+def refusal(path: Path) -> str:
+    """Why a run without --resume does not start over the journal ``path``."""
+    return f"{path} holds an interrupted run: add --resume to continue it, or delete it to start again"
+
+
+def solution_to_json(sol) -> dict:
+    """A ``SpeedSolution`` as plain JSON data."""
     r = sol.result
     return {"gait": sol.gait, "speed": sol.speed, "start": sol.start, "wall_time": sol.wall_time,
             "starts_tried": sol.starts_tried,
@@ -54,7 +57,14 @@ def solution_to_json(sol: SpeedSolution) -> dict:
                        "binding": list(r.binding), "options": dataclasses.asdict(r.options)}}
 
 
-def solution_from_json(data: dict) -> SpeedSolution:
+def solution_from_json(data: dict):
+    """The ``SpeedSolution`` that ``solution_to_json`` wrote."""
+    import numpy as np
+
+    from .problem import ProblemOptions
+    from .solver import SolveResult, SolveStatus
+    from .sweep import SpeedSolution
+
     r = data["result"]
     result = SolveResult(status=SolveStatus(r["status"]), params=np.asarray(r["params"], float),
                          cost=r["cost"], iterations=r["iterations"], evaluations=r["evaluations"],
@@ -77,12 +87,11 @@ class Journal:
 
     def __init__(self, path: str | Path, command: str, run: dict, *, resume: bool):
         self.path = Path(path)
-        self.records: dict[str, list[SpeedSolution]] = {}
+        self.records: dict[str, list] = {}   # chain -> SpeedSolutions, in order
         self.finished: dict[str, list[float]] = {}   # chain -> speeds solved, journaled or now
         header = {"schema": SCHEMA, "command": command, "run": _canonical(run)}
         if self.path.exists() and not resume:
-            raise JournalError(f"{self.path} holds an interrupted run: add --resume to continue "
-                               "it, or delete it to start again")
+            raise JournalError(refusal(self.path))
         if resume and self.path.exists():
             self._read(header)
         else:
@@ -133,7 +142,7 @@ class Journal:
             with open(self.path, "rb+") as f:
                 f.truncate(kept)
 
-    def append(self, chain: str, step: int, sol: SpeedSolution) -> None:
+    def append(self, chain: str, step: int, sol) -> None:
         """Record a finished solve (flushed to disk before returning)."""
         self._file.write(json.dumps({"chain": chain, "step": step,
                                      "solution": solution_to_json(sol)}) + "\n")

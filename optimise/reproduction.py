@@ -21,6 +21,7 @@ from .kinematics import point_jacobian
 from .parameters import DEFAULT_ROBOT
 from .problem import GaitProblem, ProblemOptions
 from .report import plot_cost_vs_speed, plot_foot_orientations, plot_stick_diagram, plot_torques
+from .study import UNITS
 from .sweep import solve_speed
 
 #: The golden table (``make golden``) under the reports directory: the report's input.
@@ -129,6 +130,7 @@ def study_section(study: dict) -> list[str]:
     (param,) = study["parameters"]
     name, grid = param["name"], study["grid"]
     paper = getattr(DEFAULT_ROBOT.limits, name, getattr(DEFAULT_ROBOT, name, None))
+    unit = next((f" {u}" for k, u in UNITS.items() if name.endswith(k) and u), "")
     gaits = sorted(study["cells"][0]["gaits"], key=int)
     n_speeds = len(study["cells"][0]["gaits"][gaits[0]]["speeds"])
     lines = [
@@ -138,7 +140,7 @@ def study_section(study: dict) -> list[str]:
         "continuation sweep (as `make sweep`) on the robot with",
         f"{name} set to each value, on the speed grid {grid['start']:g}:{grid['stop']:g}:"
         f"{grid['step']:g} m/s ({n_speeds} speeds); the table is `{STUDY_TABLE}`.",
-        f"The paper's value (Table IV) is {paper:g}." if paper is not None else "",
+        f"The paper's value (Table IV) is {paper:g}{unit}." if paper is not None else "",
         "",
         f"![design study]({STUDY_FIGURE})",
         "",
@@ -151,8 +153,9 @@ def study_section(study: dict) -> list[str]:
             e = cell["gaits"][g]
             row.append(f"{_fmt_range(e['feasible_range'])} ({e['feasible_speeds']} of {n_speeds})")
         lines.append("| " + " | ".join(row) + " |")
-    lines += ["", "A range's ends are its lowest and highest feasible grid speeds; the count says "
-              "how many grid speeds between them are feasible.", ""]
+    lines += ["", "A range's ends are its lowest and highest feasible grid speeds; the count is "
+              "how many of the grid's speeds are feasible (fewer than the range spans where a "
+              "speed inside it is not).", ""]
     return lines
 
 

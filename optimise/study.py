@@ -31,10 +31,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from .feasibility import speed_entry, speed_key
 from .parameters import ActuatorLimits, RobotParameters
-from .problem import ProblemOptions
-from .sweep import DIRECTIONS, SpeedSolution, feasible_range, merge_directions, sweep_chains
+
+# The solver's modules (scipy) are imported where the study runs: parsing and checking the
+# parameters comes before the command connects to its cluster.
 
 SCHEMA = "biped-study/1"
 MAX_PARAMETERS = 2      # a heat map has two axes
@@ -42,7 +42,7 @@ MAX_VALUES = 50         # per parameter: more is a typo in the range
 
 #: ``f(robot, gait, solutions) -> (lowest, highest) validated speed | None``: the hook through
 #: which a caller adds a validated speed range to each cell (see the module docstring).
-ValidatedRange = Callable[[RobotParameters, int, list[SpeedSolution]], "tuple[float, float] | None"]
+ValidatedRange = Callable[[RobotParameters, int, list], "tuple[float, float] | None"]
 
 
 def parameter_names() -> dict[str, str]:
@@ -121,7 +121,7 @@ class StudyCell:
 
     values: dict[str, float]
     robot: RobotParameters
-    solutions: dict[int, list[SpeedSolution]]
+    solutions: dict[int, list]     # gait -> SpeedSolution per speed
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -143,10 +143,14 @@ def check_parameters(robot: RobotParameters, parameters: list[StudyParameter]) -
 
 
 def run_study(robot: RobotParameters, gaits, speeds, parameters: list[StudyParameter], *,
-              options: ProblemOptions = ProblemOptions(), client=None, journal=None,
-              progress: bool = True) -> StudyResult:
-    """Sweep every gait on every cell's robot; chains on ``client``'s cluster (None: here)."""
+              options=None, client=None, journal=None, progress: bool = True) -> StudyResult:
+    """Sweep every gait on every cell's robot with ``options`` (a ``ProblemOptions``; None: the
+    paper's); chains on ``client``'s cluster (None: here)."""
     from .chains import run_chains
+    from .problem import ProblemOptions
+    from .sweep import DIRECTIONS, merge_directions, sweep_chains
+
+    options = ProblemOptions() if options is None else options
 
     check_parameters(robot, parameters)
     gaits, speeds = tuple(gaits), tuple(float(v) for v in speeds)
@@ -174,6 +178,9 @@ def _range(r):
 def study_document(result: StudyResult, *, validated_range: ValidatedRange | None = None,
                    extra: dict | None = None) -> dict:
     """The study table (module docstring); ``validated_range``: the caller's hook, or None."""
+    from .feasibility import speed_entry, speed_key
+    from .sweep import feasible_range
+
     speeds = result.speeds
     step = round(speeds[1] - speeds[0], 6) if len(speeds) > 1 else 0.0
     doc_cells = []

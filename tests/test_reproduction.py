@@ -58,7 +58,7 @@ def test_the_study_section_lists_each_limit_and_gait_with_its_grid():
                         "gaits": {"1": gait([0.1, 0.3], 2), "2": gait([0.2, 0.2], 1)}}]}
     text = "\n".join(study_section(study))
     assert "speed grid 0.1:0.3:0.1 m/s (3 speeds)" in text
-    assert "The paper's value (Table IV) is 10." in text
+    assert "The paper's value (Table IV) is 10 N·m." in text
     assert "| 5 | none (0 of 3) | none (0 of 3) |" in text
     assert "| 10 | 0.10–0.30 m/s (2 of 3) | 0.20–0.20 m/s (1 of 3) |" in text
     assert "![design study](figures/study_knee_torque.png)" in text
