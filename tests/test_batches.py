@@ -141,8 +141,14 @@ def test_a_chain_sees_each_solution_before_asking_for_the_next(dask_client):
 
 # --- The command line: Ctrl-C, --resume, a dead scheduler -----------------------------------
 
+#: ``optimise`` with Python's own SIGINT handler, even when the tests were started with SIGINT
+#: ignored (a shell without job control ignores it in background jobs, and children inherit that).
+_OPTIMISE = ("import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+             "from optimise.cli import main; sys.exit(main(sys.argv[1:]))")
+
+
 def _optimise(*args, **kw):
-    return subprocess.Popen([sys.executable, "-m", "optimise.cli", *args], stdout=subprocess.PIPE,
+    return subprocess.Popen([sys.executable, "-c", _OPTIMISE, *args], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, **kw)
 
 
