@@ -5,8 +5,8 @@
   also in the plain scaled variables, without the solver's Gauss-Newton preconditioning, for
   the ratio it gains;
 - cold solve: from the shipped seeds alone, at speeds between two seeds;
-- full sweep: both gaits over 0.1:1.2:0.02 m/s, two processes, as ``optimise sweep`` runs it,
-  the median of ``--sweep-repeats`` runs (``--no-sweep`` skips it);
+- full sweep: both gaits over 0.1:1.2:0.02 m/s on a 2-worker LocalCluster, as ``optimise
+  sweep`` runs it, the median of ``--sweep-repeats`` runs (``--no-sweep`` skips it);
 - gradient: one batched forward-difference Jacobian (the closed-form split's) against the
   batched central one (the constrained split's) and against 2n + 1 single evaluations;
 - study: the design study of ``reports/`` (both gaits against the knee torque limit; a smaller
