@@ -71,7 +71,10 @@ def synthetic_trace(plan: GaitPlan, steps: int = 2) -> SimTrace:
                      foot_force=force, foot_cop=cop, foot_contacts=contacts,
                      floor_contacts=contacts.sum(axis=1), points=points, point_vel=vel,
                      ctrl=ref.torque.copy(), ref=ref, timestep=DT, steps=steps,
-                     torque_limit=np.asarray(ROBOT.limits.torque, float), weight=WEIGHT)
+                     torque_limit=np.asarray(ROBOT.limits.torque, float), weight=WEIGHT,
+                     feedforward=ref.torque.copy(), kp=np.zeros((n, 6)), kd=np.zeros((n, 6)),
+                     step_start=np.arange(steps + 1) * plan.step_time,
+                     ss_start=np.arange(steps) * plan.step_time + plan.t_ds, clock="plan")
     assert NONE == 0 and (Q5, X, Y) == (6, 7, 8)
     return trace
 

@@ -75,6 +75,17 @@ def _torque_limit(plan, tr, f):
     inside = int(np.count_nonzero(tr.t < tr.steps * plan.step_time))
     m = int(round(f * checks.TORQUE_LIMIT_EXTRA * inside))
     torque[:m, 0] = tr.torque_limit[0]
+    feedforward = tr.feedforward.copy()  # the saturation is the command's, not the feedback's
+    feedforward[:m, 0] = tr.torque_limit[0]
+    return replace(tr, torque=torque, feedforward=feedforward)
+
+
+def _feedback_share(plan, tr, f):
+    # A feedback torque of RMS f x the tolerance's share of the knee's planned RMS torque.
+    inside = tr.inside
+    share = f * checks.FEEDBACK_FRACTION * np.sqrt(np.mean(tr.ref.torque[inside, 1] ** 2))
+    torque = tr.torque.copy()
+    torque[:, 1] = tr.feedforward[:, 1] + np.where(np.arange(tr.t.size) % 2 == 0, share, -share)
     return replace(tr, torque=torque)
 
 
@@ -165,6 +176,7 @@ CASES = [
     ("tracking: joint RMS error", True, _tracking_rms),
     ("tracking: joint peak error", True, _tracking_peak),
     ("torque: time at a limit", True, _torque_limit),
+    ("feedback: share of the torque", False, _feedback_share),
     ("slip: front/stance foot speed", True, _slip_speed),
     ("slip: front/stance foot distance", True, _slip_distance),
     ("SS stance foot: pitch", True, _stance_pitch),

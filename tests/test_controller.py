@@ -6,7 +6,8 @@ import pytest
 
 from validate.controller import LEG_JOINTS, REAR_COMPLIANCE, check_clock, phase_gains
 from validate.gaitfile import load_gait_file
-from validate.replay import DEFAULT_KD, DEFAULT_KP, ReplayOptions, replay
+from validate.replay import ReplayOptions, replay
+from validate.servo import DEFAULT_KD, DEFAULT_KP
 
 
 def test_phase_gains_soften_only_the_rear_knee_and_hip_in_double_support():

@@ -71,6 +71,10 @@ def test_gaitspec_imports_neither_half():
 #: tests/test_<module>.py, or tests/test_validate_<module>.py for the validator's).
 TESTED_ELSEWHERE = {
     "optimise.bench": None,                       # make bench: timings only
+    "optimise.chains": "test_batches",
+    "optimise.cluster": "test_batches",
+    "optimise.journal": "test_batches",
+    "optimise.study": "test_batches",
     "optimise.feasibility": "test_regression",
     "optimise.gaitfile": "test_optimised_gaits",
     "optimise.layout": "test_trajectory",
@@ -81,6 +85,8 @@ TESTED_ELSEWHERE = {
     "validate.bench": None,                       # make bench: timings only
     "validate.coordinates": "test_mujoco_crosscheck",
     "validate.model_check": "test_model_file",
+    "validate.servo": "test_model_file",
+    "validate.status": "test_model_file",
     "validate.mujoco_model": "test_model_file",
     "validate.pipeline": "test_validate_replay",
     "validate.reference": "test_validate_replay",

@@ -8,7 +8,8 @@ import pytest
 from validate.model_errors import (DELAY_RANGE, FRICTION_RANGE, JOINT_OFFSET, MASS_SPREAD,
                                    NOMINAL, ROBOT_BODIES, TORQUE_GAIN_SPREAD, ModelError,
                                    perturbed_model, sample_model_errors)
-from validate.replay import CONTACT_GEOMS, load_replay_model
+from validate.mujoco_model import CONTACT_GEOMS
+from validate.replay import load_replay_model
 
 
 def test_the_ensemble_is_seeded_and_nested():

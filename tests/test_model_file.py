@@ -1,13 +1,14 @@
 """models/biped_planar.xml: generated from Table I, loads, stands, and fails loudly when broken."""
 
+import numpy as np
 import pytest
 
 from optimise.parameters import DEFAULT_ROBOT
-from validate.model_check import (PIVOT_SLIP_LIMIT, STEP_ANKLE_KD, STEP_KD, CheckStatus,
-                                  standing_check, toe_pivot_check, torque_step_cases,
-                                  torque_step_check)
+from validate.model_check import (PIVOT_SLIP_LIMIT, STEP_ANKLE_KD, STEP_KD, standing_check,
+                                  toe_pivot_check, torque_step_cases, torque_step_check)
 from validate.mujoco_model import DEFAULT_MODEL_PATH as MODEL_PATH
 from validate.mujoco_model import ModelFileError, load_model
+from validate.status import CheckStatus
 
 
 def test_model_matches_table_i_and_iv():
@@ -82,13 +83,17 @@ def test_toe_pivot_check_fails_with_mujocos_default_impedance():
     assert report.messages[0].startswith("the toe lifted (")
 
 
-def test_torque_step_cases_and_gains_are_the_validators():
-    from validate.replay import DEFAULT_KD
+def test_torque_step_cases_are_distinct_steps_and_the_servo_is_the_replays():
+    from validate.model_check import _copy_with_pd
+    from validate.servo import DEFAULT_KD, with_pd
 
     cases = torque_step_cases()
     assert all(abs(a - b) >= 10.0 for a, b in cases) and len(set(cases)) == len(cases)
-    assert (STEP_ANKLE_KD, STEP_KD) == (DEFAULT_KD[0], DEFAULT_KD[1])
-    assert DEFAULT_KD[0] == DEFAULT_KD[5] and set(DEFAULT_KD[1:5]) == {STEP_KD}
+    model = load_model()
+    checked = _copy_with_pd(model, 400.0, STEP_KD, ankle_kd=STEP_ANKLE_KD)
+    replayed = with_pd(model, 400.0, DEFAULT_KD)
+    assert np.array_equal(checked.actuator_biasprm, replayed.actuator_biasprm)
+    assert np.array_equal(checked.actuator_gainprm, replayed.actuator_gainprm)
 
 
 def test_missing_model_file(tmp_path):

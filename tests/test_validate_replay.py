@@ -12,7 +12,8 @@ from validate.gaitfile import load_gait_file
 from validate.pipeline import validate_plan
 from validate.reference import ACTUATOR_QPOS, SWAP_COORDINATES, reference
 from validate.replay import (INITIAL_PENETRATION, ReplayOptions, control_sequence,
-                             initial_state, load_replay_model, replay, with_pd)
+                             initial_state, load_replay_model, replay)
+from validate.servo import with_pd
 
 
 

@@ -35,7 +35,8 @@ def _replay_against_bare(plan, options, repeat: int) -> tuple[float, float, floa
     import mujoco.rollout
     import numpy as np
 
-    from .replay import initial_state, load_replay_model, replay, with_pd
+    from .replay import initial_state, load_replay_model, replay
+    from .servo import with_pd
 
     trace = replay(plan, options)
     kp, kd = options.gains()

@@ -18,12 +18,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gaitspec import HIP
+
 from .coordinates import ACTUATED_JOINTS
 from .events import (DEBOUNCE_TIME, FLAT, HEEL, IMPACT_WINDOW, PART_NAMES, PRE_IMPACT_TIME, TOE,
                      ContactDropout, FootSignals, StepEvents, contact_dropouts, foot_signals,
                      impact_mask, step_events)
 from .gaitfile import GaitPlan
-from .model_check import CheckStatus  # the one pass/fail enum of the package
+from .status import CheckStatus
 from .reference import ACTUATOR_QPOS, stance_leg
 from .replay import SimTrace
 
@@ -188,7 +190,7 @@ def _impact_rows(label: str, impact, trace: SimTrace, sig: FootSignals,
     """
     dt, n = trace.timestep, trace.t.size
     i_of = lambda t: int(np.clip(round(t / dt), 0, n - 1))  # noqa: E731
-    planned_jump_total = impact.dq_plus[7:9] - impact.dq_minus[7:9]
+    planned_jump_total = impact.dq_plus[HIP] - impact.dq_minus[HIP]
     # The ground's total vertical impulse on the robot (both feet, since a soft contact shares
     # an impact between them) above the plan's impulse-free forces in the window.
     p_plan = float(impact.impulse1[1] + impact.impulse2[1])

@@ -113,7 +113,8 @@ def build_parser() -> argparse.ArgumentParser:
     from .gait_source import PROFILES
     from .mujoco_model import DEFAULT_MODEL_PATH
     from .controller import CLOCKS
-    from .replay import CONTACT_VARIANT_NAMES, DEFAULT_KD, DEFAULT_KP, DEFAULT_STEPS
+    from .replay import CONTACT_VARIANT_NAMES, DEFAULT_STEPS
+    from .servo import DEFAULT_KD, DEFAULT_KP
 
     p = _Parser(prog="validate", formatter_class=argparse.RawDescriptionHelpFormatter,
                 usage="validate --gait {1,2} --speed V [--profile P] [--gait-file FILE] [--steps N] "
@@ -195,7 +196,8 @@ def _describe(model) -> str:
 
 def _run_model(argv) -> int:
     args = _model_parser().parse_args(argv)
-    from .model_check import CheckStatus, standing_check, toe_pivot_check, torque_step_check
+    from .model_check import standing_check, toe_pivot_check, torque_step_check
+    from .status import CheckStatus
     from .mujoco_model import ModelFileError, load_model
 
     try:

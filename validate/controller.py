@@ -32,7 +32,7 @@ knee and hip gains can be scaled by a compliance factor (``ReplayOptions.rear_co
 every other joint keeps its gains in every phase. On the event clock a compliant rear leg did
 not help: measured over the walkable plans (docs/decisions.md), 0.3 and 0.6 lost more checks
 than they gained, so ``REAR_COMPLIANCE`` is 1 (no scaling) and the factor stays a designer's
-option. The base gains are ``replay.DEFAULT_KP`` / ``DEFAULT_KD`` (their reasons are there).
+option. The base gains are ``servo.DEFAULT_KP`` / ``DEFAULT_KD`` (their reasons are there).
 """
 
 from __future__ import annotations

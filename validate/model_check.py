@@ -30,16 +30,18 @@ from MuJoCo's default 0.9, with which both pass.
 
 from __future__ import annotations
 
-import copy
-import enum
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
+from .mujoco_model import CONTACT_GEOMS, robot_weight
+from .servo import DEFAULT_KD, DEFAULT_KP, with_pd
+from .status import CheckStatus
+
 STAND_DURATION = 2.0      # s: long enough for the 5 ms contacts and the PD loop to settle
 SETTLE_TIME = 0.5         # s: transients before this are not judged
-HOLD_KP = 400.0           # N*m/rad: stiff enough to hold a straight-legged stance
+HOLD_KP = DEFAULT_KP[0]   # N*m/rad: the replay's stiffness, which holds a straight-legged stance
 HOLD_KD = 20.0            # N*m*s/rad: well damped at that stiffness
 WEIGHT_TOLERANCE = 0.01   # relative: static normal force must equal m g to 1 %
 SLIP_TOLERANCE = 1e-4     # m: sole drift allowed over the hold (0.1 mm)
@@ -64,15 +66,10 @@ PIVOT_TOE_X = -0.05        # m: where the toe is pinned, behind the hip like a r
 PIVOT_HOLD = 0.2           # s: before and after the pivot (the press settles in 40 time constants)
 #: A pressed toe sliding faster than this is slipping: the validator's slip tolerance.
 PIVOT_SLIP_LIMIT = 0.020   # m/s
-#: Damping of the torque-step check: the validator's replay gains (``replay.DEFAULT_KD``; a test
-#: keeps them equal), since its lightly damped feet are where dropouts show in replays.
-STEP_KD = 8.0              # N*m*s/rad at hips and knees
-STEP_ANKLE_KD = 0.25       # N*m*s/rad at the ankles
-
-
-class CheckStatus(enum.Enum):
-    PASS = "pass"
-    FAIL = "fail"
+#: Damping of the torque-step and toe-pivot checks: the replay's servo gains, since its lightly
+#: damped feet are where dropouts show in replays.
+STEP_KD = DEFAULT_KD[1]        # N*m*s/rad at hips and knees
+STEP_ANKLE_KD = DEFAULT_KD[0]  # N*m*s/rad at the ankles
 
 
 @dataclass(frozen=True)
@@ -123,7 +120,7 @@ def standing_check(model: mujoco.MjModel, *, duration: float = STAND_DURATION,
         for c in data.contact[: data.ncon]:
             other = c.geom2 if c.geom1 == floor else c.geom1
             bad += other not in sole_geoms
-    weight = float(model.body_mass.sum() * -model.opt.gravity[2])
+    weight = robot_weight(model)
     report = dict(weight=weight, mean_normal_force=float(np.mean(forces)),
                   max_sole_slip=float(np.max(slips)), max_sink=float(np.max(sinks)),
                   non_sole_contacts=int(bad))
@@ -192,7 +189,7 @@ def torque_step_check(model: mujoco.MjModel, *, kp: float = HOLD_KP, kd: float =
     servo = _copy_with_pd(model, kp, kd, ankle_kd=ankle_kd)
     ankles = [a for a in range(model.nu) if model.actuator(a).name.startswith("ankle")]
     soles = (model.geom("foot1_sole").id, model.geom("foot2_sole").id)
-    weight = float(model.body_mass.sum() * -model.opt.gravity[2])
+    weight = robot_weight(model)
     threshold = STEP_LOAD_FRACTION * weight
     dt = model.opt.timestep
     n_settle = int(round(TORQUE_STEP_SETTLE / dt))
@@ -253,7 +250,7 @@ def _fixed_trunk_model(path, solimp) -> mujoco.MjModel:
     trunk.pos = [0.0, 0.0, PIVOT_TRUNK_HEIGHT]
     if solimp is not None:
         for g in spec.geoms:
-            if g.name in ("floor", "foot1_sole", "foot2_sole"):
+            if g.name in CONTACT_GEOMS:
                 g.solimp = [*solimp, *list(g.solimp)[len(solimp):]]
     return spec.compile()
 
@@ -288,7 +285,7 @@ def toe_pivot_check(path, *, solimp=None, kp: float = HOLD_KP, kd: float = STEP_
     act_q = servo.jnt_qposadr[servo.actuator_trnid[:, 0]]
     toe_site = servo.site("toe2").id
     soles = (servo.geom("foot1_sole").id, servo.geom("foot2_sole").id)
-    weight = float(model.body_mass.sum() * -model.opt.gravity[2])  # the whole robot's, as elsewhere
+    weight = robot_weight(model)
     threshold = STEP_LOAD_FRACTION * weight
     dt = model.opt.timestep
     data, ref = mujoco.MjData(servo), mujoco.MjData(servo)
@@ -351,11 +348,6 @@ def _actuator_kd(model: mujoco.MjModel, kd: float, ankle_kd: float | None = None
 
 def _copy_with_pd(model: mujoco.MjModel, kp: float, kd: float, *,
                   ankle_kd: float | None = None) -> mujoco.MjModel:
-    """A copy of ``model`` whose actuators are PD servos: torque = ctrl - kp q - kd qd (the ankles'
-    derivative gain ``ankle_kd`` if given)."""
-    servo = copy.deepcopy(model)  # the caller's model keeps its pure-torque actuators
-    servo.actuator_biastype[:] = mujoco.mjtBias.mjBIAS_AFFINE
-    servo.actuator_biasprm[:, 0] = 0.0
-    servo.actuator_biasprm[:, 1] = -kp
-    servo.actuator_biasprm[:, 2] = -_actuator_kd(model, kd, ankle_kd)
-    return servo
+    """A copy of ``model`` whose actuators are the replay's PD servos (``servo.with_pd``):
+    torque = ctrl - kp q - kd qd (the ankles' derivative gain ``ankle_kd`` if given)."""
+    return with_pd(model, kp, _actuator_kd(model, kd, ankle_kd))

@@ -10,6 +10,13 @@ from .coordinates import ACTUATED_JOINTS, MUJOCO_JOINTS
 
 DEFAULT_MODEL_PATH = Path(__file__).resolve().parents[1] / "models" / "biped_planar.xml"
 FOOT_SITES = ("heel1", "toe1", "sole1", "heel2", "toe2", "sole2")
+#: The geoms of every intended contact: the floor and the two soles.
+CONTACT_GEOMS = ("floor", "foot1_sole", "foot2_sole")
+
+
+def robot_weight(model: mujoco.MjModel) -> float:
+    """N: the whole robot's mass times g."""
+    return float(model.body_mass.sum() * -model.opt.gravity[2])
 
 
 class ModelFileError(ValueError):

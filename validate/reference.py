@@ -147,7 +147,7 @@ def reference(plan: GaitPlan, t, *, step=None, tau=None, ds=None) -> Reference:
     q[odd] = q[odd][:, SWAP_COORDINATES]
     dq[odd] = dq[odd][:, SWAP_COORDINATES]
     torque[odd] = torque[odd][:, SWAP_JOINTS]
-    q[:, 7] += k * plan.step_length
+    q[:, gaitspec.X] += k * plan.step_length
     grf = np.stack([out["grf1"], out["grf2"]], axis=1)
     contact = np.stack([out["c1"], out["c2"]], axis=1)
     grf[odd] = grf[odd][:, ::-1]

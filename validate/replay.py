@@ -19,22 +19,9 @@ A phase that ends at an event is simulated a few milliseconds at a time near its
 the checks use comes from sensors recorded by the rollouts. Two replays of the same input are
 bit-identical, on any number of threads.
 
-Gains (``DEFAULT_KP``, ``DEFAULT_KD``, per joint in the actuator order) and why:
-
-- Kp = 400 N*m/rad on every joint (the value ``model_check`` holds the standing robot with): the
-  feedforward carries the motion and the feedback rejects the drift that the soft contacts and
-  impacts cause; at 400 an error of 25 mrad already asks for the knee's whole 10 N*m, 50 mrad
-  for the ankle's 20 N*m. Below ~350 the replays sag and fall within a few steps; above ~500 the
-  feedback saturates the knees at every impact.
-- Kd = 8 N*m*s/rad at hips and knees: damping ratio ~0.2 (hip, swing-leg inertia ~1.4 kg*m^2)
-  to ~0.45 (knee, ~0.2 kg*m^2); larger values turn the planned velocity jump at each impact
-  (up to 5 rad/s) into torque spikes that saturate the actuators.
-- Kd = 0.25 N*m*s/rad at the ankles: the derivative term acts straight on the foot, whose
-  inertia about the ankle is only 0.0027 kg*m^2; larger values make the swing foot's toe catch
-  the floor early in the swing of the margin-profile plans.
-
-The replays are sensitive to the gains and to model errors; ``validate --ensemble N`` measures
-the latter (``model_errors``).
+Gains: ``servo`` (the base gains and why), scheduled by phase in ``controller``. The replays are
+sensitive to the gains and to model errors; ``validate --ensemble N`` measures the latter
+(``model_errors``).
 
 Time grid. Control ``u[k]`` holds over [k dt, (k+1) dt) and is the plan at ``k dt``. MuJoCo's
 sensors in ``rollout`` are those computed inside ``mj_step`` number k, i.e. at the state at time
@@ -55,20 +42,16 @@ import numpy as np
 
 from .coordinates import ACTUATED_JOINTS, MUJOCO_JOINTS, absolute_to_mujoco
 from .gaitfile import GaitPlan
-from .mujoco_model import DEFAULT_MODEL_PATH, ModelFileError, check_model
+from .mujoco_model import CONTACT_GEOMS, DEFAULT_MODEL_PATH, ModelFileError, check_model, robot_weight
 from .controller import (EVENT_GUARD_FRACTION, FOREFOOT_TOE_HEIGHT, LATE_LIMIT, REACTION_SAMPLES,
                          REAR_COMPLIANCE, TOUCHDOWN_LOAD_FRACTION, check_clock, phase_gains)
 from .model_errors import NOMINAL, ModelError, perturbed_model
 from .reference import Reference, reference, stance_leg
+from .servo import DEFAULT_KD, DEFAULT_KP, with_pd
 
 DEFAULT_STEPS = 6
 #: Time simulated after the last step's landing, so that landing is seen and judged.
 POST_LANDING_TIME = 0.05  # s: 10 contact time constants; the impact transient is over by then
-#: Proportional gains, N*m/rad, actuator order [ankle1, knee1, hip1, hip2, knee2, ankle2].
-DEFAULT_KP = (400.0, 400.0, 400.0, 400.0, 400.0, 400.0)
-#: Derivative gains, N*m*s/rad, same order (small at the ankles: see the module docstring).
-DEFAULT_KD = (0.25, 8.0, 8.0, 8.0, 8.0, 0.25)
-
 #: Initial depth of the planned contact points: MuJoCo makes no contact at a distance of exactly
 #: zero, and a sole without contact at t = 0 spins under the ankle torque before it lands.
 INITIAL_PENETRATION = 1e-5  # m: 1 % of the solimp width, far below any check's resolution
@@ -86,9 +69,9 @@ def _sensor_plan() -> list[tuple]:
         mujoco.mjtConDataField.mjCONDATA_TORQUE, mujoco.mjtConDataField.mjCONDATA_POS))
     netforce, mindist = 3, 1  # mjtConReduce: none 0, mindist 1, maxforce 2, netforce 3
     sensors = []
-    for j in ("root_x", "root_z", "root_pitch", "hip1", "knee1", "ankle1", "hip2", "knee2", "ankle2"):
+    for j in MUJOCO_JOINTS:
         sensors.append((f"qpos_{j}", S.mjSENS_JOINTPOS, O.mjOBJ_JOINT, j, O.mjOBJ_UNKNOWN, None, None))
-    for j in ("root_x", "root_z", "root_pitch", "hip1", "knee1", "ankle1", "hip2", "knee2", "ankle2"):
+    for j in MUJOCO_JOINTS:
         sensors.append((f"qvel_{j}", S.mjSENS_JOINTVEL, O.mjOBJ_JOINT, j, O.mjOBJ_UNKNOWN, None, None))
     for a in ACTUATED_JOINTS:
         sensors.append((f"torque_{a}", S.mjSENS_ACTUATORFRC, O.mjOBJ_ACTUATOR, a, O.mjOBJ_UNKNOWN,
@@ -110,8 +93,6 @@ def _sensor_plan() -> list[tuple]:
     return sensors
 
 
-#: The geoms of every intended contact: the floor and the two soles.
-CONTACT_GEOMS = ("floor", "foot1_sole", "foot2_sole")
 
 
 @dataclass(frozen=True)
@@ -303,19 +284,6 @@ def _compile_replay_model(*, model_path: Path, friction: float | None,
     return model
 
 
-def with_pd(model: mujoco.MjModel, kp: np.ndarray, kd: np.ndarray, *,
-            torque_gain: np.ndarray | float = 1.0) -> mujoco.MjModel:
-    """A copy of ``model`` whose actuators apply g (ctrl - kp q - kd qd), clamped to forcerange
-    (g: each actuator's torque gain, 1 for the nominal robot)."""
-    g = np.broadcast_to(np.asarray(torque_gain, dtype=float), (6,))
-    servo = copy.deepcopy(model)
-    servo.actuator_gaintype[:] = mujoco.mjtGain.mjGAIN_FIXED
-    servo.actuator_gainprm[:, 0] = g
-    servo.actuator_biastype[:] = mujoco.mjtBias.mjBIAS_AFFINE
-    servo.actuator_biasprm[:, :3] = np.stack([np.zeros(6), -g * kp, -g * kd], axis=1)
-    return servo
-
-
 def sensor_slices(model: mujoco.MjModel) -> dict[str, slice]:
     """Name -> slice of ``sensordata`` for every sensor of the model."""
     out = {}
@@ -406,7 +374,7 @@ class _Replayer:
             base = perturbed_model(base, error, contact_geoms=CONTACT_GEOMS)
         self.base = base
         self.dt = float(base.opt.timestep)
-        self.weight = float(base.body_mass.sum() * -base.opt.gravity[2])
+        self.weight = robot_weight(base)
         kp, kd = options.gains()
         self.offset = np.asarray(error.joint_offset, dtype=float)
         self.models, self.gains = {}, {}
