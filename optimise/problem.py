@@ -162,24 +162,12 @@ def _pm(value, limit):
 
 #: The paper's problem, nothing added.
 PAPER = ProblemOptions()
-#: Design margins for plans meant to run on a (simulated) robot: a double support of at least
-#: 30 ms (six 5 ms contact time constants), 1 cm of swing clearance at mid-swing, the landing
-#: contact arriving at under 0.2 m/s in each direction (gait 2's heel: 0.4 m/s), 15 % friction
-#: and 15 % torque reserve, and friction that still holds with each normal force 2 % of the
-#: weight (8.8 N) smaller. Each was measured by replaying the plans in MuJoCo (the validator):
-#: - 2 cm of clearance fails the fine re-check on gait 1 at 0.5 m/s (the sin(pi s) profile dips
-#:   just after toe-off);
-#: - the load reserve: in MuJoCo the double-support load split differs from the rigid plan's
-#:   (robust gait 1's rear toe by a median 6.3 N), and a 15 % relative margin on a rear toe
-#:   carrying 17 N covers 2.5 N of it, so the toe slid at the friction cone; with 1 % of the
-#:   weight one slip check still failed, with 2 % and 3 % none;
-#: - the torque reserve: with 20 % gait 2 has no feasible point above 0.5 m/s; with 15 % gait 1
-#:   at 0.5 m/s and gait 2 at 0.6 m/s pass every check; with 10 % gait 1's replay saturates its
-#:   knees (17/23 with the 0.4 m/s landing);
-#: - the heel landing: at 0.2 m/s a millimetre of heel height moves gait 2's touchdown by 5 ms,
-#:   and its replay at 0.5 m/s lands 14-38 ms early; at 0.4 m/s gait 2 is feasible at 0.6 m/s
-#:   and lands within the 10 ms tolerance. Gait 1's flat landing at 0.4 m/s does not converge
-#:   at 0.5 m/s, so it keeps 0.2.
+#: Design margins fitted by replaying gait 1 at 0.5 m/s and gait 2 at 0.6 m/s in the validator:
+#: a double support of at least 30 ms, 1 cm of swing clearance at mid-swing, the landing contact
+#: under 0.2 m/s in each direction (gait 2's heel: 0.4 m/s), 15 % friction and 15 % torque
+#: reserve, and friction that holds with each normal force 2 % of the weight smaller. How each
+#: value was chosen is in docs/decisions.md ("Design margins"); ``WALKABLE`` is the profile with
+#: one physical reason per margin.
 ROBUST = ProblemOptions(min_ds_duration=0.03, swing_clearance=0.01, max_landing_speed=0.2,
                         heel_landing_speed=0.4, friction_margin=0.15, friction_load_reserve=0.02,
                         torque_margin=0.15)
