@@ -59,10 +59,12 @@ def plot_cost_vs_speed(doc: dict, path: str | Path, *, walkable: dict | None = N
     fig, ax = plt.subplots(figsize=(7.5, 4.5), dpi=120)
     for gait_key, gait in sorted((walkable or {}).get("gaits", {}).items()):
         g = int(gait_key)
-        pts = sorted((float(v), e) for v, e in gait["speeds"].items() if e.get("feasible"))
-        if pts:
-            ax.plot([v for v, _ in pts], [e["cost"] for _, e in pts], "--", color=GAIT_COLOURS[g],
-                    alpha=0.6, label=f"gait {g}: {walkable['profile']} profile, feasible")
+        rows = sorted((float(v), e) for v, e in gait["speeds"].items())
+        pts = [(v, e) for v, e in rows if e.get("feasible")]
+        if pts:  # broken where a tried speed is not feasible
+            ax.plot([v for v, _ in rows], [e["cost"] if e.get("feasible") else np.nan for _, e in rows],
+                    "--.", color=GAIT_COLOURS[g], alpha=0.6,
+                    label=f"gait {g}: {walkable['profile']} profile, feasible")
         val = [(v, e["cost"]) for v, e in pts if e.get("validated")]
         if val:
             v, c = zip(*val)
