@@ -69,3 +69,24 @@ def parse_speed(text: str) -> float:
     if value > MAX_SPEED:
         raise argparse.ArgumentTypeError(f"speed {value:g} m/s exceeds {MAX_SPEED:g} m/s")
     return value
+
+
+def parse_speed_range(text: str) -> list[float]:
+    """START:STOP:STEP in m/s, inclusive of STOP (to rounding), ascending, non-empty.
+
+    An ``argparse`` type, like ``parse_speed``.
+    """
+    parts = text.split(":")
+    if len(parts) != 3:
+        raise argparse.ArgumentTypeError(f"speed range must be START:STOP:STEP, got {text!r}")
+    start, stop = (parse_speed(p) for p in parts[:2])
+    try:
+        step = float(parts[2])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"range step must be a number, got {parts[2]!r}") from None
+    if not math.isfinite(step) or step <= 0:
+        raise argparse.ArgumentTypeError(f"range step must be positive, got {parts[2]!r}")
+    if stop < start:
+        raise argparse.ArgumentTypeError(f"speed range {text!r} is reversed (STOP < START)")
+    count = int(math.floor((stop - start) / step + 1e-9)) + 1
+    return [round(start + k * step, 6) for k in range(count)]

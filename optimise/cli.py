@@ -53,6 +53,7 @@ from pathlib import Path
 
 from gaitspec import MAX_SPEED, Y, gait_file_name  # noqa: F401  (MAX_SPEED: part of the CLI's API)
 from gaitspec import parse_speed as speed_value
+from gaitspec import parse_speed_range as speed_range
 
 EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 SUBCOMMANDS = ("solve", "sweep", "table", "study", "figure", "robot")
@@ -63,24 +64,6 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str):  # noqa: D401 - argparse API
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see --help)\n")
-
-
-def speed_range(text: str) -> list[float]:
-    """START:STOP:STEP, inclusive of STOP (to rounding), ascending, non-empty."""
-    parts = text.split(":")
-    if len(parts) != 3:
-        raise argparse.ArgumentTypeError(f"speed range must be START:STOP:STEP, got {text!r}")
-    start, stop = (speed_value(p) for p in parts[:2])
-    try:
-        step = float(parts[2])
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"range step must be a number, got {parts[2]!r}") from None
-    if not math.isfinite(step) or step <= 0:
-        raise argparse.ArgumentTypeError(f"range step must be positive, got {parts[2]!r}")
-    if stop < start:
-        raise argparse.ArgumentTypeError(f"speed range {text!r} is reversed (STOP < START)")
-    count = int(math.floor((stop - start) / step + 1e-9)) + 1
-    return [round(start + k * step, 6) for k in range(count)]
 
 
 def _problem_options(args):
@@ -437,7 +420,7 @@ def _run_table(args) -> int:
 
 
 def _run_study(args) -> int:
-    from .atomic import write_json_atomic
+    from gaitspec.atomic import write_json_atomic
     from .parameters import DEFAULT_ROBOT
     from .study import (check_parameters, default_stem, parse_parameter, plot_study, run_study,
                         study_document)   # plot_study imports matplotlib only when drawing

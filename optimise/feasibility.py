@@ -21,7 +21,7 @@ from pathlib import Path
 
 from gaitspec import VALIDATION_TABLE_SCHEMA
 
-from .atomic import write_json_atomic
+from gaitspec.atomic import write_json_atomic
 from .layout import GaitLayout
 from .sweep import SpeedSolution, feasible_range
 

@@ -21,7 +21,7 @@ import numpy as np
 
 from gaitspec import COORDINATE_NAMES, JOINT_NAMES, SCHEMA, SWAP_COORDINATES
 
-from .atomic import write_json_atomic
+from gaitspec.atomic import write_json_atomic
 from .impact import point_force_moment
 from .problem import FAMILIES, GaitProblem
 from .solver import SolveResult

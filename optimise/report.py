@@ -15,7 +15,7 @@ import numpy as np  # noqa: E402
 
 from gaitspec import Q5, QF1, QF2  # noqa: E402
 
-from .atomic import atomic_path  # noqa: E402
+from gaitspec.atomic import atomic_path  # noqa: E402
 from .layout import GaitLayout  # noqa: E402
 
 GAIT_COLOURS = {1: "tab:green", 2: "tab:red"}  # the paper's Fig. 8: gait 1 green, gait 2 red

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import write_text_atomic
+from gaitspec.atomic import write_text_atomic
 from .feasibility import read_feasibility
 from .gaitfile import gait_document, write_gait_file
 from .kinematics import point_jacobian

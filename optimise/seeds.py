@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import write_json_atomic
+from gaitspec.atomic import write_json_atomic
 from .layout import GaitLayout
 from .nominal import nominal_parameters
 from .parameters import RobotParameters

@@ -1,11 +1,11 @@
-"""Atomic writes (optimise.atomic): a target is the old file or the new one, never a part."""
+"""Atomic writes (gaitspec.atomic): a target is the old file or the new one, never a part."""
 
 import json
 import os
 
 import pytest
 
-from optimise.atomic import atomic_path, write_json_atomic, write_text_atomic
+from gaitspec.atomic import atomic_path, write_json_atomic, write_text_atomic
 
 
 def test_a_write_replaces_the_file_and_leaves_no_temporary(tmp_path):
@@ -31,7 +31,7 @@ def test_a_failed_write_keeps_the_old_file(tmp_path):
 
 def test_gait_files_and_figures_are_written_through_it(tmp_path, monkeypatch):
     """The optimiser's writers go through atomic_path: a failing rename leaves no file."""
-    import optimise.atomic as atomic
+    import gaitspec.atomic as atomic
     from optimise.feasibility import write_feasibility
     from optimise.report import plot_cost_vs_speed
 

@@ -27,4 +27,4 @@ def test_the_figure_is_drawn_from_a_document(tmp_path):
     paper = {"gaits": {"1": {"speeds": {"0.30": {"feasible": True}}}}}
     path = plot_validated_range(doc, tmp_path / "range.png", paper=paper)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 5000
-    assert not list(tmp_path.glob("*.tmp.png"))
+    assert not [p for p in tmp_path.iterdir() if "tmp" in p.name]

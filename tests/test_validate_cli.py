@@ -56,7 +56,9 @@ def test_usage_errors(capsys, tmp_path, monkeypatch):
 
 def test_profile_chooses_the_optimiser_run_and_its_cache(capsys, tmp_path, monkeypatch, gait1_file):
     monkeypatch.chdir(tmp_path)
-    assert cache_path(1, 0.5, cache_dir=tmp_path).name == "gait1_v0.500.json"
+    # The default profile is the walkable one; the paper's has no suffix.
+    assert cache_path(1, 0.5, cache_dir=tmp_path).name == "gait1_v0.500_walkable.json"
+    assert cache_path(1, 0.5, profile="paper", cache_dir=tmp_path).name == "gait1_v0.500.json"
     assert cache_path(1, 0.5, profile="robust", cache_dir=tmp_path).name == "gait1_v0.500_robust.json"
     cmd = optimiser_command(2, 0.8, tmp_path / "g.json", profile="robust")
     assert cmd[-6:] == ["--speed", "0.800", "--profile", "robust", "--out", str(tmp_path / "g.json")]
@@ -134,7 +136,8 @@ def test_cached_gait_is_used(capsys, tmp_path, monkeypatch, gait1_file):
     cache.mkdir(parents=True)
     shutil.copy(gait1_file, cache / "gait1_v0.500.json")
     write_cache_digest(cache / "gait1_v0.500.json")
-    code, out, err = _main(capsys, "--gait", "1", "--speed", "0.5", "--steps", "1")
+    code, out, err = _main(capsys, "--gait", "1", "--speed", "0.5", "--steps", "1", "--profile",
+                           "paper")
     assert code in (0, 1), err
     assert f"using the cached optimised gait {Path('.cache/gaits/gait1_v0.500.json')}" in out
     assert "running the optimiser" not in out
@@ -151,19 +154,21 @@ def test_a_gait_cached_by_another_optimiser_is_optimised_again(tmp_path, monkeyp
         digest_path(stale).write_text(marker + "\n")
     runs = []
 
-    def fake_optimiser(gait, speed, out, *, profile="paper", log=print):
+    def fake_optimiser(gait, speed, out, *, profile="paper", margins=None, log=None):
         runs.append((gait, speed, profile, out.exists()))
         shutil.copy(gait1_file, out)
 
     monkeypatch.setattr(gait_source, "run_optimiser", fake_optimiser)
     said = []
-    source = resolve_gait(gait=1, speed=0.5, gait_file=None, cache_dir=cache, log=said.append)
+    source = resolve_gait(gait=1, speed=0.5, gait_file=None, profile="paper", cache_dir=cache,
+                          log=said.append)
     # The stale file is removed before the optimiser runs, and the new one is marked current.
     assert runs == [(1, 0.5, "paper", False)] and source.kind == "optimiser"
     assert said[0] == f"the cached gait {stale} was not made by the installed optimiser: optimising again"
     assert cache_is_current(stale) and digest_path(stale).read_text().strip() == optimiser_digest()
     # Next time the cache is used.
-    again = resolve_gait(gait=1, speed=0.5, gait_file=None, cache_dir=cache, log=said.append)
+    again = resolve_gait(gait=1, speed=0.5, gait_file=None, profile="paper", cache_dir=cache,
+                         log=said.append)
     assert again.kind == "cache" and len(runs) == 1
 
 
@@ -192,10 +197,10 @@ def test_missing_gait_runs_the_optimiser_and_caches_it(tmp_path):
     result = subprocess.run([sys.executable, "-m", "validate.cli", "--gait", "1", "--speed", "0.5",
                              "--steps", "1"], capture_output=True, text=True, timeout=900,
                             cwd=tmp_path)
-    cached = Path(".cache") / "gaits" / "gait1_v0.500.json"
+    cached = Path(".cache") / "gaits" / "gait1_v0.500_walkable.json"  # the default profile
     assert result.returncode in (0, 1), result.stdout + result.stderr
     assert f"no cached gait at {cached}" in result.stdout
     assert "running the optimiser:" in result.stdout and "--out " + str(cached) in result.stdout
     assert f"cached the optimised gait in {cached}" in result.stdout
     assert json.loads((tmp_path / cached).read_text())["schema"] == "biped-gait/1"
-    assert (tmp_path / "reports" / "validation" / "gait1_v0.50.json").is_file()
+    assert (tmp_path / "reports" / "validation" / "gait1_v0.50_walkable.json").is_file()

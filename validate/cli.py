@@ -35,9 +35,10 @@ import sys
 from pathlib import Path
 
 from gaitspec import MAX_SPEED  # noqa: F401  (part of the CLI's API)
+from gaitspec import parse_speed_range
 from gaitspec import parse_speed as _speed
 
-EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 MAX_STEPS = 200   # a longer replay is a typo (200 steps is ~2 minutes of walking)
 
 
@@ -117,7 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .servo import DEFAULT_KD, DEFAULT_KP
 
     p = _Parser(prog="validate", formatter_class=argparse.RawDescriptionHelpFormatter,
-                usage="validate --gait {1,2} --speed V [--profile P] [--gait-file FILE] [--steps N] "
+                usage="validate [run] --gait {1,2} --speed V [--profile P] [--gait-file FILE] [--steps N] "
                       "[--rrd FILE] [--spawn] [options]\n       validate model [--model PATH]"
                       "\n       validate table --feasibility F --gait-files DIR --out V"
                       "\n       validate range [--gait 1 2] [--speeds START:STOP:STEP]",
@@ -301,7 +302,9 @@ def _run_replay(argv) -> int:
 
         sensitivity = contact_sensitivity(plan, options)
         print(sensitivity_table(sensitivity))
-    path = args.report or report_path(plan, profile=args.profile or DEFAULT_PROFILE)
+    # A given gait file's profile is unknown: its report has no profile suffix.
+    path = args.report or report_path(plan, profile=args.profile or (
+        "paper" if args.gait_file is not None else DEFAULT_PROFILE))
     write_report(path, report_document(plan, validation, options, source=str(source.path),
                                        wall_time=outcome.wall_time, sensitivity=sensitivity,
                                        other_clock=(other, other_validation),
@@ -334,22 +337,10 @@ def _run_table(argv) -> int:
     except (OSError, ValueError) as exc:
         print(f"validate table: error: {str(exc).splitlines()[0]}", file=sys.stderr)
         return EXIT_BAD_INPUT
-
-
-def _speed_grid(text: str) -> list[float]:
-    """START:STOP:STEP in m/s, inclusive of STOP (to rounding)."""
-    parts = text.split(":")
-    if len(parts) != 3:
-        raise argparse.ArgumentTypeError(f"speeds must be START:STOP:STEP, got {text!r}")
-    start, stop = (_speed(p) for p in parts[:2])
-    try:
-        step = float(parts[2])
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"speed step must be a number, got {parts[2]!r}") from None
-    if not math.isfinite(step) or step <= 0 or stop < start:
-        raise argparse.ArgumentTypeError(f"speeds {text!r}: need a positive step and STOP >= START")
-    count = int(math.floor((stop - start) / step + 1e-9)) + 1
-    return [round(start + k * step, 6) for k in range(count)]
+    except KeyboardInterrupt:
+        print(f"validate table: interrupted; {args.out} was not written (it is written whole at "
+              "the end)", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 def _run_range(argv) -> int:
@@ -363,8 +354,8 @@ def _run_range(argv) -> int:
                      "the verdicts, the strict-clock verdict, the weak-plan replays, the "
                      "model-error ensemble and the cost against the paper's optimum.")
     parser.add_argument("--gait", type=int, nargs="+", choices=(1, 2), default=[1, 2])
-    parser.add_argument("--speeds", type=_speed_grid, default=_speed_grid("0.2:1.0:0.05"),
-                        help="START:STOP:STEP in m/s (default 0.2:1.0:0.05)")
+    parser.add_argument("--speeds", type=parse_speed_range, default=parse_speed_range("0.2:0.9:0.05"),
+                        help="START:STOP:STEP in m/s (default 0.2:0.9:0.05)")
     parser.add_argument("--profile", choices=PROFILES, default=DEFAULT_PROFILE)
     parser.add_argument("--out", type=Path, default=Path("reports/validated_range.json"))
     parser.add_argument("--gait-dir", type=Path, default=Path("build/validated_gaits"),
@@ -385,7 +376,7 @@ def _run_range(argv) -> int:
     except KeyboardInterrupt:
         print(f"validate range: interrupted; the speeds finished so far are in {args.out}",
               file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     from .range_figure import plot_from_files
 
     plot_from_files(args.out, args.figure, args.paper_table)
@@ -396,8 +387,26 @@ def _run_range(argv) -> int:
     return EXIT_OK
 
 
+def _show_progress() -> None:
+    """The library logs its progress (logger "validate"); the command shows it on stdout."""
+    import logging
+
+    class Console(logging.Handler):
+        def emit(self, record):  # the console of the moment (tests swap sys.stdout)
+            print(self.format(record), file=sys.stdout, flush=True)
+
+    log = logging.getLogger("validate")
+    if not any(type(h).__name__ == "Console" for h in log.handlers):
+        log.addHandler(Console())
+        log.setLevel(logging.INFO)
+        log.propagate = False
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    _show_progress()
+    if argv and argv[0] == "run":  # the replay, named; the plain form stays
+        argv = argv[1:]
     if argv and argv[0] == "range":
         return _run_range(argv[1:])
     if argv and argv[0] == "model":

@@ -25,6 +25,8 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from gaitspec.atomic import write_json_atomic
+
 from .checks import CheckStatus, Validation
 from .gait_source import GaitSourceError, run_optimiser
 from .gaitfile import GaitFileError, load_gait_file
@@ -174,7 +176,6 @@ def design_speed(gait: int, speed: float, *, profile: str, out: Path,
 
 def _write(out: Path, doc: dict, profile: str, raises: list[Raise], round_: int,
            validation: Validation) -> None:
-    out.parent.mkdir(parents=True, exist_ok=True)
     doc["design"] = {
         "profile": profile,
         "round": round_,
@@ -182,9 +183,7 @@ def _write(out: Path, doc: dict, profile: str, raises: list[Raise], round_: int,
         "raised": [{"round": r.round, "margin": r.margin, "from": _finite(r.before),
                     "to": r.after, "because": list(r.because)} for r in raises],
     }
-    tmp = out.with_name(out.name + ".tmp")
-    tmp.write_text(json.dumps(doc, indent=1) + "\n")
-    tmp.replace(out)
+    write_json_atomic(out, doc)
 
 
 def _finite(value):

@@ -20,6 +20,7 @@ never serves a stale plan.
 from __future__ import annotations
 
 import hashlib
+import logging
 import importlib.util
 import shutil
 import subprocess
@@ -29,7 +30,12 @@ from pathlib import Path
 
 from gaitspec import gait_file_name
 
+from gaitspec.atomic import write_text_atomic
+
 from .gaitfile import GaitFileError, GaitPlan, load_gait_file
+
+#: Progress lines (which gait is used, the optimiser's output); ``validate``'s command shows them.
+_log = logging.getLogger("validate")
 
 DEFAULT_CACHE_DIR = Path(".cache") / "gaits"
 #: Two speeds that format alike at 3 decimals (the cache key and the optimiser's file name) are
@@ -109,7 +115,7 @@ def write_cache_digest(path: Path, digest: str | None = None) -> None:
     installed one)."""
     digest = optimiser_digest() if digest is None else digest
     if digest is not None:
-        digest_path(path).write_text(digest + "\n")
+        write_text_atomic(digest_path(path), digest + "\n")
 
 
 def cache_is_current(path: Path, digest: str | None = None) -> bool:
@@ -152,7 +158,7 @@ def _load(path: Path) -> GaitPlan:
 
 
 def run_optimiser(gait: int, speed: float, out: Path, *, profile: str = DEFAULT_PROFILE,
-                  margins: dict[str, float] | None = None, log=print) -> None:
+                  margins: dict[str, float] | None = None, log=_log.info) -> None:
     """Run the optimiser into ``out``; raise ``GaitSourceError`` if it writes no gait file."""
     out.parent.mkdir(parents=True, exist_ok=True)
     cmd = optimiser_command(gait, speed, out, profile=profile, margins=margins)
@@ -170,7 +176,7 @@ def run_optimiser(gait: int, speed: float, out: Path, *, profile: str = DEFAULT_
 
 def resolve_gait(*, gait: int | None, speed: float | None, gait_file: Path | None,
                  profile: str | None = None, cache_dir: Path = DEFAULT_CACHE_DIR,
-                 log=print) -> GaitSource:
+                 log=_log.info) -> GaitSource:
     """The gait to validate: ``gait_file`` if given (and matching ``gait``/``speed``), else the
     cached optimised gait of ``profile`` (default ``DEFAULT_PROFILE``), else a fresh optimiser run cached for
     next time. A profile chooses how the optimiser is run, so it cannot go with a gait file."""

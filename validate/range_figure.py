@@ -13,6 +13,8 @@ from pathlib import Path
 
 import matplotlib
 
+from gaitspec.atomic import atomic_path
+
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402 - after choosing the headless backend
 
@@ -60,11 +62,9 @@ def plot_validated_range(doc: dict, path: str | Path, *, paper: dict | None = No
                  "x: tried, not so", fontsize=10)
     fig.tight_layout()
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
-    tmp.replace(path)
     return path
 
 

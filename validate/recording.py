@@ -21,7 +21,9 @@ Entities::
 
 from __future__ import annotations
 
-import sys
+import logging
+import os
+
 from pathlib import Path
 
 import mujoco
@@ -236,14 +238,17 @@ def record(plan: GaitPlan, trace: SimTrace, validation: Validation, *, rrd: str 
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=f"gait{plan.gait}_v{plan.speed:.3f}")
     sinks = []
     if rrd is not None:
+        # Written under a temporary name beside it and renamed into place once closed.
         Path(rrd).parent.mkdir(parents=True, exist_ok=True)
-        sinks.append(rr.FileSink(str(rrd)))
+        partial = Path(rrd).with_name(f".{Path(rrd).name}.tmp")
+        sinks.append(rr.FileSink(str(partial)))
     if spawn:
         try:
             rr.spawn(connect=False)  # start a viewer; the gRPC sink below streams to it
             sinks.append(rr.GrpcSink())
         except Exception as exc:  # noqa: BLE001 - a missing viewer must not lose the replay
-            print(f"validate: warning: could not open the Rerun viewer: {exc}", file=sys.stderr)
+            logging.getLogger("validate").warning(f"validate: warning: could not open the Rerun "
+                                                  f"viewer: {exc}")
     if sinks:
         rec.set_sinks(*sinks, default_blueprint=blueprint())
     else:
@@ -253,6 +258,7 @@ def record(plan: GaitPlan, trace: SimTrace, validation: Validation, *, rrd: str 
     _log_series(rec, trace)
     _log_text(rec, plan, trace, validation)
     rec.flush()
-    if rrd is not None and not spawn:
+    if rrd is not None:
         rec.disconnect()  # closes the file (writes its footer)
+        os.replace(partial, rrd)
     return rec

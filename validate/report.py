@@ -7,13 +7,14 @@ step, the controller and the replay settings, and the gait file it came from.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import asdict
 from pathlib import Path
 
 from .checks import Validation
 from .events import DROPOUT_LOAD_FRACTION, DROPOUT_MAX_TIME
+from gaitspec.atomic import write_json_atomic
+
 from .gait_source import DEFAULT_PROFILE, profile_suffix
 from .gaitfile import GaitPlan
 from .replay import ReplayOptions
@@ -150,7 +151,4 @@ def report_document(plan: GaitPlan, validation: Validation, options: ReplayOptio
 
 
 def write_report(path: Path, document: dict) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(document, indent=1) + "\n")
-    return path
+    return write_json_atomic(path, document)

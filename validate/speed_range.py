@@ -23,9 +23,12 @@ document is rewritten (atomically) after every speed, so an interrupted run keep
 from __future__ import annotations
 
 import json
+import logging
 import math
 from dataclasses import replace
 from pathlib import Path
+
+from gaitspec.atomic import write_json_atomic
 
 from .checks import CheckStatus, validate_trace
 from .design import DESIGN_STEPS, MAX_ROUNDS, design_speed
@@ -99,8 +102,9 @@ def judge_speed(plan_path: Path, *, steps: int = DESIGN_STEPS, ensemble: int = E
 
 def run_range(gaits, speeds, *, out: Path, gait_dir: Path, profile: str = DEFAULT_PROFILE,
               paper_table: Path | None = None, ensemble: int = ENSEMBLE_SIZE,
-              max_rounds: int = MAX_ROUNDS, log=print) -> dict:
+              max_rounds: int = MAX_ROUNDS, log=None) -> dict:
     """Design and judge every (gait, speed); writes ``out`` after each speed and returns it."""
+    log = log or logging.getLogger("validate").info
     costs = _paper_costs(paper_table)
     doc = {"schema": SCHEMA, "profile": profile, "steps": DESIGN_STEPS, "clock": "event",
            "ensemble_size": ensemble, "max_rounds": max_rounds, "gaits": {}}
@@ -147,11 +151,7 @@ def _summary(row: dict) -> str:
 
 
 def _write(path: Path, doc: dict) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
-    tmp.replace(path)
+    write_json_atomic(path, doc, sort_keys=True)
 
 
 __all__ = ["ENSEMBLE_SIZE", "SCHEMA", "WEAK_FEEDFORWARD", "contiguous_range", "judge_speed",

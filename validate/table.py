@@ -19,11 +19,13 @@ redrawn by the optimiser's ``optimise figure --validation`` (validate does not i
 from __future__ import annotations
 
 import json
+import logging
 import subprocess
 import sys
 from pathlib import Path
 
 from gaitspec import VALIDATION_TABLE_SCHEMA, gait_file_name
+from gaitspec.atomic import write_json_atomic
 
 from .gaitfile import load_gait_file
 from .pipeline import validate_plan
@@ -63,13 +65,12 @@ def validation_table(feasibility: dict, gait_files: Path, *, steps: int = DEFAUL
 def run(feasibility: Path, gait_files: Path, *, out: Path, steps: int, figure: Path | None) -> int:
     doc = validation_table(json.loads(Path(feasibility).read_text()), gait_files, steps=steps,
                            source=str(feasibility))
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
+    out = write_json_atomic(out, doc, sort_keys=True)
+    log = logging.getLogger("validate")
     for gait_key, gait in sorted(doc["gaits"].items()):
         rng = gait["validated_range"]
-        print(f"gait {gait_key}: validated {rng if rng else 'none'} over {steps} steps")
-    print(f"wrote {out}")
+        log.info(f"gait {gait_key}: validated {rng if rng else 'none'} over {steps} steps")
+    log.info(f"wrote {out}")
     if figure is not None:
         subprocess.run([sys.executable, "-m", "optimise.cli", "figure", "--feasibility",
                         str(feasibility), "--validation", str(out), "--out", str(figure)], check=True)

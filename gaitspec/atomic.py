@@ -1,4 +1,4 @@
-"""Atomic file writes: the one home of how the optimiser puts a file in place.
+"""Atomic file writes: the one home of how the project puts a file in place (both halves).
 
 Every file is written under a temporary name in its own folder and renamed over the target
 (``os.replace``, atomic on POSIX within one file system), so a reader, a concurrent writer or an
