@@ -48,7 +48,7 @@ sweep: setup
 # (reports/study_knee_torque.json and reports/figures/study_knee_torque.png; Ctrl-C, then the
 # same command with --resume, continues it). Deterministic: running it twice gives no diff.
 study: setup
-	$(BIN)/optimise study --param knee_torque=5:30:5 --gait 1 2 --speeds 0.1:1.2:0.05
+	$(BIN)/optimise study --param knee_torque=5:30:5 --gait 1 2 --speeds 0.1:1.2:0.05 --profile paper
 
 # Re-derive the shipped seeds (optimise/seeds/): a continuation sweep on the 0.05 m/s grid, then
 # every grid speed re-solved cold from those seeds, whose solutions (and solve grids) are shipped.

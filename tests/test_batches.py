@@ -161,7 +161,7 @@ def _solution_lines(path: Path) -> int:
 def test_ctrl_c_stops_a_sweep_keeps_its_journal_and_resume_gives_the_uninterrupted_file(
         tmp_path, serial_gait1):
     out, figure = tmp_path / "f.json", tmp_path / "f.png"
-    args = ["sweep", "--gait", "1", "--speeds", "0.46:0.50:0.02", "--out", str(out),
+    args = ["sweep", "--gait", "1", "--speeds", "0.46:0.50:0.02", "--profile", "paper", "--out", str(out),
             "--figure", str(figure)]
     journal = journal_path(out)
     proc = _optimise(*args, "--workers", "2", start_new_session=True)
