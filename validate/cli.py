@@ -75,24 +75,22 @@ def _gains(text: str) -> tuple[float, ...]:
     return values * 6 if len(values) == 1 else values
 
 
-def _friction(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"friction must be a number, got {text!r}") from None
-    if not math.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"friction must be positive, got {text!r}")
-    return value
+def _number(name: str, *, zero_allowed: bool):
+    """An argparse type: a finite number, positive (or non-negative), else a one-line error."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+        if not math.isfinite(value) or value < 0 or (value == 0 and not zero_allowed):
+            kind = "non-negative" if zero_allowed else "positive"
+            raise argparse.ArgumentTypeError(f"{name} must be {kind}, got {text!r}")
+        return value
+    return parse
 
 
-def _scale(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"scale must be a number, got {text!r}") from None
-    if not math.isfinite(value) or value < 0:
-        raise argparse.ArgumentTypeError(f"scale must be a non-negative number, got {text!r}")
-    return value
+_friction = _number("friction", zero_allowed=False)
+_scale = _number("scale", zero_allowed=True)
 
 
 def _model_parser() -> argparse.ArgumentParser:
