@@ -72,7 +72,7 @@ def synthetic_trace(plan: GaitPlan, steps: int = 2) -> SimTrace:
                      floor_contacts=contacts.sum(axis=1), points=points, point_vel=vel,
                      ctrl=ref.torque.copy(), ref=ref, timestep=DT, steps=steps,
                      torque_limit=np.asarray(ROBOT.limits.torque, float), weight=WEIGHT,
-                     feedforward=ref.torque.copy(), kp=np.zeros((n, 6)), kd=np.zeros((n, 6)),
+                     feedforward=ref.torque.copy(),
                      step_start=np.arange(steps + 1) * plan.step_time,
                      ss_start=np.arange(steps) * plan.step_time + plan.t_ds, clock="plan")
     assert NONE == 0 and (Q5, X, Y) == (6, 7, 8)

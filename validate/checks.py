@@ -25,6 +25,7 @@ from .events import (DEBOUNCE_TIME, FLAT, HEEL, IMPACT_WINDOW, PART_NAMES, PRE_I
                      ContactDropout, FootSignals, StepEvents, contact_dropouts, foot_signals,
                      impact_mask, step_events)
 from .gaitfile import GaitPlan
+from .model_errors import DELAY_RANGE, FRICTION_RANGE, JOINT_OFFSET, MASS_SPREAD, TORQUE_GAIN_SPREAD
 from .status import CheckStatus
 from .reference import ACTUATOR_QPOS, stance_leg
 from .replay import SimTrace
@@ -478,29 +479,39 @@ def _feedback_check(trace: SimTrace) -> CheckResult:
 FALL_CHECKS = ("no fall: only soles touch", "no fall: hip height", "no fall: trunk pitch")
 
 
-def robustness_check(plan: GaitPlan, traces: list[SimTrace], members) -> CheckResult:
+def pass_fraction(validations) -> float | None:
+    """Fraction of ``validations`` that pass every check (None if there are none)."""
+    validations = list(validations)
+    if not validations:
+        return None
+    return sum(v.status is CheckStatus.PASS for v in validations) / len(validations)
+
+
+def robustness_check(members) -> CheckResult:
     """Whether the plan's replays on robots with model errors stay up (no fall check fails).
 
-    ``members``: (ModelError, Validation) per trace; the fraction of them that pass every check
+    ``members``: (ModelError, Validation) per robot; the fraction of them that pass every check
     is reported beside the verdict.
     """
     fell = []
-    for i, trace in enumerate(traces):
-        rows = [c for c in _fall_checks(plan, trace) if c.name in FALL_CHECKS and not c.passed]
+    for i, (_, validation) in enumerate(members):
+        rows = [c for c in validation.checks if c.name in FALL_CHECKS and not c.passed]
         if rows:
             fell.append(f"#{i}: {rows[0].name} {rows[0].measured}")
-    up = len(traces) - len(fell)
+    n = len(members)
+    up = n - len(fell)
     passed = sum(v.status is CheckStatus.PASS for _, v in members)
     spread = members[0][0].describe() if members else ""
     return CheckResult(
         name="robustness: model-error replays stay up", status=_status(not fell),
-        measured=f"{up}/{len(traces)} stay up, {passed}/{len(traces)} pass every check",
-        planned=f"{len(traces)}/{len(traces)}",
-        tolerance="all stay up (masses +-5 %, friction 0.5-0.9, offsets +-10 mrad, torque gain "
-                  "+-5 %, delay 0-3 ms)",
+        measured=f"{up}/{n} stay up, {passed}/{n} pass every check", planned=f"{n}/{n}",
+        tolerance=f"all stay up (masses +-{MASS_SPREAD:.0%}, friction {FRICTION_RANGE[0]:g}-"
+                  f"{FRICTION_RANGE[1]:g}, offsets +-{JOINT_OFFSET * 1e3:g} mrad, torque gain "
+                  f"+-{TORQUE_GAIN_SPREAD:.0%}, delay {DELAY_RANGE[0] * 1e3:g}-"
+                  f"{DELAY_RANGE[1] * 1e3:g} ms)",
         detail=(("fell: " + "; ".join(fell)) if fell else "every robot stays up")
         + (f"; robot #0: {spread}" if spread else ""),
-        value=float(up), target=float(len(traces)))
+        value=float(up), target=float(n))
 
 
 def validate_trace(plan: GaitPlan, trace: SimTrace) -> Validation:

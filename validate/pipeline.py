@@ -18,7 +18,7 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from .checks import Validation, robustness_check, validate_trace
+from .checks import Validation, pass_fraction, robustness_check, validate_trace
 from .gaitfile import GaitPlan
 from .model_errors import ModelError, sample_model_errors
 from .replay import CONTACT_VARIANTS, ReplayOptions, SimTrace, replay, replay_batch
@@ -42,9 +42,7 @@ class Outcome:
     @property
     def ensemble_pass_fraction(self) -> float | None:
         """Fraction of the ensemble's robots whose replay passes every check (None: no ensemble)."""
-        if not self.ensemble:
-            return None
-        return sum(v.status.value == "pass" for _, v in self.ensemble) / len(self.ensemble)
+        return pass_fraction(v for _, v in self.ensemble)
 
     @property
     def wall_time(self) -> float:
@@ -68,7 +66,7 @@ def validate_plan(plan: GaitPlan, options: ReplayOptions = ReplayOptions(), *,
         errors = sample_model_errors(ensemble)
         traces = replay_batch(plan, options, errors, threads=ENSEMBLE_THREADS)
         members = tuple((e, validate_trace(plan, tr)) for e, tr in zip(errors, traces))
-        row = robustness_check(plan, traces, members)
+        row = robustness_check(members)
         validation = replace(validation, checks=validation.checks + (row,))
     t2 = time.perf_counter()
     if rrd is not None or spawn:

@@ -188,7 +188,6 @@ class SimTrace:
     ctrl (n, 6)              the controls sent; ``ref`` the plan on the same grid, on the
                              replay's clock
     feedforward (n, 6)       the planned torques sent (scaled), N*m
-    kp, kd (n, 6)            the feedback gains in force at each sample (with any model error)
     step_start (steps + 1,)  s: when each step's reference started (the last: the final
                              touchdown, after which the replay runs ``POST_LANDING_TIME`` on)
     ss_start (steps,)        s: when each step's single-support reference started
@@ -212,8 +211,6 @@ class SimTrace:
     initial_sink: float = 0.0         # m: planned-contact sites' mismatch at t = 0 (diagnostic)
     weight: float = 0.0               # N: the model's total mass times g
     feedforward: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)), repr=False)
-    kp: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)), repr=False)
-    kd: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)), repr=False)
     step_start: np.ndarray = field(default_factory=lambda: np.zeros(0))
     ss_start: np.ndarray = field(default_factory=lambda: np.zeros(0))
     clock: str = "event"
@@ -346,14 +343,12 @@ DETECTION_LOOKAHEAD = 4
 @dataclass(frozen=True)
 class _Part:
     """Samples of one phase as replayed: sensordata (m, nsensor), the reference's step index,
-    plan time tau (m,), phase, gains (6,) and controls (m, 6)."""
+    plan time tau (m,), phase and controls (m, 6)."""
 
     sensordata: np.ndarray
     step: int
     tau: np.ndarray
     ds: bool
-    kp: np.ndarray
-    kd: np.ndarray
     ctrl: np.ndarray
     feedforward: np.ndarray
 
@@ -367,7 +362,7 @@ class _Replayer:
     """
 
     def __init__(self, plan: GaitPlan, options: ReplayOptions, error: ModelError):
-        self.plan, self.options, self.error = plan, options, error
+        self.plan, self.options = plan, options
         base = load_replay_model(model_path=options.model_path, friction=options.friction,
                                  contact=options.contact)
         if error is not NOMINAL:
@@ -467,9 +462,8 @@ class _Replayer:
             if len(sd) < end:
                 s2, d2 = self._rollout(model, states[-1], ctrl[len(sd):end])
                 states, sd = np.concatenate([states, s2]), np.concatenate([sd, d2])
-        p, d = self.gains[(ds, int(stance_leg(step)))]
-        part = _Part(sensordata=sd[:end], step=step, tau=tau[:end], ds=ds, kp=p, kd=d,
-                     ctrl=ctrl[:end], feedforward=ff[:end])
+        part = _Part(sensordata=sd[:end], step=step, tau=tau[:end], ds=ds, ctrl=ctrl[:end],
+                     feedforward=ff[:end])
         return part, states[end - 1]
 
     # --- the whole replay ------------------------------------------------------------------
@@ -490,20 +484,18 @@ class _Replayer:
             ctrl = ff + p * (ref.joint_q[a:b] - self.offset) + d * ref.joint_qd[a:b]
             states, sd = self._rollout(self.models[(ds, int(stance_leg(step)))], state, ctrl)
             state = states[-1]
-            parts.append(_Part(sensordata=sd, step=step, tau=ref.tau[a:b], ds=ds, kp=p, kd=d,
-                               ctrl=ctrl, feedforward=ff))
+            parts.append(_Part(sensordata=sd, step=step, tau=ref.tau[a:b], ds=ds, ctrl=ctrl,
+                               feedforward=ff))
         return parts
 
     def run(self, state: np.ndarray) -> tuple[list[_Part], np.ndarray, np.ndarray]:
         plan, dt, steps = self.plan, self.dt, self.options.steps
+        if self.options.clock == "plan":
+            return (self._run_plan_clock(state), np.arange(steps + 1) * plan.step_time,
+                    np.arange(steps) * plan.step_time + plan.t_ds)
         parts: list[_Part] = []
         step_start, ss_start = [], []
         count = 0
-        if self.options.clock == "plan":
-            parts = self._run_plan_clock(state)
-            step_start = [k * plan.step_time for k in range(steps + 1)]
-            ss_start = [k * plan.step_time + plan.t_ds for k in range(steps)]
-            return parts, np.array(step_start), np.array(ss_start)
         n_ds = max(1, int(round(plan.t_ds / dt)))
         n_ss = max(1, int(round(plan.t_ss / dt)))
         for k in range(steps + 1):
@@ -539,8 +531,6 @@ def _trace(replayer: _Replayer, parts: list[_Part], step_start: np.ndarray,
     sl = replayer.sl
     stack = lambda names: np.stack([sd[:, sl[m]] for m in names], axis=1)  # noqa: E731
     contact = stack([f"contact_foot{i}" for i in FEET])  # (n, 2, 10): found, force, torque, pos
-    per_sample = lambda attr: np.concatenate(  # noqa: E731
-        [np.broadcast_to(getattr(p, attr), (p.tau.size, 6)) for p in parts])
     return SimTrace(
         t=t,
         qpos=stack([f"qpos_{j}" for j in MUJOCO_JOINTS])[..., 0],
@@ -555,7 +545,7 @@ def _trace(replayer: _Replayer, parts: list[_Part], step_start: np.ndarray,
         ctrl=np.concatenate([p.ctrl for p in parts]), ref=ref, timestep=dt, steps=options.steps,
         torque_limit=replayer.base.actuator_forcerange[:, 1].copy(), initial_sink=sink,
         weight=replayer.weight, feedforward=np.concatenate([p.feedforward for p in parts]),
-        kp=per_sample("kp"), kd=per_sample("kd"), step_start=step_start, ss_start=ss_start,
+        step_start=step_start, ss_start=ss_start,
         clock=options.clock)
 
 

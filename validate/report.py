@@ -11,7 +11,7 @@ import math
 from dataclasses import asdict
 from pathlib import Path
 
-from .checks import Validation
+from .checks import Validation, pass_fraction
 from .events import DROPOUT_LOAD_FRACTION, DROPOUT_MAX_TIME
 from gaitspec.atomic import write_json_atomic
 
@@ -143,8 +143,7 @@ def report_document(plan: GaitPlan, validation: Validation, options: ReplayOptio
             "failed": [c.name for c in other_clock[1].failed()]},
         "ensemble": {
             "size": len(ensemble),
-            "pass_fraction": (sum(v.status.value == "pass" for _, v in ensemble) / len(ensemble)
-                              if ensemble else None),
+            "pass_fraction": pass_fraction(v for _, v in ensemble),
             "robots": [{"error": asdict(e), "verdict": v.status.value, "passed": v.passed_count,
                         "failed": [c.name for c in v.failed()]} for e, v in ensemble]},
     })

@@ -28,6 +28,7 @@ import math
 from dataclasses import replace
 from pathlib import Path
 
+from gaitspec import gait_file_name
 from gaitspec.atomic import write_json_atomic
 
 from .checks import CheckStatus, validate_trace
@@ -42,10 +43,6 @@ SCHEMA = "biped-validated-range/1"
 ENSEMBLE_SIZE = 8
 #: The planned torques are sent at this fraction in the weak-plan replay that must fail.
 WEAK_FEEDFORWARD = 0.6
-
-
-def gait_file_name(gait: int, speed: float) -> str:
-    return f"gait{gait}_v{speed:.3f}.json"
 
 
 def contiguous_range(rows: dict[str, dict], key: str = "validated") -> list[float] | None:
