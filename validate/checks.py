@@ -505,9 +505,9 @@ def robustness_check(members) -> CheckResult:
     return CheckResult(
         name="robustness: model-error replays stay up", status=_status(not fell),
         measured=f"{up}/{n} stay up, {passed}/{n} pass every check", planned=f"{n}/{n}",
-        tolerance=f"all stay up (masses +-{MASS_SPREAD:.0%}, friction {FRICTION_RANGE[0]:g}-"
+        tolerance=f"all stay up (masses +-{MASS_SPREAD * 100:g} %, friction {FRICTION_RANGE[0]:g}-"
                   f"{FRICTION_RANGE[1]:g}, offsets +-{JOINT_OFFSET * 1e3:g} mrad, torque gain "
-                  f"+-{TORQUE_GAIN_SPREAD:.0%}, delay {DELAY_RANGE[0] * 1e3:g}-"
+                  f"+-{TORQUE_GAIN_SPREAD * 100:g} %, delay {DELAY_RANGE[0] * 1e3:g}-"
                   f"{DELAY_RANGE[1] * 1e3:g} ms)",
         detail=(("fell: " + "; ".join(fell)) if fell else "every robot stays up")
         + (f"; robot #0: {spread}" if spread else ""),
