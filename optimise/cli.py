@@ -129,6 +129,13 @@ def _add_solve_args(p: argparse.ArgumentParser) -> None:
                    "an infeasible gait is written only when --out is given)")
     _add_split(p)
     _add_profile(p)
+    _add_warm_start(p)
+
+
+def _add_warm_start(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--warm-start", type=Path, metavar="GAITFILE",
+                   help="start from the solution in this gait file of the same gait (rescaled to "
+                   "--speed, on the grid it converged on) before the shipped seeds")
 
 
 def _add_grid_args(p: argparse.ArgumentParser, default_speeds: str) -> None:
@@ -259,7 +266,9 @@ def _run_solve(args) -> int:
     from .problem import GaitProblem
     from .sweep import solve_speed
 
-    sol = solve_speed(DEFAULT_ROBOT, args.gait, args.speed, options=_problem_options(args))
+    warm, warm_grid = (None, None) if args.warm_start is None else _warm_start(args)
+    sol = solve_speed(DEFAULT_ROBOT, args.gait, args.speed, options=_problem_options(args),
+                      warm=warm, warm_grid=warm_grid)
     for line in summary_lines(sol):
         print(line)
     if sol.result.feasible or args.out is not None:
@@ -273,6 +282,31 @@ def _run_solve(args) -> int:
               file=sys.stderr)
         return EXIT_INFEASIBLE
     return EXIT_OK
+
+
+def _warm_start(args):
+    """((speed, P), (N_ds, N_ss)) of the gait file ``--warm-start`` names, or _BadInput."""
+    import json
+
+    import numpy as np
+
+    from .layout import GaitLayout
+
+    path = args.warm_start
+    try:
+        doc = json.loads(Path(path).read_text())
+        gait, speed = int(doc["gait"]), float(doc["speed"])
+        params = np.asarray(doc["solver"]["P"], dtype=float)
+        grid = tuple(int(n) for n in doc["solver"]["grid"])
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise _BadInput(f"--warm-start {path}: not a readable gait file ({exc})") from None
+    if gait != args.gait:
+        raise _BadInput(f"--warm-start {path} is a gait {gait} file, not gait {args.gait}")
+    size = GaitLayout.for_gait(gait).n_params
+    if params.shape != (size,) or not np.all(np.isfinite(params)) or len(grid) != 2:
+        raise _BadInput(f"--warm-start {path}: its solution is not a finite gait {gait} "
+                        f"decision vector of {size} entries")
+    return (speed, params), grid
 
 
 def _write_seeds(results) -> None:

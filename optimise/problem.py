@@ -21,7 +21,10 @@ zmp        the flat foot's centre of pressure on its sole, ``-l_f r_y <= M <= (L
            in single support, in gait 1's double support, and for each flat-foot impulse (Eq. 31)
 clearance  swing heel and toe heights ``>= 0`` inside single support (Eq. 32); the raised heel
            of a foot on its toe and the raised toe of a foot on its heel ``>= 0`` in double
-           support; after each impact, the foot that leaves the ground moves up
+           support; after each impact, the foot that leaves the ground moves up; with design
+           margins the swing heights ``>= swing_clearance sin(pi s)``, each landing velocity
+           component within ``landing_limit``, the landing downward speed
+           ``>= min(min_landing_descent, landing_limit)``
 knee       no counterflexion: each relative knee angle ``<= 0``; every inverse-kinematics leg at
            least ``min_reach_margin`` short of straight (straight knees are singular for the
            inverse kinematics)
@@ -71,7 +74,8 @@ IMPULSE_TOLERANCE = 1e-3
 
 #: The design-margin fields of ``ProblemOptions`` (all off in the paper's problem).
 MARGIN_FIELDS = ("min_ds_duration", "swing_clearance", "max_landing_speed", "heel_landing_speed",
-                 "friction_margin", "friction_load_reserve", "torque_margin", "zmp_margin",
+                 "min_landing_descent", "friction_margin", "friction_load_reserve", "torque_margin",
+                 "zmp_margin",
                  "min_normal_load")
 
 
@@ -96,6 +100,14 @@ class ProblemOptions:
     swing_clearance: float = 0.0       # m: swing heel and toe above c * sin(pi s) in SS
     max_landing_speed: float = math.inf  # m/s: each velocity component of the landing contact
     heel_landing_speed: float | None = None  # m/s: the same for gait 2's heel landing (None: as above)
+    #: m/s: the landing contact comes down at least this fast (or at the landing limit, if lower)
+    min_landing_descent: float = 0.0
+
+    def landing_limit(self, gait: int) -> float:
+        """m/s: the bound on each velocity component of ``gait``'s landing contact."""
+        if gait == 2 and self.heel_landing_speed is not None:
+            return self.heel_landing_speed
+        return self.max_landing_speed
     friction_margin: float = 0.0       # plan with mu * (1 - margin)
     friction_load_reserve: float = 0.0  # of the weight: friction holds with r_y this much smaller
     torque_margin: float = 0.0         # plan with tau_max * (1 - margin)
@@ -180,6 +192,10 @@ ROBUST = ProblemOptions(min_ds_duration=0.03, swing_clearance=0.01, max_landing_
 #: - the landing contact under 0.2 m/s in each direction, vertical and horizontal (gait 2's heel:
 #:   0.4 m/s, since the heel must still rotate the foot down): a foot brought to the floor, not
 #:   swung into it and stopped by the impact;
+#: - the landing contact comes down at least at 0.18 m/s: a touchdown's time then moves by at
+#:   most 9 ms for a 1.6 mm error in the foot's height (2 mrad of joint tracking error over the
+#:   0.8 m leg), inside the validator's 10 ms touchdown tolerance; a foot that floats down just
+#:   above the floor lands at a time its height error decides;
 #: - a flat foot's centre of pressure 2 cm inside both ends of its sole: the soft contact turns a
 #:   corner that carries all the load into a pivot;
 #: - every loaded contact carries at least 2 % of the weight (8.8 N) except the rear toe at its
@@ -189,7 +205,7 @@ ROBUST = ProblemOptions(min_ds_duration=0.03, swing_clearance=0.01, max_landing_
 #: - 10 % torque reserve: the feedback's RMS torque on the knees, the tightest joints, is 5-10 %
 #:   of their limit on the validator's replays (``validate``'s feedback check measures it).
 WALKABLE = ProblemOptions(min_ds_duration=0.03, swing_clearance=0.01, max_landing_speed=0.2,
-                          heel_landing_speed=0.4, friction_margin=0.15,
+                          heel_landing_speed=0.4, min_landing_descent=0.18, friction_margin=0.15,
                           friction_load_reserve=0.02, torque_margin=0.10, zmp_margin=0.02,
                           min_normal_load=0.02)
 PROFILES = {"walkable": WALKABLE, "paper": PAPER, "robust": ROBUST}
@@ -332,13 +348,19 @@ class GaitProblem:
             lifts.append(up(ss.q[..., 0, :], ss.dq[..., 0, :], "toe2"))  # rear toe after forefoot
         for v in lifts:
             cons["clearance"].append(v[..., None] / FOOT_SPEED_SCALE)
-        landing_limit = (opts.heel_landing_speed if gait == 2 and opts.heel_landing_speed is not None
-                         else opts.max_landing_speed)
+        landing_limit = opts.landing_limit(gait)
         if math.isfinite(landing_limit):
             point = "sole2" if gait == 1 else "heel2"
             v = np.einsum("...ij,...j->...i", point_jacobian(robot, traj.landing_q, point),
                           traj.landing_dq_minus)
             cons["clearance"].append(_pm(v, landing_limit))
+        descent = min(opts.min_landing_descent, landing_limit)
+        if descent > 0:
+            point = "sole2" if gait == 1 else "heel2"
+            v = np.einsum("...ij,...j->...i", point_jacobian(robot, traj.landing_q, point),
+                          traj.landing_dq_minus)
+            # Positive while the contact comes down faster than the minimum (v_y < 0 is down).
+            cons["clearance"].append(((-v[..., 1] - descent) / FOOT_SPEED_SCALE)[..., None])
 
         # Knees and reach.
         min_reach = self.options.min_reach_margin

@@ -152,3 +152,30 @@ def test_bad_batch_options_are_one_line_and_exit_2(args, expected, tmp_path):
     assert result.returncode == 2, result.stdout + result.stderr
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(expected), result.stderr
+
+
+def test_optimise_warm_starts_from_a_gait_file(walkable_gait1_path, tmp_path):
+    out = tmp_path / "g1.json"
+    result = run("optimise.cli", "solve", "--gait", "1", "--speed", "0.52", "--warm-start",
+                 str(walkable_gait1_path), "--out", str(out))
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "FEASIBLE (from warm from 0.50 m/s" in result.stdout
+    assert __import__("json").loads(out.read_text())["speed"] == 0.52
+
+
+def test_bad_warm_starts_are_one_line_and_exit_2(walkable_gait1_path, tmp_path):
+    garbled = tmp_path / "garbled.json"
+    garbled.write_text("{")
+    cases = [
+        (["--gait", "2", "--warm-start", str(walkable_gait1_path)],
+         f"optimise: error: --warm-start {walkable_gait1_path} is a gait 1 file, not gait 2"),
+        (["--gait", "1", "--warm-start", str(garbled)],
+         f"optimise: error: --warm-start {garbled}: not a readable gait file"),
+        (["--gait", "1", "--warm-start", str(tmp_path / "none.json")],
+         f"optimise: error: --warm-start {tmp_path / 'none.json'}: not a readable gait file"),
+    ]
+    for args, expected in cases:
+        result = run("optimise.cli", "--speed", "0.5", *args)
+        assert result.returncode == 2, result.stdout + result.stderr
+        lines = result.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith(expected), result.stderr

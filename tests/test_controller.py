@@ -4,7 +4,9 @@ plan clock does not, and the double-support gains schedule the rear leg."""
 import numpy as np
 import pytest
 
-from validate.controller import LEG_JOINTS, REAR_COMPLIANCE, check_clock, phase_gains
+from validate.controller import (EVENT_BLEND, LEG_JOINTS, REAR_COMPLIANCE, check_clock,
+                                 event_correction, phase_gains)
+from validate.reference import ACTUATOR_QPOS
 from validate.gaitfile import load_gait_file
 from validate.replay import ReplayOptions, replay
 from validate.servo import DEFAULT_KD, DEFAULT_KP
@@ -62,3 +64,50 @@ def test_single_support_reference_starts_where_the_clock_says(robust_gait1_path)
         i = int(round(trace.ss_start[k] / trace.timestep))
         assert trace.ref.ds[i - 1] and not trace.ref.ds[i]
         assert trace.ref.tau[i] == pytest.approx(plan.t_ds)
+
+
+def test_event_correction_starts_at_the_error_and_returns_smoothly_to_the_plan():
+    error = np.array([0.01, -0.02, 0.005, 0.0, 0.03, -0.001])
+    tau_event, blend = 0.03, 0.1
+    tau = tau_event + np.linspace(-0.01, 0.15, 1601)
+    shift, rate = event_correction(tau, tau_event, error, blend=blend)
+    assert shift.shape == rate.shape == (tau.size, 6)
+    at = np.argmin(abs(tau - tau_event))
+    np.testing.assert_allclose(shift[at], error, rtol=1e-12)
+    np.testing.assert_allclose(rate[at], 0.0, atol=1e-12)
+    done = tau >= tau_event + blend
+    assert done.any() and np.all(shift[done] == 0) and np.all(rate[done] == 0)
+    # The rate is the shift's time derivative (central differences, away from the kinks).
+    h = tau[1] - tau[0]
+    inside = slice(at + 1, int(np.argmax(done)) - 1)
+    fd = (shift[2:] - shift[:-2]) / (2 * h)
+    np.testing.assert_allclose(rate[inside], fd[inside.start - 1: inside.stop - 1], atol=1e-6)
+    # Monotone: the shift never overshoots the plan.
+    frac = shift[at:, 1] / error[1]
+    assert np.all(np.diff(frac) <= 1e-12) and frac.min() >= 0
+    zero, zero_rate = event_correction(tau, tau_event, error, blend=0.0)
+    assert not zero.any() and not zero_rate.any()
+
+
+def _angle_feedback_at_step_starts(trace, kp, kd):
+    """Kp (q_ref + shift - q) at the first sample of each step after the first, (steps - 1, 6):
+    what the controls sent ask of the angles, less Kp times the angles measured there."""
+    out = []
+    for k in range(1, trace.steps):
+        i = int(round(trace.step_start[k] / trace.timestep))
+        angle_part = trace.ctrl[i] - trace.feedforward[i] - kd * trace.ref.joint_qd[i]
+        out.append(angle_part - kp * trace.qpos[i, ACTUATOR_QPOS])
+    return np.array(out)
+
+
+def test_the_event_correction_removes_the_angle_error_at_each_touchdown(robust_gait1_path):
+    plan = load_gait_file(robust_gait1_path)
+    kp, kd = ReplayOptions().gains()
+    assert EVENT_BLEND == 0.0  # off by default (measured); the option is what is tested here
+    corrected = _angle_feedback_at_step_starts(replay(plan, ReplayOptions(steps=4, event_blend=0.1)),
+                                               kp, kd)
+    jumped = _angle_feedback_at_step_starts(replay(plan, ReplayOptions(steps=4)), kp, kd)
+    # With the correction the angle feedback starts from nothing; without it, from the
+    # reference's jump to the plan's start (several N*m).
+    assert np.abs(corrected).max() < 1e-6
+    assert np.abs(jumped).max() > 1.0

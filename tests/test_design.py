@@ -1,6 +1,7 @@
 """The design loop's table and rules (validate.design)."""
 
 import math
+from pathlib import Path
 
 import pytest
 
@@ -9,7 +10,7 @@ from validate.design import MARGIN_FOR_CHECK, margin_for, raise_margin
 
 #: Every check a replay of either gait reports (gait 2's names include gait 1's).
 MARGIN_FIELDS = ("min_ds_duration", "swing_clearance", "max_landing_speed", "heel_landing_speed",
-                 "friction_margin", "friction_load_reserve", "torque_margin", "zmp_margin",
+                 "min_landing_descent", "friction_margin", "friction_load_reserve", "torque_margin", "zmp_margin",
                  "min_normal_load")
 
 
@@ -36,7 +37,88 @@ def test_every_check_of_a_real_replay_maps_to_a_margin(robust_gait1_path):
 def test_raising_adds_up_to_the_bound_and_scales_down_to_it():
     assert raise_margin(0.1, "add", 0.05, 0.3) == pytest.approx(0.15)
     assert raise_margin(0.28, "add", 0.05, 0.3) == pytest.approx(0.3)
+    assert raise_margin(0.18, "add", 0.02, 0.2) == 0.2  # exactly: at its bound
     assert raise_margin(None, "add", 0.01, 0.05) == pytest.approx(0.01)
     assert raise_margin(0.2, "scale", 0.5, 0.05) == pytest.approx(0.1)
     assert raise_margin(0.06, "scale", 0.5, 0.05) == pytest.approx(0.05)
     assert raise_margin(math.inf, "scale", 0.5, 0.05) == pytest.approx(0.25)
+
+
+def _fake_loop(monkeypatch, robust_gait1_path, verdicts):
+    """design_speed with the optimiser copying a real gait file (noting its start and margins)
+    and the judge replaced by ``verdicts``: (start, margins) -> names of the failed checks."""
+    import json
+    from types import SimpleNamespace
+
+    from optimise.problem import WALKABLE
+    from validate import design
+    from validate.checks import CheckResult, CheckStatus, Validation
+
+    calls = []
+
+    def optimiser(gait, speed, out, *, profile, margins, warm_start, log):
+        calls.append((None if warm_start is None else Path(warm_start).name, dict(margins)))
+        doc = json.loads(Path(robust_gait1_path).read_text())
+        doc["solver"]["design_margins"] = {**WALKABLE.margins(), **margins}
+        doc["start"] = calls[-1][0]
+        Path(out).write_text(json.dumps(doc))
+
+    def judge(plan, options):
+        start, margins = calls[-1]
+        failed = verdicts(start, margins)
+        names = ("impact: touchdown time", "slip: rear/swing foot speed", "no fall: hip height")
+        checks = tuple(CheckResult(name=n, status=CheckStatus.FAIL if n in failed else
+                                   CheckStatus.PASS, measured="", planned="", tolerance="")
+                       for n in names)
+        return SimpleNamespace(validation=Validation(checks=checks, events=(), signals=None))
+
+    monkeypatch.setattr(design, "run_optimiser", optimiser)
+    monkeypatch.setattr(design, "validate_plan", judge)
+    return calls
+
+
+def test_the_loop_keeps_the_better_first_start_and_raises_one_margin_a_round(
+        monkeypatch, tmp_path, robust_gait1_path):
+    from validate.design import design_speed
+
+    neighbour = tmp_path / "neighbour.json"
+    neighbour.write_text(Path(robust_gait1_path).read_text())
+
+    def verdicts(start, margins):
+        if start == "neighbour.json":
+            return {"impact: touchdown time", "slip: rear/swing foot speed"}
+        if start is None:  # the seeds' gait: only its touchdown fails, until descent is raised
+            return set() if margins.get("min_landing_descent", 0) >= 0.2 else {
+                "impact: touchdown time"}
+        return set() if margins.get("min_landing_descent", 0) >= 0.2 else {
+            "impact: touchdown time"}
+
+    calls = _fake_loop(monkeypatch, robust_gait1_path, verdicts)
+    result = design_speed(1, 0.5, profile="walkable", out=tmp_path / "out.json",
+                          warm_start=neighbour)
+    # Round 1 solved from the neighbour and from the seeds, and kept the seeds' gait ...
+    assert calls[0] == ("neighbour.json", {}) and calls[1] == (None, {})
+    assert result.first_start == "cold"
+    # ... then round 2 started from round 1's gait, with the touchdown's first margin raised.
+    assert calls[2] == ("round1.json", {"min_landing_descent": pytest.approx(0.2)})
+    assert result.validated and result.rounds == 2 and len(calls) == 3
+    assert [(r.round, r.margin) for r in result.raises] == [(1, "min_landing_descent")]
+    doc = __import__("json").loads((tmp_path / "out.json").read_text())
+    assert doc["design"]["round"] == 2 and doc["design"]["verdict"] == "pass"
+    assert doc["design"]["raised"][0]["because"] == ["impact: touchdown time"]
+
+
+def test_a_margin_at_its_bound_gives_way_to_the_next_row(monkeypatch, tmp_path,
+                                                          robust_gait1_path):
+    from validate.design import design_speed
+
+    calls = _fake_loop(monkeypatch, robust_gait1_path,
+                       lambda start, margins: {"impact: touchdown time"})
+    result = design_speed(1, 0.5, profile="walkable", out=tmp_path / "out.json", max_rounds=3)
+    # No neighbour: one cold solve a round. Descent 0.18 -> 0.2 (its bound), then clearance.
+    assert [c[0] for c in calls] == [None, "round1.json", "round2.json"]
+    assert calls[1][1] == {"min_landing_descent": pytest.approx(0.2)}
+    assert calls[2][1] == {"min_landing_descent": pytest.approx(0.2),
+                           "swing_clearance": pytest.approx(0.015)}
+    # No round did better than the first, so the first is the result, with nothing raised.
+    assert not result.validated and result.first_start == "cold" and result.raises == ()

@@ -156,6 +156,29 @@ def test_landing_speed_is_two_sided_over_the_limit(plan):
     assert ev.worst()["clearance"] > worst.worst()["clearance"]
 
 
+def test_landing_descent_is_the_downward_speed_beyond_its_minimum(plan):
+    problem, params, _ = plan
+    point = "sole2" if problem.gait == 1 else "heel2"
+    # The landing contact's vertical speed from its heights over the last solve samples of
+    # single support (a second-order backward difference: other expressions than the code's
+    # Jacobian), on a grid fine enough for 2 mm/s.
+    fine = _with(problem, n_ss_samples=401).evaluate(params).trajectory
+    t = np.asarray(fine.times_ss)[-3:]
+    y = point_position(ROBOT, fine.ss.q[-3:], point)[:, 1]
+    h = t[-1] - t[-2]
+    v_y = (3 * y[-1] - 4 * y[-2] + y[-3]) / (2 * h)
+    assert v_y < 0  # it comes down
+    demand = 5.0  # m/s: faster than any landing, with no landing limit to cap it
+    worst = _with(problem, min_landing_descent=demand, max_landing_speed=np.inf,
+                  heel_landing_speed=None).evaluate(params).worst()["clearance"]
+    assert worst == pytest.approx((-v_y - demand) / problem_module.FOOT_SPEED_SCALE, abs=0.02)
+    # Capped by the landing limit: asking more than the limit asks the limit.
+    capped = _with(problem, min_landing_descent=demand, max_landing_speed=4.0,
+                   heel_landing_speed=4.0).evaluate(params).worst()["clearance"]
+    assert capped == pytest.approx((-v_y - 4.0) / problem_module.FOOT_SPEED_SCALE, abs=0.02)
+    assert capped > worst
+
+
 def test_knee_is_minus_knee_angle_and_reach_margin(plan):
     problem, params, ev = plan
     tr = ev.trajectory

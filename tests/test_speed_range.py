@@ -1,8 +1,10 @@
 """validate range's bookkeeping (validate.speed_range) and its figure (validate.range_figure),
 on made-up documents."""
 
+import pytest
+
 from validate.range_figure import plot_validated_range
-from validate.speed_range import contiguous_range
+from validate.speed_range import contiguous_range, design_order
 
 
 def _rows(pattern):
@@ -28,3 +30,38 @@ def test_the_figure_is_drawn_from_a_document(tmp_path):
     path = plot_validated_range(doc, tmp_path / "range.png", paper=paper)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 5000
     assert not [p for p in tmp_path.iterdir() if "tmp" in p.name]
+
+
+def test_design_order_works_outward_from_the_anchor():
+    grid = [0.2, 0.25, 0.3, 0.35, 0.4]
+    assert design_order(grid) == [(0.3, 0), (0.35, 1), (0.4, 1), (0.25, -1), (0.2, -1)]
+    assert design_order(grid, 0.2) == [(0.2, 0), (0.25, 1), (0.3, 1), (0.35, 1), (0.4, 1)]
+    assert design_order(grid[:4]) == [(0.3, 0), (0.35, 1), (0.25, -1), (0.2, -1)]
+    assert design_order([]) == []
+    with pytest.raises(ValueError, match="the anchor 0.33 m/s is not one of the grid speeds"):
+        design_order(grid, 0.33)
+
+
+def test_the_commanded_torque_is_what_the_actuators_apply_below_their_limits(robust_gait1_path):
+    import numpy as np
+
+    from validate.gaitfile import load_gait_file
+    from validate.replay import ReplayOptions, replay
+    from validate.speed_range import AT_LIMIT_FRACTION, commanded_torque, torque_demand
+
+    plan = load_gait_file(robust_gait1_path)
+    # Planned torques sent at 1.6 times: some joints must reach their limits.
+    options = ReplayOptions(steps=3, feedforward_scale=1.6)
+    trace = replay(plan, options)
+    asked = commanded_torque(trace, options)
+    limit = trace.torque_limit
+    free = np.abs(trace.torque) < limit * (1 - 1e-3)
+    # Below the limits MuJoCo's actuators apply exactly the command (their own computation).
+    np.testing.assert_allclose(asked[free], trace.torque[free], atol=1e-6)
+    clamped = np.abs(trace.torque) >= limit * (1 - AT_LIMIT_FRACTION)
+    assert clamped.any() and np.all(np.abs(asked[clamped]) >= limit[np.nonzero(clamped)[1]] - 1e-9)
+    demand = torque_demand(trace, options)
+    assert demand
+    for name, d in demand.items():
+        assert d["median_at_limit"] >= d["limit"] and d["peak"] >= d["median_at_limit"]
+        assert d["ds_time"] + d["ss_time"] > 0

@@ -52,6 +52,14 @@ def test_usage_errors(capsys, tmp_path, monkeypatch):
     _bad(capsys, "validate: error: argument --steps: steps must be between 1 and 200, got 0 "
          "(see --help)", "--gait", "1", "--speed", "0.5", "--steps", "0")
     _bad(capsys, "validate: error: give --gait and --speed (or --gait-file FILE)", "--gait", "1")
+    _bad(capsys, "validate range: error: --anchor 0.33 is not one of the --speeds grid speeds "
+         "(see --help)", "range", "--speeds", "0.3:0.4:0.05", "--anchor", "0.33")
+
+
+def test_the_optimiser_command_carries_a_warm_start(tmp_path):
+    cmd = optimiser_command(1, 0.55, tmp_path / "g.json", warm_start=tmp_path / "n.json")
+    assert cmd[-2:] == ["--warm-start", str(tmp_path / "n.json")]
+    assert "--warm-start" not in optimiser_command(1, 0.55, tmp_path / "g.json")
 
 
 def test_profile_chooses_the_optimiser_run_and_its_cache(capsys, tmp_path, monkeypatch, gait1_file):

@@ -364,13 +364,19 @@ def _run_range(argv) -> int:
     parser.add_argument("--rounds", type=_whole_number("rounds", 1, 10), default=MAX_ROUNDS,
                         help="optimise-validate rounds per speed (default %(default)s; 1: the "
                              "profile alone)")
+    parser.add_argument("--anchor", type=_speed, metavar="V",
+                        help="grid speed the design starts from and works outward of, each speed "
+                             "warm-started from its neighbour towards V (default: the middle "
+                             "grid speed)")
     parser.add_argument("--figure", type=Path, default=Path("reports/figures/validated_range.png"),
                         help="the validated against the feasible range (default %(default)s)")
     args = parser.parse_args(argv)
+    if args.anchor is not None and not any(abs(v - args.anchor) < 1e-9 for v in args.speeds):
+        parser.error(f"--anchor {args.anchor:g} is not one of the --speeds grid speeds")
     try:
         doc = run_range(sorted(set(args.gait)), args.speeds, out=args.out, gait_dir=args.gait_dir,
                         profile=args.profile, paper_table=args.paper_table,
-                        ensemble=args.ensemble, max_rounds=args.rounds)
+                        ensemble=args.ensemble, max_rounds=args.rounds, anchor=args.anchor)
     except KeyboardInterrupt:
         print(f"validate range: interrupted; the speeds finished so far are in {args.out}",
               file=sys.stderr)

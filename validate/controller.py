@@ -22,6 +22,24 @@ Clocks (``CLOCKS``):
 - ``plan``: the plan's clock, step k on [k T, (k+1) T): the strict mode, in which any timing
   error of the simulation accumulates.
 
+Event correction (event clock only). When a phase starts at a sensed event, the robot is not
+exactly where the plan's reference restarts: the step began a few milliseconds early or late,
+and the soft contact's impact is not the plan's algebraic one. A reference that jumps to the
+plan's start makes the feedback take up that error at once, in double support, where the plan
+leaves the knees the least torque to spare. So, as the post-impact correction of hybrid-zero-
+dynamics walking controllers does, the reference is shifted at the event to start from the
+measured joint angles and returns to the plan smoothly, within a blend time B of plan time
+(``ReplayOptions.event_blend``):
+
+    q_ref,j(tau) + e_j h(s),  qd_ref,j(tau) + e_j h'(s) / B,
+    s = (tau - tau_event) / B clipped to [0, 1],  h(s) = 2 s^3 - 3 s^2 + 1,
+
+with e_j the measured angle less the reference's at the event (``event_correction``). It is off
+by default (``EVENT_BLEND``, measured). Only angles are matched: across an impact the velocities
+jump, and matching them would ask the robot to keep its pre-impact motion. Gait 1's single
+support starts at the plan's time, not at an event, and carries on the step's correction; gait
+2's starts at the sensed forefoot impact and gets its own. The plan clock (the strict mode) has no correction.
+
 Phase gains. In double support the six joints close a chain through the floor that leaves four
 (gait 1: front foot flat, rear toe pivoting) or five (gait 2: front heel pivoting too)
 independent coordinates. The front leg's three joints place the trunk on the front foot and
@@ -62,6 +80,12 @@ LATE_LIMIT = 0.05  # s
 #: The controller reacts to a sensed event this many samples later (a one-sample measurement).
 REACTION_SAMPLES = 1
 
+#: Plan time over which the event correction returns to the plan; 0: no correction. Measured over
+#: the walkable plans (docs/decisions.md), blends of 0.05-0.2 s lost more checks than they gained
+#: (the validated speeds' knees saturated more, not less), so the correction is off by default
+#: and stays a designer's option (``ReplayOptions.event_blend``).
+EVENT_BLEND = 0.0  # s
+
 #: Actuator indices of each leg's (ankle, knee, hip), actuator order.
 LEG_JOINTS = {1: (0, 1, 2), 2: (5, 4, 3)}
 
@@ -69,6 +93,22 @@ LEG_JOINTS = {1: (0, 1, 2), 2: (5, 4, 3)}
 def check_clock(clock: str) -> None:
     if clock not in CLOCKS:
         raise ValueError(f"clock must be one of {', '.join(CLOCKS)}, got {clock!r}")
+
+
+def event_correction(tau: np.ndarray, tau_event: float, error: np.ndarray, *,
+                     blend: float = EVENT_BLEND) -> tuple[np.ndarray, np.ndarray]:
+    """The reference's shift (m, 6) in angle and in rate at plan times ``tau`` (m,) for a phase
+    that started at ``tau_event`` with joint-angle ``error`` (6,) = measured less reference
+    (see the module docstring); zero everywhere when ``blend`` is 0."""
+    tau = np.asarray(tau, dtype=float)
+    error = np.asarray(error, dtype=float)
+    if blend <= 0:
+        zero = np.zeros(tau.shape + error.shape)
+        return zero, zero
+    s = np.clip((tau - tau_event) / blend, 0.0, 1.0)[:, None]
+    shape = 2 * s**3 - 3 * s**2 + 1
+    rate = (6 * s**2 - 6 * s) / blend
+    return shape * error, rate * error
 
 
 def phase_gains(kp: np.ndarray, kd: np.ndarray, *, double_support: bool, stance_leg: int,
@@ -85,6 +125,6 @@ def phase_gains(kp: np.ndarray, kd: np.ndarray, *, double_support: bool, stance_
     return kp, kd
 
 
-__all__ = ["CLOCKS", "EVENT_GUARD_FRACTION", "FOREFOOT_TOE_HEIGHT", "LATE_LIMIT", "LEG_JOINTS",
+__all__ = ["CLOCKS", "EVENT_BLEND", "EVENT_GUARD_FRACTION", "FOREFOOT_TOE_HEIGHT", "LATE_LIMIT", "LEG_JOINTS",
            "REACTION_SAMPLES", "REAR_COMPLIANCE", "TOUCHDOWN_LOAD_FRACTION", "check_clock",
-           "phase_gains"]
+           "event_correction", "phase_gains"]

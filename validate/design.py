@@ -3,7 +3,12 @@
 For one gait and speed, starting from a profile's margins (``optimise --profile``):
 
 1. the optimiser makes the gait (a child process, as ``gait_source`` runs it, with each raised
-   margin passed as ``--margin NAME=VALUE``);
+   margin passed as ``--margin NAME=VALUE``). With ``warm_start`` (a neighbouring speed's
+   designed gait, as continuation does) the first round solves twice, from it and from the
+   shipped seeds, and keeps the one whose replay passes more checks: the two reach different
+   local optima, and either may walk where the other does not. Each later round starts from
+   the round before it: a raised margin moves the optimum a little, and a cold start could land
+   on another branch of gaits;
 2. the validator replays it over ``DESIGN_STEPS`` steps on the event clock;
 3. if a check fails, the margin of the first ``MARGIN_FOR_CHECK`` row that matches a failed
    check (the table is in order of priority) is raised once (``raise_margin``), and the loop goes
@@ -42,6 +47,7 @@ MAX_ROUNDS = 3
 #: (margin, "add" or "scale", amount, bound). One table, in the docs as it is here.
 MARGIN_FOR_CHECK = (
     # A late or early touchdown, or a foot scraping the floor: lift the swing foot higher.
+    ("impact: touchdown time", "min_landing_descent", "add", 0.02, 0.2),
     ("impact: touchdown time", "swing_clearance", "add", 0.005, 0.03),
     ("no fall: only soles touch", "swing_clearance", "add", 0.005, 0.03),
     # A landing unlike the plan's: bring the landing foot in more slowly.
@@ -75,7 +81,9 @@ def raise_margin(value: float | None, how: str, amount: float, bound: float) -> 
     """The raised value of one margin: ``add`` amount up to ``bound``, or ``scale`` a speed limit
     by amount down to ``bound`` (an unlimited speed starts at the bound's tenfold)."""
     if how == "add":
-        return min(bound, (value or 0.0) + amount)
+        # Rounded so that a margin reaching its bound equals it (0.18 + 0.02 is not 0.2 in
+        # binary), and the next raise moves on to the next row instead of repeating this one.
+        return min(bound, round((value or 0.0) + amount, 12))
     if value is None or not math.isfinite(value):
         value = 10 * bound
     return max(bound, value * amount)
@@ -105,6 +113,12 @@ class DesignResult:
     validation: Validation | None
     raises: tuple[Raise, ...] = ()
     margins: dict = field(default_factory=dict)
+    #: Where round 1 started: "warm" (from ``warm_start``) or "cold" (the shipped seeds), None if
+    #: no round had a feasible gait.
+    first_start: str | None = None
+    #: Where no gait was feasible: the optimiser's verdict and the constraint families that
+    #: bound at its best point (from the gait file it writes marked infeasible), if it wrote one.
+    infeasible: dict | None = None
 
     @property
     def validated(self) -> bool:
@@ -118,28 +132,54 @@ def _profile_margins(gait_file: Path) -> dict:
 
 def design_speed(gait: int, speed: float, *, profile: str, out: Path,
                  max_rounds: int = MAX_ROUNDS, steps: int = DESIGN_STEPS,
-                 options: ReplayOptions | None = None, log=lambda line: None) -> DesignResult:
-    """Run the loop for one gait and speed; the final gait file is written to ``out``."""
+                 options: ReplayOptions | None = None, warm_start: Path | None = None,
+                 log=lambda line: None) -> DesignResult:
+    """Run the loop for one gait and speed; the final gait file is written to ``out``.
+    ``warm_start``: a feasible gait file of the same gait the first round starts from."""
     options = options or ReplayOptions(steps=steps)
     overrides: dict[str, float] = {}
     raises: list[Raise] = []
     best = None  # (validated, checks passed, round, validation, margins)
     out = Path(out)
     rounds = 0
+    infeasible = None
+    first_start = None
     with tempfile.TemporaryDirectory() as tmp:
         for round_ in range(1, max_rounds + 1):
             attempt = Path(tmp) / f"round{round_}.json"
-            try:
-                run_optimiser(gait, speed, attempt, profile=profile, margins=overrides, log=log)
-                plan = load_gait_file(attempt)
-            except (GaitSourceError, GaitFileError) as exc:
-                log(f"round {round_}: no feasible gait ({exc})")
+            # Round 1 from the neighbour and from the shipped seeds, the better replay kept;
+            # each later round from the round before it.
+            if round_ == 1:
+                starts = [warm_start, None] if warm_start is not None else [None]
+            else:
+                starts = [Path(tmp) / f"round{round_ - 1}.json"]
+            tried = []
+            for begin in starts:
+                path = attempt.with_suffix(f".{len(tried)}.json")
+                try:
+                    run_optimiser(gait, speed, path, profile=profile, margins=overrides,
+                                  warm_start=begin, log=lambda line: None)
+                    plan = load_gait_file(path)
+                except (GaitSourceError, GaitFileError) as exc:
+                    log(f"round {round_}: no feasible gait from "
+                        f"{'the seeds' if begin is None else begin.name} ({exc})")
+                    infeasible = _infeasible_verdict(path, overrides) or infeasible
+                    continue
+                validation = validate_plan(plan, options).validation
+                tried.append(((validation.status is CheckStatus.PASS, validation.passed_count),
+                              path, validation, begin))
+            if not tried:
                 break
+            _, chosen_path, validation, begin = max(tried, key=lambda entry: entry[0])
+            chosen_path.replace(attempt)
+            if round_ == 1:
+                first_start = "cold" if begin is None else "warm"
             rounds = round_
-            validation = validate_plan(plan, options).validation
             passed = validation.status is CheckStatus.PASS
             log(f"round {round_}: {validation.status.value} {validation.passed_count}/"
-                f"{len(validation.checks)} with {overrides or 'the profile'}")
+                f"{len(validation.checks)} with {overrides or 'the profile'}"
+                + (f", from {'the seeds' if begin is None else 'the neighbour'}"
+                   if round_ == 1 and len(starts) > 1 else ""))
             score = (passed, validation.passed_count)
             if best is None or score > best[0]:
                 best = (score, round_, validation, dict(overrides))
@@ -167,11 +207,22 @@ def design_speed(gait: int, speed: float, *, profile: str, out: Path,
     if best is None:
         return DesignResult(gait=gait, speed=speed, profile=profile, rounds=rounds,
                             feasible=False, path=None, validation=None, raises=tuple(raises),
-                            margins=dict(overrides))
+                            margins=dict(overrides), infeasible=infeasible)
     _, round_, validation, margins = best
     return DesignResult(gait=gait, speed=speed, profile=profile, rounds=rounds, feasible=True,
                         path=out, validation=validation,
-                        raises=tuple(r for r in raises if r.round < round_), margins=margins)
+                        raises=tuple(r for r in raises if r.round < round_), margins=margins,
+                        first_start=first_start)
+
+
+def _infeasible_verdict(attempt: Path, overrides: dict) -> dict | None:
+    """The optimiser's status and binding families from an infeasible gait file, or None."""
+    try:
+        solver = json.loads(Path(attempt).read_text())["solver"]
+        return {"status": str(solver["status"]), "binding": [str(b) for b in solver["binding"]],
+                "margins": dict(overrides)}
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
 
 
 def _write(out: Path, doc: dict, profile: str, raises: list[Raise], round_: int,

@@ -130,16 +130,19 @@ def cache_is_current(path: Path, digest: str | None = None) -> bool:
 
 
 def optimiser_command(gait: int, speed: float, out: Path, *, profile: str = DEFAULT_PROFILE,
-                      margins: dict[str, float] | None = None) -> list[str]:
+                      margins: dict[str, float] | None = None,
+                      warm_start: Path | None = None) -> list[str]:
     """The optimiser's command line (console script if installed beside this Python);
-    ``margins`` override single design margins of the profile."""
+    ``margins`` override single design margins of the profile; ``warm_start``: a gait file of
+    the same gait whose solution is the first start point."""
     _check_profile(profile)
     script = shutil.which("optimise", path=str(Path(sys.executable).parent))
     base = [script] if script else [sys.executable, "-m", "optimise.cli"]
     extra = [arg for name, value in sorted((margins or {}).items())
              for arg in ("--margin", f"{name}={value!r}")]
     return base + ["--gait", str(gait), "--speed", f"{speed:.3f}", "--profile", profile,
-                   "--out", str(out)] + extra
+                   "--out", str(out)] + extra + (
+        [] if warm_start is None else ["--warm-start", str(warm_start)])
 
 
 def _check_match(plan: GaitPlan, gait: int | None, speed: float | None, path: Path) -> None:
@@ -158,10 +161,12 @@ def _load(path: Path) -> GaitPlan:
 
 
 def run_optimiser(gait: int, speed: float, out: Path, *, profile: str = DEFAULT_PROFILE,
-                  margins: dict[str, float] | None = None, log=_log.info) -> None:
+                  margins: dict[str, float] | None = None, warm_start: Path | None = None,
+                  log=_log.info) -> None:
     """Run the optimiser into ``out``; raise ``GaitSourceError`` if it writes no gait file."""
     out.parent.mkdir(parents=True, exist_ok=True)
-    cmd = optimiser_command(gait, speed, out, profile=profile, margins=margins)
+    cmd = optimiser_command(gait, speed, out, profile=profile, margins=margins,
+                            warm_start=warm_start)
     log(f"running the optimiser: {' '.join(cmd)}")
     try:
         result = subprocess.run(cmd, capture_output=True, text=True, timeout=OPTIMISER_TIMEOUT)

@@ -43,8 +43,10 @@ import numpy as np
 from .coordinates import ACTUATED_JOINTS, MUJOCO_JOINTS, absolute_to_mujoco
 from .gaitfile import GaitPlan
 from .mujoco_model import CONTACT_GEOMS, DEFAULT_MODEL_PATH, ModelFileError, check_model, robot_weight
-from .controller import (EVENT_GUARD_FRACTION, FOREFOOT_TOE_HEIGHT, LATE_LIMIT, REACTION_SAMPLES,
-                         REAR_COMPLIANCE, TOUCHDOWN_LOAD_FRACTION, check_clock, phase_gains)
+from .controller import (EVENT_BLEND, EVENT_GUARD_FRACTION, FOREFOOT_TOE_HEIGHT, LATE_LIMIT,
+                         REACTION_SAMPLES, REAR_COMPLIANCE, TOUCHDOWN_LOAD_FRACTION, check_clock,
+                         event_correction, phase_gains)
+from .reference import ACTUATOR_QPOS
 from .model_errors import NOMINAL, ModelError, perturbed_model
 from .reference import Reference, reference, stance_leg
 from .servo import DEFAULT_KD, DEFAULT_KP, with_pd
@@ -150,6 +152,9 @@ class ReplayOptions:
     contact: str = "model"            # a CONTACT_VARIANTS name
     clock: str = "event"              # a controller.CLOCKS name
     rear_compliance: float = REAR_COMPLIANCE
+    #: s of plan time over which the event clock's reference returns from the measured angles
+    #: to the plan after an event (``controller.event_correction``); 0: it jumps to the plan.
+    event_blend: float = EVENT_BLEND
 
     def __post_init__(self):
         contact_variant(self.contact)
@@ -160,6 +165,8 @@ class ReplayOptions:
         if not (math.isfinite(self.rear_compliance) and self.rear_compliance >= 0):
             raise ValueError(f"rear compliance must be a non-negative number, got "
                              f"{self.rear_compliance!r}")
+        if not (math.isfinite(self.event_blend) and self.event_blend >= 0):
+            raise ValueError(f"event blend must be a non-negative time, got {self.event_blend!r}")
 
     def gains(self) -> tuple[np.ndarray, np.ndarray]:
         """The base gains (6,) each; ``controller.phase_gains`` schedules them by phase."""
@@ -382,6 +389,7 @@ class _Replayer:
                 self.gains[(ds, leg)] = (p, d_eff)
                 self.models[(ds, leg)] = with_pd(base, p, d_eff, torque_gain=error.torque_gain)
         self.data = mujoco.MjData(self.models[(True, 1)])
+        self.scratch = mujoco.MjData(self.models[(True, 1)])
         self.sl = sensor_slices(self.models[(True, 1)])
         self.reaction = REACTION_SAMPLES + int(round(error.delay / self.dt))
         self._control_cache: dict = {}
@@ -425,19 +433,35 @@ class _Replayer:
         toe_z = self.sl[f"pos_toe{st}"].start + 2
         return sensordata[:, toe_z] <= FOREFOOT_TOE_HEIGHT
 
+    def angle_error(self, state: np.ndarray, *, step: int, ds: bool, tau: float) -> np.ndarray:
+        """(6,) the joint angles the controller measures in ``state`` less the reference's at
+        plan time ``tau`` of ``step``'s phase, actuator order: an event correction's error."""
+        mujoco.mj_setState(self.models[(True, 1)], self.scratch, state,
+                           mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        ref = reference(self.plan, np.array([tau]), step=np.array([step % 2]),
+                        tau=np.array([tau]), ds=np.array([ds]))
+        return self.scratch.qpos[ACTUATOR_QPOS] + self.offset - ref.joint_q[0]
+
     def phase(self, state: np.ndarray, *, step: int, ds: bool, tau0: float, n_planned: int,
-              detect: str | None) -> tuple[_Part, np.ndarray]:
+              detect: str | None, correction: tuple[float, np.ndarray] | None = None
+              ) -> tuple[_Part, np.ndarray]:
         """Replay one phase from ``state``; returns its samples and the state after them.
 
         Without ``detect`` the phase lasts ``n_planned`` samples. With it, it lasts until the
         controller senses the event (from ``EVENT_GUARD_FRACTION`` of the phase on) and has
-        reacted, or ``LATE_LIMIT`` past its planned end.
+        reacted, or ``LATE_LIMIT`` past its planned end. ``correction``: (plan time of the
+        event, angle error (6,)) of the event correction in force.
         """
         dt = self.dt
         model = self.models[(ds, int(stance_leg(step)))]
         n_max = n_planned + (int(round(LATE_LIMIT / dt)) if detect else 0)
         tau = tau0 + np.arange(n_max) * dt
         ctrl, ff = self._controls(step, ds, tau)
+        if correction is not None:
+            p, d = self.gains[(ds, int(stance_leg(step)))]
+            shift, rate = event_correction(tau, correction[0], correction[1],
+                                           blend=self.options.event_blend)
+            ctrl = ctrl + p * shift + d * rate
         if detect is None:
             states, sd = self._rollout(model, state, ctrl)
             end = n_max
@@ -488,6 +512,11 @@ class _Replayer:
                                feedforward=ff))
         return parts
 
+    def _correction(self, state: np.ndarray, *, step: int, ds: bool, tau: float):
+        if self.options.event_blend <= 0:
+            return None
+        return tau, self.angle_error(state, step=step, ds=ds, tau=tau)
+
     def run(self, state: np.ndarray) -> tuple[list[_Part], np.ndarray, np.ndarray]:
         plan, dt, steps = self.plan, self.dt, self.options.steps
         if self.options.clock == "plan":
@@ -506,13 +535,17 @@ class _Replayer:
                                          detect=None)
                 parts.append(part)
                 break
+            correction = self._correction(state, step=k, ds=True, tau=0.0)
             part, state = self.phase(state, step=k, ds=True, tau0=0.0, n_planned=n_ds,
-                                     detect="forefoot" if plan.gait == 2 else None)
+                                     detect="forefoot" if plan.gait == 2 else None,
+                                     correction=correction)
             parts.append(part)
             count += part.tau.size
             ss_start.append(count * dt)
+            if plan.gait == 2:  # single support starts at the sensed forefoot impact
+                correction = self._correction(state, step=k, ds=False, tau=plan.t_ds)
             part, state = self.phase(state, step=k, ds=False, tau0=plan.t_ds, n_planned=n_ss,
-                                     detect="touchdown")
+                                     detect="touchdown", correction=correction)
             parts.append(part)
             count += part.tau.size
         return parts, np.array(step_start), np.array(ss_start)

@@ -10,11 +10,24 @@ margins where checks fail. Each row records:
   the cause of a feasible speed that does not validate);
 - ``strict``: checks passed on the plan's clock (the strict mode);
 - ``weak_plan_fails``: the replays with the planned torques at 60 % and with none both fail;
+- ``torque_demand``: per joint that reached its limit, the peak torque the controller asked
+  of it before the clamp and where it was at the limit (``torque_demand``): the cause behind a
+  failed time-at-a-limit check, such as "knee1 11.2 N*m (median while clamped) against 10";
 - ``ensemble_pass_fraction``: of ``ENSEMBLE_SIZE`` robots with model errors, the fraction whose
   replay passes every check (validated speeds only);
+- ``optimiser``: where no gait is feasible, the optimiser's verdict and the constraint
+  families that bound at its best point;
+- ``warm_start``: the neighbouring speed whose designed gait the first round also started
+  from (None: none), and ``first_start`` which start it kept ("warm" or "cold");
 - ``margins``: the margins the loop raised above the profile, and ``raised`` why;
 - ``cost``, and ``paper_cost`` / ``cost_ratio`` against the paper profile's optimum at that speed
   (from the golden feasibility table): what the margins cost.
+
+The speeds are designed outward from an anchor (the middle of the grid unless given): the
+anchor first, then each faster speed, then each slower one, every speed's first round starting
+from the designed gait of the nearest feasible speed between it and the anchor, as a
+continuation sweep does (``design_order``). A cold start at each speed on its own misses
+feasible speeds that continuation reaches, and lands neighbouring speeds on unrelated branches.
 
 Each gait gets ``validated_range``: the longest run of contiguous validated grid speeds. The
 document is rewritten (atomically) after every speed, so an interrupted run keeps what it did.
@@ -28,10 +41,15 @@ import math
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
+
 from gaitspec import gait_file_name
 from gaitspec.atomic import write_json_atomic
 
 from .checks import CheckStatus, validate_trace
+from .controller import phase_gains
+from .coordinates import ACTUATED_JOINTS
+from .reference import ACTUATOR_QPOS, stance_leg
 from .design import DESIGN_STEPS, MAX_ROUNDS, design_speed
 from .gait_source import DEFAULT_PROFILE
 from .gaitfile import load_gait_file
@@ -43,6 +61,8 @@ SCHEMA = "biped-validated-range/1"
 ENSEMBLE_SIZE = 8
 #: The planned torques are sent at this fraction in the weak-plan replay that must fail.
 WEAK_FEEDFORWARD = 0.6
+#: A torque within this fraction of its limit counts as at the limit (the clamp's own rounding).
+AT_LIMIT_FRACTION = 1e-6
 
 
 def contiguous_range(rows: dict[str, dict], key: str = "validated") -> list[float] | None:
@@ -60,6 +80,24 @@ def contiguous_range(rows: dict[str, dict], key: str = "validated") -> list[floa
     return [best[0], best[-1]] if best else None
 
 
+def design_order(speeds, anchor: float | None = None) -> list[tuple[float, int]]:
+    """The speeds in design order, each with the direction it is reached from: (anchor, 0),
+    then (faster speed, +1) in increasing order, then (slower speed, -1) in decreasing order.
+    ``anchor`` defaults to the middle grid speed (the upper middle of an even count); a given
+    anchor must be one of ``speeds``."""
+    grid = sorted(float(v) for v in speeds)
+    if not grid:
+        return []
+    if anchor is None:
+        anchor = grid[len(grid) // 2]
+    matches = [v for v in grid if abs(v - anchor) < 1e-9]
+    if not matches:
+        raise ValueError(f"the anchor {anchor:g} m/s is not one of the grid speeds")
+    i = grid.index(matches[0])
+    return ([(grid[i], 0)] + [(v, +1) for v in grid[i + 1:]]
+            + [(v, -1) for v in reversed(grid[:i])])
+
+
 def _paper_costs(path: Path | None) -> dict[tuple[int, str], float]:
     if path is None or not Path(path).is_file():
         return {}
@@ -69,6 +107,42 @@ def _paper_costs(path: Path | None) -> dict[tuple[int, str], float]:
         for v, row in gait.get("speeds", {}).items():
             if row.get("feasible") and row.get("cost") is not None:
                 out[(int(g), f"{float(v):.2f}")] = float(row["cost"])
+    return out
+
+
+def commanded_torque(trace, options: ReplayOptions) -> np.ndarray:
+    """(n, 6) N*m: what the controller asked of each actuator before the clamp - the controls
+    sent less the phase's PD bias at the measured state, actuator order."""
+    kp, kd = options.gains()
+    gains = {(ds, leg): phase_gains(kp, kd, double_support=ds, stance_leg=leg,
+                                    rear_compliance=options.rear_compliance)
+             for ds in (True, False) for leg in (1, 2)}
+    legs = stance_leg(trace.ref.step)
+    p = np.array([gains[(bool(ds), int(leg))][0] for ds, leg in zip(trace.ref.ds, legs)])
+    d = np.array([gains[(bool(ds), int(leg))][1] for ds, leg in zip(trace.ref.ds, legs)])
+    return trace.ctrl - p * trace.qpos[:, ACTUATOR_QPOS] - d * trace.qvel[:, ACTUATOR_QPOS]
+
+
+def torque_demand(trace, options: ReplayOptions) -> dict[str, dict]:
+    """Per actuated joint that reached its limit over the replayed steps: what the controller
+    asked of it (``commanded_torque``) - ``peak`` and ``median_at_limit`` (the median over the
+    samples it was clamped, N*m: the peaks are the damping's impact spikes) against ``limit``,
+    and ``ds_time`` / ``ss_time`` (s) at the limit in double and in single support. The cause
+    behind a failed ``torque: time at a limit``, in the judge's own terms."""
+    demand = commanded_torque(trace, options)
+    inside = trace.inside
+    limit = trace.torque_limit
+    at_limit = np.abs(trace.torque) >= limit * (1 - AT_LIMIT_FRACTION)
+    out = {}
+    for j, name in enumerate(ACTUATED_JOINTS):
+        hit = at_limit[:, j] & inside
+        if not hit.any():
+            continue
+        out[name] = {"peak": float(np.max(np.abs(demand[inside, j]))),
+                     "median_at_limit": float(np.median(np.abs(demand[hit, j]))),
+                     "limit": float(limit[j]),
+                     "ds_time": float(np.sum(hit & trace.ref.ds) * trace.timestep),
+                     "ss_time": float(np.sum(hit & ~trace.ref.ds) * trace.timestep)}
     return out
 
 
@@ -82,6 +156,7 @@ def judge_speed(plan_path: Path, *, steps: int = DESIGN_STEPS, ensemble: int = E
     nominal = [c for c in outcome.validation.checks if not c.name.startswith("robustness:")]
     failed = [c for c in nominal if c.status is not CheckStatus.PASS]
     strict = validate_trace(plan, replay(plan, replace(options, clock="plan")))
+    demand = torque_demand(outcome.trace, options)
     weak = validate_trace(plan, replay(plan, replace(options, feedforward_scale=WEAK_FEEDFORWARD)))
     none = validate_trace(plan, replay(plan, replace(options, feedforward=False)))
     return {
@@ -93,27 +168,43 @@ def judge_speed(plan_path: Path, *, steps: int = DESIGN_STEPS, ensemble: int = E
         "strict": {"checks_passed": strict.passed_count, "checks_total": len(strict.checks)},
         "weak_plan_fails": (weak.status is CheckStatus.FAIL and none.status is CheckStatus.FAIL),
         "ensemble_pass_fraction": outcome.ensemble_pass_fraction,
+        "torque_demand": demand,
         "cost": float(json.loads(Path(plan_path).read_text()).get("cost", math.nan)),
     }
 
 
 def run_range(gaits, speeds, *, out: Path, gait_dir: Path, profile: str = DEFAULT_PROFILE,
               paper_table: Path | None = None, ensemble: int = ENSEMBLE_SIZE,
-              max_rounds: int = MAX_ROUNDS, log=None) -> dict:
-    """Design and judge every (gait, speed); writes ``out`` after each speed and returns it."""
+              max_rounds: int = MAX_ROUNDS, anchor: float | None = None, log=None) -> dict:
+    """Design and judge every (gait, speed) in ``design_order``; writes ``out`` after each
+    speed and returns it."""
     log = log or logging.getLogger("validate").info
     costs = _paper_costs(paper_table)
     doc = {"schema": SCHEMA, "profile": profile, "steps": DESIGN_STEPS, "clock": "event",
            "ensemble_size": ensemble, "max_rounds": max_rounds, "gaits": {}}
+    order = design_order(speeds, anchor)
+    if order:
+        doc["anchor"] = order[0][0]
     for gait in gaits:
         rows: dict[str, dict] = {}
         doc["gaits"][str(gait)] = {"speeds": rows, "validated_range": None,
                                    "feasible_range": None}
-        for speed in speeds:
+        # The nearest feasible designed gait on each side of the anchor (the anchor's own on both).
+        inner: dict[int, tuple[float, Path] | None] = {+1: None, -1: None}
+        for speed, side in order:
             key = f"{speed:.2f}"
             path = Path(gait_dir) / gait_file_name(gait, speed)
-            result = design_speed(gait, speed, profile=profile, out=path, max_rounds=max_rounds)
+            warm = inner[side] if side else None
+            result = design_speed(gait, speed, profile=profile, out=path, max_rounds=max_rounds,
+                                  warm_start=warm[1] if warm else None,
+                                  log=lambda line, key=key: log(f"  gait {gait} at {key}: {line}"))
+            if result.feasible and result.path is not None:
+                if side:
+                    inner[side] = (speed, result.path)
+                else:
+                    inner = {+1: (speed, result.path), -1: (speed, result.path)}
             row = {"feasible": result.feasible, "validated": False, "rounds": result.rounds,
+                   "warm_start": warm[0] if warm else None, "first_start": result.first_start,
                    "margins": result.margins,
                    "raised": [{"round": r.round, "margin": r.margin, "to": r.after,
                                "because": list(r.because)} for r in result.raises]}
@@ -124,6 +215,8 @@ def run_range(gaits, speeds, *, out: Path, gait_dir: Path, profile: str = DEFAUL
                 row["cost_ratio"] = (row["cost"] / paper) if paper else None
                 if not row["validated"]:
                     row["ensemble_pass_fraction"] = None
+            if not result.feasible:
+                row["optimiser"] = result.infeasible
             rows[key] = row
             doc["gaits"][str(gait)]["validated_range"] = contiguous_range(rows)
             doc["gaits"][str(gait)]["feasible_range"] = contiguous_range(rows, "feasible")
@@ -134,7 +227,9 @@ def run_range(gaits, speeds, *, out: Path, gait_dir: Path, profile: str = DEFAUL
 
 def _summary(row: dict) -> str:
     if not row["feasible"]:
-        return "not feasible"
+        verdict = row.get("optimiser")
+        return "not feasible" + (f" ({verdict['status']}; binding {', '.join(verdict['binding'])})"
+                                 if verdict else "")
     text = (f"{'VALIDATED' if row['validated'] else 'not validated'} "
             f"{row['checks_passed']}/{row['checks_total']}, strict {row['strict']['checks_passed']}/"
             f"{row['strict']['checks_total']}, cost {row['cost']:.0f}")
@@ -144,6 +239,12 @@ def _summary(row: dict) -> str:
         text += f", ensemble {row['ensemble_pass_fraction']:.2f}"
     else:
         text += "; failed: " + "; ".join(f"{f['check']} {f['measured']}" for f in row["failed"])
+        if any(f["check"].startswith("torque:") for f in row["failed"]):
+            text += "; asked of the joints at their limit: " + ", ".join(
+                f"{name} {d['median_at_limit']:.1f} N*m (median while clamped; peak "
+                f"{d['peak']:.1f}) against {d['limit']:g}, clamped {d['ds_time'] * 1e3:.0f} ms in "
+                f"double and {d['ss_time'] * 1e3:.0f} ms in single support"
+                for name, d in row.get("torque_demand", {}).items())
     return text
 
 
@@ -151,5 +252,5 @@ def _write(path: Path, doc: dict) -> None:
     write_json_atomic(path, doc, sort_keys=True)
 
 
-__all__ = ["ENSEMBLE_SIZE", "SCHEMA", "WEAK_FEEDFORWARD", "contiguous_range", "judge_speed",
-           "run_range"]
+__all__ = ["AT_LIMIT_FRACTION", "ENSEMBLE_SIZE", "SCHEMA", "WEAK_FEEDFORWARD", "commanded_torque",
+           "contiguous_range", "design_order", "judge_speed", "run_range", "torque_demand"]
