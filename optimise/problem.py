@@ -75,8 +75,7 @@ IMPULSE_TOLERANCE = 1e-3
 #: The design-margin fields of ``ProblemOptions`` (all off in the paper's problem).
 MARGIN_FIELDS = ("min_ds_duration", "swing_clearance", "max_landing_speed", "heel_landing_speed",
                  "min_landing_descent", "friction_margin", "friction_load_reserve", "torque_margin",
-                 "zmp_margin",
-                 "min_normal_load")
+                 "zmp_margin", "min_normal_load")
 
 
 @dataclass(frozen=True)
@@ -102,12 +101,6 @@ class ProblemOptions:
     heel_landing_speed: float | None = None  # m/s: the same for gait 2's heel landing (None: as above)
     #: m/s: the landing contact comes down at least this fast (or at the landing limit, if lower)
     min_landing_descent: float = 0.0
-
-    def landing_limit(self, gait: int) -> float:
-        """m/s: the bound on each velocity component of ``gait``'s landing contact."""
-        if gait == 2 and self.heel_landing_speed is not None:
-            return self.heel_landing_speed
-        return self.max_landing_speed
     friction_margin: float = 0.0       # plan with mu * (1 - margin)
     friction_load_reserve: float = 0.0  # of the weight: friction holds with r_y this much smaller
     torque_margin: float = 0.0         # plan with tau_max * (1 - margin)
@@ -130,6 +123,12 @@ class ProblemOptions:
     def margins(self) -> dict:
         """The design-margin fields and their values (for gait files and reports)."""
         return {k: getattr(self, k) for k in MARGIN_FIELDS}
+
+    def landing_limit(self, gait: int) -> float:
+        """m/s: the bound on each velocity component of ``gait``'s landing contact."""
+        if gait == 2 and self.heel_landing_speed is not None:
+            return self.heel_landing_speed
+        return self.max_landing_speed
 
 
 @dataclass(frozen=True)
@@ -192,10 +191,6 @@ ROBUST = ProblemOptions(min_ds_duration=0.03, swing_clearance=0.01, max_landing_
 #: - the landing contact under 0.2 m/s in each direction, vertical and horizontal (gait 2's heel:
 #:   0.4 m/s, since the heel must still rotate the foot down): a foot brought to the floor, not
 #:   swung into it and stopped by the impact;
-#: - the landing contact comes down at least at 0.18 m/s: a touchdown's time then moves by at
-#:   most 9 ms for a 1.6 mm error in the foot's height (2 mrad of joint tracking error over the
-#:   0.8 m leg), inside the validator's 10 ms touchdown tolerance; a foot that floats down just
-#:   above the floor lands at a time its height error decides;
 #: - a flat foot's centre of pressure 2 cm inside both ends of its sole: the soft contact turns a
 #:   corner that carries all the load into a pivot;
 #: - every loaded contact carries at least 2 % of the weight (8.8 N) except the rear toe at its
@@ -205,7 +200,7 @@ ROBUST = ProblemOptions(min_ds_duration=0.03, swing_clearance=0.01, max_landing_
 #: - 10 % torque reserve: the feedback's RMS torque on the knees, the tightest joints, is 5-10 %
 #:   of their limit on the validator's replays (``validate``'s feedback check measures it).
 WALKABLE = ProblemOptions(min_ds_duration=0.03, swing_clearance=0.01, max_landing_speed=0.2,
-                          heel_landing_speed=0.4, min_landing_descent=0.18, friction_margin=0.15,
+                          heel_landing_speed=0.4, friction_margin=0.15,
                           friction_load_reserve=0.02, torque_margin=0.10, zmp_margin=0.02,
                           min_normal_load=0.02)
 PROFILES = {"walkable": WALKABLE, "paper": PAPER, "robust": ROBUST}

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 from validate.checks import validate_trace
-from validate.design import MARGIN_FOR_CHECK, margin_for, raise_margin
+from validate.design import LANDING_DESCENT, MARGIN_FOR_CHECK, margin_for, raise_margin
 
 #: Every check a replay of either gait reports (gait 2's names include gait 1's).
 MARGIN_FIELDS = ("min_ds_duration", "swing_clearance", "max_landing_speed", "heel_landing_speed",
@@ -87,11 +87,8 @@ def test_the_loop_keeps_the_better_first_start_and_raises_one_margin_a_round(
     def verdicts(start, margins):
         if start == "neighbour.json":
             return {"impact: touchdown time", "slip: rear/swing foot speed"}
-        if start is None:  # the seeds' gait: only its touchdown fails, until descent is raised
-            return set() if margins.get("min_landing_descent", 0) >= 0.2 else {
-                "impact: touchdown time"}
-        return set() if margins.get("min_landing_descent", 0) >= 0.2 else {
-            "impact: touchdown time"}
+        # The seeds' gait, and what follows it: only the touchdown fails, until the descent is up.
+        return set() if margins.get("min_landing_descent", 0) > 0 else {"impact: touchdown time"}
 
     calls = _fake_loop(monkeypatch, robust_gait1_path, verdicts)
     result = design_speed(1, 0.5, profile="walkable", out=tmp_path / "out.json",
@@ -100,7 +97,7 @@ def test_the_loop_keeps_the_better_first_start_and_raises_one_margin_a_round(
     assert calls[0] == ("neighbour.json", {}) and calls[1] == (None, {})
     assert result.first_start == "cold"
     # ... then round 2 started from round 1's gait, with the touchdown's first margin raised.
-    assert calls[2] == ("round1.json", {"min_landing_descent": pytest.approx(0.2)})
+    assert calls[2] == ("round1.json", {"min_landing_descent": LANDING_DESCENT})
     assert result.validated and result.rounds == 2 and len(calls) == 3
     assert [(r.round, r.margin) for r in result.raises] == [(1, "min_landing_descent")]
     doc = __import__("json").loads((tmp_path / "out.json").read_text())
@@ -115,10 +112,11 @@ def test_a_margin_at_its_bound_gives_way_to_the_next_row(monkeypatch, tmp_path,
     calls = _fake_loop(monkeypatch, robust_gait1_path,
                        lambda start, margins: {"impact: touchdown time"})
     result = design_speed(1, 0.5, profile="walkable", out=tmp_path / "out.json", max_rounds=3)
-    # No neighbour: one cold solve a round. Descent 0.18 -> 0.2 (its bound), then clearance.
+    # No neighbour: one cold solve a round. The descent goes to its value (its bound), then the
+    # clearance is raised.
     assert [c[0] for c in calls] == [None, "round1.json", "round2.json"]
-    assert calls[1][1] == {"min_landing_descent": pytest.approx(0.2)}
-    assert calls[2][1] == {"min_landing_descent": pytest.approx(0.2),
+    assert calls[1][1] == {"min_landing_descent": LANDING_DESCENT}
+    assert calls[2][1] == {"min_landing_descent": LANDING_DESCENT,
                            "swing_clearance": pytest.approx(0.015)}
     # No round did better than the first, so the first is the result, with nothing raised.
     assert not result.validated and result.first_start == "cold" and result.raises == ()

@@ -62,3 +62,32 @@ def test_the_study_section_lists_each_limit_and_gait_with_its_grid():
     assert "| 5 | none (0 of 3) | none (0 of 3) |" in text
     assert "| 10 | 0.10–0.30 m/s (2 of 3) | 0.20–0.20 m/s (1 of 3) |" in text
     assert "![design study](figures/study_knee_torque.png)" in text
+
+
+def test_the_validated_range_section_gives_the_cause_of_each_failure():
+    from optimise.reproduction import validated_range_section
+
+    torque_row = {
+        "feasible": True, "validated": False, "first_start": "warm", "checks_passed": 23,
+        "checks_total": 24, "strict": {"checks_passed": 20, "checks_total": 24},
+        "weak_plan_fails": True, "ensemble_pass_fraction": None, "margins": {}, "cost": 1667.0,
+        "cost_ratio": 1.8,
+        "failed": [{"check": "torque: time at a limit", "measured": "5.2% (most: knee1 2.8%)"}],
+        "torque_demand": {
+            "knee1": {"peak": 22.4, "median_at_limit": 11.3, "limit": 10.0, "ds_time": 0.149,
+                      "ss_time": 0.005},
+            "ankle1": {"peak": 24.1, "median_at_limit": 21.6, "limit": 20.0, "ds_time": 0.0,
+                       "ss_time": 0.054}}}
+    infeasible_row = {"feasible": False, "validated": False, "margins": {},
+                      "optimiser": {"status": "not_converged", "binding": ["torque", "clearance"]}}
+    doc = {"profile": "walkable", "steps": 10, "max_rounds": 3, "ensemble_size": 8,
+           "gaits": {"1": {"feasible_range": [0.6, 0.6], "validated_range": None,
+                           "speeds": {"0.60": torque_row, "0.65": infeasible_row}}}}
+    lines = validated_range_section(doc)
+    row = next(line for line in lines if line.startswith("| 0.60 |"))
+    assert "| not validated | warm | 23/24 | 20/24 |" in row
+    assert ("knee1 asked 11.3 N·m against 10 (median while clamped; clamped 149 ms in double, "
+            "5 ms in single support)") in row
+    assert row.index("knee1 asked") < row.index("ankle1 asked")  # the most clamped first
+    row = next(line for line in lines if line.startswith("| 0.65 |"))
+    assert "optimiser: not converged, binding torque, clearance" in row

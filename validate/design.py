@@ -43,11 +43,19 @@ DESIGN_STEPS = 10
 #: Rounds of optimise-validate per speed (the first is the profile as it is).
 MAX_ROUNDS = 3
 
+#: m/s: the landing descent the loop asks for when touchdowns come early or late: a 1.6 mm error
+#: in the foot's height (2 mrad of joint tracking error over the 0.8 m leg) then moves the
+#: touchdown by 9 ms, inside the judge's 10 ms tolerance, where a foot floating down just above
+#: the floor lands when its height error says.
+LANDING_DESCENT = 0.18
+
 #: Which margin addresses which failed check, by check-name prefix (first match wins), and how:
 #: (margin, "add" or "scale", amount, bound). One table, in the docs as it is here.
 MARGIN_FOR_CHECK = (
-    # A late or early touchdown, or a foot scraping the floor: lift the swing foot higher.
-    ("impact: touchdown time", "min_landing_descent", "add", 0.02, 0.2),
+    # A late or early touchdown: bring the landing foot down at least at LANDING_DESCENT, whose
+    # time then depends less on its height; then, or for a foot scraping the floor, lift the
+    # swing foot higher.
+    ("impact: touchdown time", "min_landing_descent", "add", LANDING_DESCENT, LANDING_DESCENT),
     ("impact: touchdown time", "swing_clearance", "add", 0.005, 0.03),
     ("no fall: only soles touch", "swing_clearance", "add", 0.005, 0.03),
     # A landing unlike the plan's: bring the landing foot in more slowly.
@@ -164,7 +172,8 @@ def design_speed(gait: int, speed: float, *, profile: str, out: Path,
                     log(f"round {round_}: no feasible gait from "
                         f"{'the seeds' if begin is None else begin.name} ({exc})")
                     infeasible = _infeasible_verdict(path, overrides) or infeasible
-                    continue
+                    # The optimiser tries the shipped seeds after a failed warm start itself.
+                    break
                 validation = validate_plan(plan, options).validation
                 tried.append(((validation.status is CheckStatus.PASS, validation.passed_count),
                               path, validation, begin))
@@ -241,5 +250,5 @@ def _finite(value):
     return value if value is None or math.isfinite(value) else None
 
 
-__all__ = ["DESIGN_STEPS", "DesignResult", "MARGIN_FOR_CHECK", "MAX_ROUNDS", "Raise",
+__all__ = ["DESIGN_STEPS", "LANDING_DESCENT", "DesignResult", "MARGIN_FOR_CHECK", "MAX_ROUNDS", "Raise",
            "design_speed", "margin_for", "raise_margin"]
