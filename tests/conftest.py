@@ -14,10 +14,12 @@ from validate.gaitfile import load_gait_file
 VALIDATION_CASES = {1: 0.5, 2: 0.8}
 
 
-def _write_optimised(out, gait: int, speed: float, options, *, feasible: bool = False):
-    """Optimise ``gait`` at ``speed`` with ``options`` from the shipped seeds and write the gait
-    file ``out`` (asserting the result is feasible if ``feasible``)."""
-    sol = solve_speed(DEFAULT_ROBOT, gait, speed, options=options)
+def _write_optimised(out, gait: int, speed: float, options, *, feasible: bool = False,
+                     warm=None, warm_grid=None):
+    """Optimise ``gait`` at ``speed`` with ``options`` from the shipped seeds (after ``warm`` =
+    (speed, P) on ``warm_grid`` if given) and write the gait file ``out`` (asserting the result
+    is feasible if ``feasible``)."""
+    sol = solve_speed(DEFAULT_ROBOT, gait, speed, options=options, warm=warm, warm_grid=warm_grid)
     if feasible:
         assert sol.result.feasible, sol.result.status
     problem = GaitProblem(DEFAULT_ROBOT, gait, speed, options=sol.result.options)
@@ -77,9 +79,11 @@ def walkable_gait1_path(tmp_path_factory):
     return _write_optimised(out, 1, 0.5, WALKABLE, feasible=True)
 
 
-def write_optimised(out, gait: int, speed: float, options, *, feasible: bool = False):
+def write_optimised(out, gait: int, speed: float, options, *, feasible: bool = False,
+                    warm=None, warm_grid=None):
     """``_write_optimised`` for the test modules (the validated-range regression)."""
-    return _write_optimised(out, gait, speed, options, feasible=feasible)
+    return _write_optimised(out, gait, speed, options, feasible=feasible, warm=warm,
+                            warm_grid=warm_grid)
 
 
 @pytest.fixture(scope="session")

@@ -65,3 +65,44 @@ def test_the_commanded_torque_is_what_the_actuators_apply_below_their_limits(rob
     for name, d in demand.items():
         assert d["median_at_limit"] >= d["limit"] and d["peak"] >= d["median_at_limit"]
         assert d["ds_time"] + d["ss_time"] > 0
+
+
+def test_the_range_designs_outward_and_takes_a_second_look(monkeypatch, tmp_path):
+    import json as _json
+    from pathlib import Path
+
+    from validate import speed_range
+    from validate.design import DesignResult
+
+    calls = []
+
+    def design(gait, speed, *, profile, out, max_rounds, warm_start, log):
+        calls.append((speed, None if warm_start is None else Path(warm_start).name))
+        # 0.30 (the anchor) has no gait from the seeds; from 0.25 it has one.
+        ok = not (speed == 0.3 and warm_start is None)
+        if ok:
+            Path(out).write_text(_json.dumps({"solver": {"P": [speed], "grid": [11, 31]},
+                                              "cost": 1.0}))
+        return DesignResult(gait=gait, speed=speed, profile=profile, rounds=1, feasible=ok,
+                            path=Path(out) if ok else None, validation=None,
+                            first_start="cold" if ok else None,
+                            infeasible=None if ok else {"status": "infeasible", "binding": []})
+
+    def judge(path, *, ensemble):
+        return {"validated": True, "checks_passed": 1, "checks_total": 1, "failed": [],
+                "strict": {"checks_passed": 1, "checks_total": 1}, "weak_plan_fails": True,
+                "ensemble_pass_fraction": 0.0, "torque_demand": {}, "cost": 1.0}
+
+    monkeypatch.setattr(speed_range, "design_speed", design)
+    monkeypatch.setattr(speed_range, "judge_speed", judge)
+    doc = speed_range.run_range([1], [0.2, 0.25, 0.3, 0.35], out=tmp_path / "range.json",
+                                gait_dir=tmp_path, log=lambda line: None)
+    # The anchor first (cold), then faster, then slower speeds; the anchor's failure leaves its
+    # neighbours to start cold; then the anchor again from its first feasible neighbour.
+    assert calls == [(0.3, None), (0.35, None), (0.25, None), (0.2, "gait1_v0.250.json"),
+                     (0.3, "gait1_v0.250.json")]
+    rows = doc["gaits"]["1"]["speeds"]
+    assert rows["0.30"]["feasible"] and rows["0.30"]["second_look"]
+    assert rows["0.30"]["warm_start"] == 0.25 and rows["0.20"]["warm_start"] == 0.25
+    assert doc["gaits"]["1"]["validated_range"] == [0.2, 0.35]
+    assert _json.loads((tmp_path / "range.json").read_text())["anchor"] == 0.3

@@ -1,8 +1,10 @@
 """Regression of the validated speed range (reports/validated_range.json, from validate range).
 
 At the lowest, middle and highest speed of each gait's committed validated range, the gait is
-optimised again with the walkable profile and the margins the design loop recorded there, and
-replayed over the design steps: every check must still pass, or the range has shrunk. Each
+optimised again with the walkable profile and the margins the design loop recorded there,
+starting from the solution it recorded (the design loop reaches many speeds by continuation,
+which a cold solve does not retrace), and replayed over the design steps: every check must still
+pass, or the range has shrunk. Each
 validated row must also have had its weak-plan replays (60 % and no feedforward) fail.
 """
 
@@ -10,6 +12,7 @@ import dataclasses
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from optimise.problem import WALKABLE
@@ -44,6 +47,8 @@ def test_the_document_is_complete():
         for speed, row in doc["gaits"][gait]["speeds"].items():
             assert {"feasible", "validated", "margins", "raised"} <= set(row), (gait, speed)
             if row["validated"]:
+                assert len(row["solution"]["P"]) > 0 and len(row["solution"]["grid"]) == 2
+            if row["validated"]:
                 assert row["weak_plan_fails"], f"gait {gait} at {speed}: a weak plan walked"
                 assert row["ensemble_pass_fraction"] is not None
             elif row["feasible"]:
@@ -57,8 +62,10 @@ CASES = [(g, v) for g in (1, 2) for v in _representative(_document(), g)] if RAN
 def test_the_validated_range_still_validates(gait, speed, tmp_path):
     row = _document()["gaits"][str(gait)]["speeds"][f"{speed:.2f}"]
     options = dataclasses.replace(WALKABLE, **row["margins"])
+    solution = row["solution"]
     path = write_optimised(tmp_path / f"gait{gait}_v{speed:.3f}.json", gait, speed, options,
-                           feasible=True)
+                           feasible=True, warm=(speed, np.asarray(solution["P"])),
+                           warm_grid=tuple(solution["grid"]))
     validation = validate_plan(load_gait_file(path), ReplayOptions(steps=DESIGN_STEPS)).validation
     failed = validation.failed()
     assert not failed, (f"gait {gait} at {speed:.2f} m/s no longer validates: "

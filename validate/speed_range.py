@@ -15,6 +15,8 @@ margins where checks fail. Each row records:
   failed time-at-a-limit check, such as "knee1 11.2 N*m (median while clamped) against 10";
 - ``ensemble_pass_fraction``: of ``ENSEMBLE_SIZE`` robots with model errors, the fraction whose
   replay passes every check (validated speeds only);
+- ``solution``: the designed gait's decision vector ``P`` and its solve ``grid``, from which
+  the regression test optimises it again;
 - ``optimiser``: where no gait is feasible, the optimiser's verdict and the constraint
   families that bound at its best point;
 - ``warm_start``: the neighbouring speed whose designed gait the first round also started
@@ -28,6 +30,9 @@ anchor first, then each faster speed, then each slower one, every speed's first 
 from the designed gait of the nearest feasible speed between it and the anchor, as a
 continuation sweep does (``design_order``). A cold start at each speed on its own misses
 feasible speeds that continuation reaches, and lands neighbouring speeds on unrelated branches.
+A speed left without a feasible gait then gets a second look from a feasible neighbour that was
+not its start (``second_look`` in its row): the anchor itself, and any speed whose inner
+neighbour failed, were only solved from one side.
 
 Each gait gets ``validated_range``: the longest run of contiguous validated grid speeds. The
 document is rewritten (atomically) after every speed, so an interrupted run keeps what it did.
@@ -192,37 +197,78 @@ def run_range(gaits, speeds, *, out: Path, gait_dir: Path, profile: str = DEFAUL
         # The nearest feasible designed gait on each side of the anchor (the anchor's own on both).
         inner: dict[int, tuple[float, Path] | None] = {+1: None, -1: None}
         for speed, side in order:
-            key = f"{speed:.2f}"
-            path = Path(gait_dir) / gait_file_name(gait, speed)
             warm = inner[side] if side else None
-            result = design_speed(gait, speed, profile=profile, out=path, max_rounds=max_rounds,
-                                  warm_start=warm[1] if warm else None,
-                                  log=lambda line, key=key: log(f"  gait {gait} at {key}: {line}"))
-            if result.feasible and result.path is not None:
+            result, row = _design_row(gait, speed, warm, gait_dir=gait_dir, profile=profile,
+                                      max_rounds=max_rounds, ensemble=ensemble, costs=costs,
+                                      log=log)
+            if result.feasible:
                 if side:
                     inner[side] = (speed, result.path)
                 else:
                     inner = {+1: (speed, result.path), -1: (speed, result.path)}
-            row = {"feasible": result.feasible, "validated": False, "rounds": result.rounds,
-                   "warm_start": warm[0] if warm else None, "first_start": result.first_start,
-                   "margins": result.margins,
-                   "raised": [{"round": r.round, "margin": r.margin, "to": r.after,
-                               "because": list(r.because)} for r in result.raises]}
-            if result.feasible and result.path is not None:
-                row.update(judge_speed(result.path, ensemble=ensemble))
-                paper = costs.get((gait, key))
-                row["paper_cost"] = paper
-                row["cost_ratio"] = (row["cost"] / paper) if paper else None
-                if not row["validated"]:
-                    row["ensemble_pass_fraction"] = None
-            if not result.feasible:
-                row["optimiser"] = result.infeasible
-            rows[key] = row
-            doc["gaits"][str(gait)]["validated_range"] = contiguous_range(rows)
-            doc["gaits"][str(gait)]["feasible_range"] = contiguous_range(rows, "feasible")
-            _write(out, doc)
-            log(f"gait {gait} at {key} m/s: " + _summary(row))
+            _record(doc, gait, rows, f"{speed:.2f}", row, out, log)
+        # A second look at each speed left without a gait beside one that has a gait and was
+        # not its start: continuation from the other side reaches what the first pass did not.
+        grid = sorted(float(v) for v in speeds)
+        for i, speed in enumerate(grid):
+            if rows[f"{speed:.2f}"]["feasible"]:
+                continue
+            for j in (i - 1, i + 1):
+                if not 0 <= j < len(grid) or not rows[f"{grid[j]:.2f}"]["feasible"]:
+                    continue
+                if rows[f"{speed:.2f}"].get("warm_start") == grid[j]:
+                    continue
+                neighbour = (grid[j], Path(gait_dir) / gait_file_name(gait, grid[j]))
+                result, row = _design_row(gait, speed, neighbour, gait_dir=gait_dir,
+                                          profile=profile, max_rounds=max_rounds,
+                                          ensemble=ensemble, costs=costs, log=log)
+                if result.feasible:
+                    row["second_look"] = True
+                    _record(doc, gait, rows, f"{speed:.2f}", row, out, log)
+                    break
     return doc
+
+
+def _design_row(gait: int, speed: float, warm: tuple[float, Path] | None, *, gait_dir: Path,
+                profile: str, max_rounds: int, ensemble: int, costs: dict, log):
+    """The design loop at one speed (first round also from ``warm`` = (speed, gait file)) and
+    its row; returns (DesignResult, row)."""
+    key = f"{speed:.2f}"
+    path = Path(gait_dir) / gait_file_name(gait, speed)
+    result = design_speed(gait, speed, profile=profile, out=path, max_rounds=max_rounds,
+                          warm_start=warm[1] if warm else None,
+                          log=lambda line: log(f"  gait {gait} at {key}: {line}"))
+    row = {"feasible": result.feasible, "validated": False, "rounds": result.rounds,
+           "warm_start": warm[0] if warm else None, "first_start": result.first_start,
+           "margins": result.margins,
+           "raised": [{"round": r.round, "margin": r.margin, "to": r.after,
+                       "because": list(r.because)} for r in result.raises]}
+    if result.feasible and result.path is not None:
+        row["solution"] = _solution(result.path)
+        row.update(judge_speed(result.path, ensemble=ensemble))
+        paper = costs.get((gait, key))
+        row["paper_cost"] = paper
+        row["cost_ratio"] = (row["cost"] / paper) if paper else None
+        if not row["validated"]:
+            row["ensemble_pass_fraction"] = None
+    else:
+        row["optimiser"] = result.infeasible
+    return result, row
+
+
+def _record(doc: dict, gait: int, rows: dict, key: str, row: dict, out: Path, log) -> None:
+    rows[key] = row
+    doc["gaits"][str(gait)]["validated_range"] = contiguous_range(rows)
+    doc["gaits"][str(gait)]["feasible_range"] = contiguous_range(rows, "feasible")
+    _write(out, doc)
+    log(f"gait {gait} at {key} m/s: " + _summary(row))
+
+
+def _solution(path: Path) -> dict:
+    """The designed gait's decision vector and the solve grid it converged on (from its gait
+    file): what the regression test re-optimises from."""
+    solver = json.loads(Path(path).read_text())["solver"]
+    return {"P": [float(x) for x in solver["P"]], "grid": [int(n) for n in solver["grid"]]}
 
 
 def _summary(row: dict) -> str:
