@@ -200,7 +200,10 @@ def validated_range_section(doc: dict) -> list[str]:
             fails = "; ".join(f"{f['check']}: {f['measured']}" for f in row["failed"][:3])
             if len(row["failed"]) > 3:
                 fails += f"; and {len(row['failed']) - 3} more"
-            if any(f["check"].startswith("torque:") for f in row["failed"]):
+            names = [f["check"] for f in row["failed"]]
+            # After a fall the feedback's demands say nothing about the plan's torque headroom.
+            if any(n.startswith("torque:") for n in names) and not any(
+                    n.startswith("no fall:") for n in names):
                 fails += "; " + _demand(row.get("torque_demand") or {})
             lines.append(
                 f"| {v} | {'**validated**' if row['validated'] else 'not validated'} | "

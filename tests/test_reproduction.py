@@ -91,3 +91,7 @@ def test_the_validated_range_section_gives_the_cause_of_each_failure():
     assert row.index("knee1 asked") < row.index("ankle1 asked")  # the most clamped first
     row = next(line for line in lines if line.startswith("| 0.65 |"))
     assert "optimiser: not converged, binding torque, clearance" in row
+    # After a fall the demands are the feedback's reaction to it, not the plan's need.
+    torque_row["failed"].append({"check": "no fall: hip height", "measured": "-800 mm"})
+    row = next(line for line in validated_range_section(doc) if line.startswith("| 0.60 |"))
+    assert "asked" not in row and "no fall: hip height" in row

@@ -285,7 +285,9 @@ def _summary(row: dict) -> str:
         text += f", ensemble {row['ensemble_pass_fraction']:.2f}"
     else:
         text += "; failed: " + "; ".join(f"{f['check']} {f['measured']}" for f in row["failed"])
-        if any(f["check"].startswith("torque:") for f in row["failed"]):
+        names = [f["check"] for f in row["failed"]]
+        if any(n.startswith("torque:") for n in names) and not any(
+                n.startswith("no fall:") for n in names):
             text += "; asked of the joints at their limit: " + ", ".join(
                 f"{name} {d['median_at_limit']:.1f} N*m (median while clamped; peak "
                 f"{d['peak']:.1f}) against {d['limit']:g}, clamped {d['ds_time'] * 1e3:.0f} ms in "
