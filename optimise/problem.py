@@ -344,18 +344,16 @@ class GaitProblem:
         for v in lifts:
             cons["clearance"].append(v[..., None] / FOOT_SPEED_SCALE)
         landing_limit = opts.landing_limit(gait)
-        if math.isfinite(landing_limit):
-            point = "sole2" if gait == 1 else "heel2"
-            v = np.einsum("...ij,...j->...i", point_jacobian(robot, traj.landing_q, point),
-                          traj.landing_dq_minus)
-            cons["clearance"].append(_pm(v, landing_limit))
         descent = min(opts.min_landing_descent, landing_limit)
-        if descent > 0:
+        if math.isfinite(landing_limit) or descent > 0:
             point = "sole2" if gait == 1 else "heel2"
             v = np.einsum("...ij,...j->...i", point_jacobian(robot, traj.landing_q, point),
                           traj.landing_dq_minus)
-            # Positive while the contact comes down faster than the minimum (v_y < 0 is down).
-            cons["clearance"].append(((-v[..., 1] - descent) / FOOT_SPEED_SCALE)[..., None])
+            if math.isfinite(landing_limit):
+                cons["clearance"].append(_pm(v, landing_limit))
+            if descent > 0:
+                # Positive while the contact comes down faster than the minimum (v_y < 0: down).
+                cons["clearance"].append(((-v[..., 1] - descent) / FOOT_SPEED_SCALE)[..., None])
 
         # Knees and reach.
         min_reach = self.options.min_reach_margin

@@ -38,7 +38,8 @@ with e_j the measured angle less the reference's at the event (``event_correctio
 by default (``EVENT_BLEND``, measured). Only angles are matched: across an impact the velocities
 jump, and matching them would ask the robot to keep its pre-impact motion. Gait 1's single
 support starts at the plan's time, not at an event, and carries on the step's correction; gait
-2's starts at the sensed forefoot impact and gets its own. The plan clock (the strict mode) has no correction.
+2's starts at the sensed forefoot impact and gets its own. The plan clock (the strict mode) has
+no correction.
 
 Phase gains. In double support the six joints close a chain through the floor that leaves four
 (gait 1: front foot flat, rear toe pivoting) or five (gait 2: front heel pivoting too)

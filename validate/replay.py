@@ -46,9 +46,8 @@ from .mujoco_model import CONTACT_GEOMS, DEFAULT_MODEL_PATH, ModelFileError, che
 from .controller import (EVENT_BLEND, EVENT_GUARD_FRACTION, FOREFOOT_TOE_HEIGHT, LATE_LIMIT,
                          REACTION_SAMPLES, REAR_COMPLIANCE, TOUCHDOWN_LOAD_FRACTION, check_clock,
                          event_correction, phase_gains)
-from .reference import ACTUATOR_QPOS
 from .model_errors import NOMINAL, ModelError, perturbed_model
-from .reference import Reference, reference, stance_leg
+from .reference import ACTUATOR_QPOS, Reference, reference, stance_leg
 from .servo import DEFAULT_KD, DEFAULT_KP, with_pd
 
 DEFAULT_STEPS = 6

@@ -10,9 +10,10 @@ margins where checks fail. Each row records:
   the cause of a feasible speed that does not validate);
 - ``strict``: checks passed on the plan's clock (the strict mode);
 - ``weak_plan_fails``: the replays with the planned torques at 60 % and with none both fail;
-- ``torque_demand``: per joint that reached its limit, the peak torque the controller asked
-  of it before the clamp and where it was at the limit (``torque_demand``): the cause behind a
-  failed time-at-a-limit check, such as "knee1 11.2 N*m (median while clamped) against 10";
+- ``torque_demand``: per joint that reached its limit, the torque the controller asked of it
+  before the clamp (peak, and median while clamped) and how long it was clamped in each phase
+  (``torque_demand``): the cause behind a failed time-at-a-limit check, such as "knee1 11.2 N*m
+  (median while clamped) against 10";
 - ``ensemble_pass_fraction``: of ``ENSEMBLE_SIZE`` robots with model errors, the fraction whose
   replay passes every check (validated speeds only);
 - ``solution``: the designed gait's decision vector ``P`` and its solve ``grid``, from which
