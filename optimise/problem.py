@@ -83,7 +83,10 @@ class ProblemOptions:
     """Discretisation and modelling choices.
 
     n_ds_samples, n_ss_samples: solve-grid samples per phase, both ends included, odd (Simpson).
-    split: double-support torque split, "closed_form" (the paper's) or "constrained".
+    split: double-support torque split (``optimise.torques.SPLITS``): "closed_form" (the paper's),
+        "limit_weighted" (the same least squares in torques as fractions of their limits) or
+        "constrained"; ``split_per_gait``: ((gait, split), ...) for the gaits that differ
+        (``split_for``).
     min_reach_margin: m, how far short of straight an inverse-kinematics leg must stay.
     min_ss_duration: s.
     """
@@ -91,6 +94,7 @@ class ProblemOptions:
     n_ds_samples: int = 11
     n_ss_samples: int = 31
     split: str = "closed_form"
+    split_per_gait: tuple[tuple[int, str], ...] = ()
     min_reach_margin: float = 2e-4
     min_ss_duration: float = 0.1
     # Design margins beyond the paper (all off by default; ``ROBUST`` sets them). A plan that
@@ -112,13 +116,18 @@ class ProblemOptions:
             n = getattr(self, name)
             if n < 3 or n % 2 == 0:
                 raise ValueError(f"{name} must be odd and at least 3 (Simpson's rule), got {n}")
-        if self.split not in SPLITS:
-            raise ValueError(f"split must be one of {SPLITS}, got {self.split!r}")
+        for split in (self.split, *(s for _, s in self.split_per_gait)):
+            if split not in SPLITS:
+                raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
 
     def refined(self, factor: int) -> "ProblemOptions":
         """The same options on a grid ``factor`` times finer (for re-checks)."""
         return dataclasses.replace(self, n_ds_samples=(self.n_ds_samples - 1) * factor + 1,
                                    n_ss_samples=(self.n_ss_samples - 1) * factor + 1)
+
+    def split_for(self, gait: int) -> str:
+        """The double-support split ``gait`` is solved with."""
+        return dict(self.split_per_gait).get(gait, self.split)
 
     def margins(self) -> dict:
         """The design-margin fields and their values (for gait files and reports)."""
@@ -197,9 +206,16 @@ ROBUST = ProblemOptions(min_ds_duration=0.03, swing_clearance=0.01, max_landing_
 #:   planned lift-off: twice the load at which a sole counts as touching, so no planned support
 #:   grazes the floor;
 #: - friction: 15 % reserve on mu, holding with each normal force 2 % of the weight smaller;
+#: - gait 2's double-support split in torques as fractions of their limits ("limit_weighted"):
+#:   the paper's split minimises Gamma^T Gamma and so puts the most load on the knees, whose limit
+#:   is a third of the hips', leaving them no authority for feedback where the load changes feet.
+#:   Gait 1 keeps the paper's: with the weighted one its optima hold double support about four
+#:   times longer with every joint near its reserve, and the feedback then saturates
+#:   (measured, docs/decisions.md);
 #: - 10 % torque reserve: the feedback's RMS torque on the knees, the tightest joints, is 5-10 %
 #:   of their limit on the validator's replays (``validate``'s feedback check measures it).
-WALKABLE = ProblemOptions(min_ds_duration=0.03, swing_clearance=0.01, max_landing_speed=0.2,
+WALKABLE = ProblemOptions(split="limit_weighted", split_per_gait=((1, "closed_form"),),
+                          min_ds_duration=0.03, swing_clearance=0.01, max_landing_speed=0.2,
                           heel_landing_speed=0.4, friction_margin=0.15,
                           friction_load_reserve=0.02, torque_margin=0.10, zmp_margin=0.02,
                           min_normal_load=0.02)
@@ -279,7 +295,7 @@ class GaitProblem:
         traj = build_trajectory(robot, self.layout, params, self.speed, self.s_ds, self.s_ss)
         ds, ss = traj.ds, traj.ss
         tau_ds, r1_ds, r2_ds = double_support(robot, ds.q, ds.dq, ds.ddq, gait=gait,
-                                              split=self.options.split)
+                                              split=self.options.split_for(gait))
         tau_ss, r1_ss = single_support(robot, ss.q, ss.dq, ss.ddq)
 
         # Cost, Eq. (8).

@@ -13,6 +13,12 @@ into three equations free of Gamma, which fix the reactions given the free ones,
 give Gamma; the free reactions (gait 1: r2 = [r2x, r2y]; gait 2: r2x) then minimise
 ``Gamma^T Gamma`` without constraints (Eqs. 19, 26).
 
+``split="limit_weighted"`` is the same closed form in another metric: the free reactions minimise
+``sum_j (Gamma_j / Gamma_max,j)^2``, each torque as a fraction of its Table IV limit. The paper's
+metric counts a newton-metre at the knee (limit 10 N*m) as one at the hip (30 N*m), so its split
+loads the knees, the weakest joints, the most; this one spreads the load over the chain by the
+joints' strength. Both satisfy Eq. (1) exactly; only the internal force between the feet differs.
+
 ``split="constrained"`` solves instead, at each sample, the same small least-squares problem with
 the unilateral, friction and flat-foot ZMP constraints included (the Remark of Section 4.3.2):
 ``min Gamma^T Gamma`` over the free reactions subject to ``r_iy >= 0``, ``|r_ix| <= mu r_iy`` and
@@ -34,7 +40,7 @@ from .dynamics import inverse_dynamics_rhs
 from .kinematics import INPUT_MATRIX, contact_jacobian
 from .parameters import RobotParameters
 
-SPLITS = ("closed_form", "constrained")
+SPLITS = ("closed_form", "constrained", "limit_weighted")
 
 
 @functools.lru_cache(maxsize=1)
@@ -90,9 +96,12 @@ def double_support(robot: RobotParameters, q, dq, ddq, *, gait: int, split: str 
         j_fixed_t = np.concatenate([j1t, j2t[..., 1:2]], -1)   # r1x, r1y, r2y fixed (Eq. 22)
         j_free_t = j2t[..., 0:1]                               # r2x free
     m, k, f, g = _split_terms(rhs, j_fixed_t, j_free_t)
-    # Unconstrained minimiser of |M - K r|^2 (Eqs. 19, 26).
-    free = np.linalg.solve(np.einsum("...ki,...kj->...ij", k, k),
-                           np.einsum("...ki,...k->...i", k, m)[..., None])[..., 0]
+    # The metric the split minimises: Gamma^T Gamma, or each torque as a fraction of its limit.
+    w = 1.0 / robot.limits.torque if split == "limit_weighted" else np.ones(6)
+    mw, kw = w * m, w[:, None] * k
+    # Unconstrained minimiser of |W (M - K r)|^2 (Eqs. 19, 26 with W = I).
+    free = np.linalg.solve(np.einsum("...ki,...kj->...ij", kw, kw),
+                           np.einsum("...ki,...k->...i", kw, mw)[..., None])[..., 0]
     if split == "constrained":
         free = _constrained_free(robot, gait, m, k, f, g, free)
     gamma = m - np.einsum("...ij,...j->...i", k, free)

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 from validate.checks import validate_trace
-from validate.design import LANDING_DESCENT, MARGIN_FOR_CHECK, margin_for, raise_margin
+from validate.design import LANDING_DESCENT, MARGIN_FOR_CHECK, acting_margin, margin_for, raise_margin
 
 #: Every check a replay of either gait reports (gait 2's names include gait 1's).
 MARGIN_FIELDS = ("min_ds_duration", "swing_clearance", "max_landing_speed", "heel_landing_speed",
@@ -42,6 +42,22 @@ def test_raising_adds_up_to_the_bound_and_scales_down_to_it():
     assert raise_margin(0.2, "scale", 0.5, 0.05) == pytest.approx(0.1)
     assert raise_margin(0.06, "scale", 0.5, 0.05) == pytest.approx(0.05)
     assert raise_margin(math.inf, "scale", 0.5, 0.05) == pytest.approx(0.25)
+
+
+def test_gait_2_lands_on_its_heel_so_its_landing_limit_is_the_heels():
+    from optimise.problem import WALKABLE, ProblemOptions
+
+    walkable = WALKABLE.margins()
+    assert acting_margin("max_landing_speed", 2, walkable) == "heel_landing_speed"
+    assert acting_margin("max_landing_speed", 1, walkable) == "max_landing_speed"
+    assert acting_margin("torque_margin", 2, walkable) == "torque_margin"
+    # Without a heel limit of its own, gait 2 lands under the common one.
+    assert acting_margin("max_landing_speed", 2, ProblemOptions().margins()) == "max_landing_speed"
+    # The field the loop raises is the one the optimiser reads for that gait.
+    for gait in (1, 2):
+        field = acting_margin("max_landing_speed", gait, walkable)
+        raised = ProblemOptions(**{**walkable, field: 0.05})
+        assert raised.landing_limit(gait) == 0.05
 
 
 def _fake_loop(monkeypatch, robust_gait1_path, verdicts):

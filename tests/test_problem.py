@@ -209,5 +209,24 @@ def test_options_are_checked():
         ProblemOptions(n_ss_samples=30)
     with pytest.raises(ValueError, match="split"):
         ProblemOptions(split="magic")
+    with pytest.raises(ValueError, match="split must be one of"):
+        ProblemOptions(split_per_gait=((2, "magic"),))
     with pytest.raises(ValueError, match="speed"):
         GaitProblem(ROBOT, 1, -0.5)
+
+
+def test_each_gait_is_solved_with_its_profiles_split():
+    from optimise.problem import PAPER, WALKABLE
+    from optimise.seeds import load_seeds
+    from optimise.torques import double_support
+
+    assert (PAPER.split_for(1), PAPER.split_for(2)) == ("closed_form", "closed_form")
+    assert (WALKABLE.split_for(1), WALKABLE.split_for(2)) == ("closed_form", "limit_weighted")
+    # The problem's double-support torques are the split's the options name for its gait.
+    for gait in (1, 2):
+        problem = GaitProblem(ROBOT, gait, 0.6, options=WALKABLE)
+        ev = problem.evaluate(load_seeds(problem.layout)[0.6])
+        ds = ev.trajectory.ds
+        expected = double_support(ROBOT, ds.q, ds.dq, ds.ddq, gait=gait,
+                                  split=WALKABLE.split_for(gait))[0]
+        assert np.allclose(ev.torques_ds, expected, rtol=0, atol=1e-12)

@@ -17,8 +17,9 @@ def states(seed, n=30):
     return q, rng.normal(0, 1, (n, 9)), rng.normal(0, 3, (n, 9))
 
 
-def min_norm_reference(q, dq, ddq, contacts):
-    """min |Gamma|^2 s.t. B Gamma + sum J^T r = D qdd + N + Q, via a KKT system per sample."""
+def min_norm_reference(q, dq, ddq, contacts, metric=np.ones(6)):
+    """min sum_j metric_j Gamma_j^2 s.t. B Gamma + sum J^T r = D qdd + N + Q, via a KKT system
+    per sample."""
     rhs = dynamics.inverse_dynamics_rhs(ROBOT, q, dq, ddq)
     out = []
     for k in range(len(q)):
@@ -26,11 +27,19 @@ def min_norm_reference(q, dq, ddq, contacts):
         a = np.hstack([B, jt])
         nz = a.shape[1]
         w = np.zeros((nz, nz))
-        w[:6, :6] = np.eye(6)
+        w[:6, :6] = np.diag(metric)
         kkt = np.block([[w, a.T], [a, np.zeros((9, 9))]])
         sol = np.linalg.lstsq(kkt, np.concatenate([np.zeros(nz), rhs[k]]), rcond=None)[0]
         out.append(sol[:nz])
     return np.array(out)
+
+
+def assert_eq_1_holds(q, dq, ddq, contacts, gamma, r1, r2):
+    """D qdd + N + Q = B Gamma + sum J^T r, with the stacked Jacobian of ``contacts``."""
+    lhs = dynamics.inverse_dynamics_rhs(ROBOT, q, dq, ddq)
+    j = kinematics.stacked_contact_jacobian(ROBOT, q, contacts)
+    rhs = gamma @ B.T + np.einsum("...ki,...k->...i", j, np.concatenate([r1, r2], -1))
+    assert np.max(np.abs(lhs - rhs)) < 1e-9
 
 
 def test_single_support_satisfies_eq_28():
@@ -49,11 +58,26 @@ def test_closed_form_split_is_the_minimum_norm_solution(gait, contacts):
     reference = min_norm_reference(q, dq, ddq, contacts)
     assert np.allclose(gamma, reference[:, :6], atol=1e-7)
     assert np.allclose(np.concatenate([r1, r2], -1), reference[:, 6:], atol=1e-6)
-    # and Eq. (1) holds
-    lhs = dynamics.inverse_dynamics_rhs(ROBOT, q, dq, ddq)
-    j = kinematics.stacked_contact_jacobian(ROBOT, q, contacts)
-    rhs = gamma @ B.T + np.einsum("...ki,...k->...i", j, np.concatenate([r1, r2], -1))
-    assert np.max(np.abs(lhs - rhs)) < 1e-9
+    assert_eq_1_holds(q, dq, ddq, contacts, gamma, r1, r2)
+
+
+@pytest.mark.parametrize("gait,contacts", [(1, [(1, "flat"), (2, "toe")]), (2, [(1, "heel"), (2, "toe")])])
+def test_limit_weighted_split_minimises_the_torques_as_fractions_of_their_limits(gait, contacts):
+    q, dq, ddq = states(3)
+    gamma, r1, r2 = torques.double_support(ROBOT, q, dq, ddq, gait=gait, split="limit_weighted")
+    limit = np.array([ROBOT.limits.ankle_torque, ROBOT.limits.knee_torque, ROBOT.limits.hip_torque,
+                      ROBOT.limits.hip_torque, ROBOT.limits.knee_torque, ROBOT.limits.ankle_torque])
+    reference = min_norm_reference(q, dq, ddq, contacts, metric=1.0 / limit**2)
+    assert np.allclose(gamma, reference[:, :6], atol=1e-7)
+    assert np.allclose(np.concatenate([r1, r2], -1), reference[:, 6:], atol=1e-6)
+    assert_eq_1_holds(q, dq, ddq, contacts, gamma, r1, r2)
+    # It is another split than the paper's: the knees, whose limit is a third of the hips',
+    # carry less of the load.
+    paper, _, _ = torques.double_support(ROBOT, q, dq, ddq, gait=gait)
+    assert np.max(np.abs(gamma - paper)) > 1e-3
+    ratio = lambda g: np.max(np.abs(g) / limit, axis=-1)  # noqa: E731
+    assert np.sum((gamma / limit) ** 2) < np.sum((paper / limit) ** 2)
+    assert np.median(ratio(gamma)) <= np.median(ratio(paper)) + 1e-12
 
 
 def quasi_static_double_support(gait):

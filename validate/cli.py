@@ -149,8 +149,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="derivative gains, N*m*s/rad: one value or six; default %s"
                    % ",".join(f"{v:g}" for v in DEFAULT_KD))
     p.add_argument("--ensemble", type=_whole_number("ensemble", 0, 64), default=0, metavar="N",
-                   help="also replay N times from initial joint angles perturbed by up to 0.1 mrad "
-                   "and check that every one stays up (default 0: off)")
+                   help="also replay N robots with model errors (masses and inertias, friction, "
+                   "joint offsets, torque gain and delay, drawn with a fixed seed: "
+                   "validate.model_errors), check that every one stays up and report the fraction "
+                   "that passes every check (default 0: off)")
     p.add_argument("--report", type=Path, metavar="FILE",
                    help="JSON report path (default reports/validation/gait{G}_v{V:.2f}.json)")
     p.add_argument("--model", type=Path, default=DEFAULT_MODEL_PATH,

@@ -58,7 +58,8 @@ MARGIN_FOR_CHECK = (
     ("impact: touchdown time", "min_landing_descent", "add", LANDING_DESCENT, LANDING_DESCENT),
     ("impact: touchdown time", "swing_clearance", "add", 0.005, 0.03),
     ("no fall: only soles touch", "swing_clearance", "add", 0.005, 0.03),
-    # A landing unlike the plan's: bring the landing foot in more slowly.
+    # A landing unlike the plan's: bring the landing contact in more slowly (gait 2's is its
+    # heel: ``acting_margin``).
     ("impact: landing", "max_landing_speed", "scale", 0.5, 0.05),
     ("impact: forefoot", "heel_landing_speed", "scale", 0.75, 0.1),
     # The rear toe lifting or leaving at the wrong time: keep more load on it.
@@ -83,6 +84,15 @@ def margin_for(check_name: str):
         if check_name.startswith(row[0]):
             return row
     return None
+
+
+def acting_margin(margin: str, gait: int, margins: dict) -> str:
+    """The field that holds ``margin`` for ``gait``: gait 2 lands on its heel, whose speed
+    limit, once the profile gives one, replaces the landing limit (as
+    ``ProblemOptions.landing_limit`` reads them)."""
+    if margin == "max_landing_speed" and gait == 2 and margins.get("heel_landing_speed") is not None:
+        return "heel_landing_speed"
+    return margin
 
 
 def raise_margin(value: float | None, how: str, amount: float, bound: float) -> float:
@@ -202,6 +212,7 @@ def design_speed(gait: int, speed: float, *, profile: str, out: Path,
                 because = [name for name in failed if name.startswith(prefix)]
                 if not because:
                     continue
+                margin = acting_margin(margin, gait, current)
                 before = current.get(margin)
                 after = raise_margin(before, how, amount, bound)
                 if before is not None and math.isfinite(before) and after == before:
