@@ -72,16 +72,8 @@ def _problem_options(args):
     from .problem import PROFILES
 
     profile = PROFILES[args.profile]
-    if args.split:  # one split for every gait
-        profile = dataclasses.replace(profile, split=args.split, split_per_gait=())
-    return dataclasses.replace(profile, **dict(getattr(args, "margin", None) or ()))
-
-
-def _splits(args) -> str | dict:
-    """The double-support split of the run, for its documents: one name, or one per gait."""
-    options = _problem_options(args)
-    per_gait = {str(g): options.split_for(g) for g in (1, 2)}
-    return options.split if len(set(per_gait.values())) == 1 else per_gait
+    return dataclasses.replace(profile, split=args.split or profile.split,
+                               **dict(getattr(args, "margin", None) or ()))
 
 
 def margin_value(text: str) -> tuple[str, float]:
@@ -108,8 +100,8 @@ def _add_split(p: argparse.ArgumentParser) -> None:
                    help="double-support torque split: closed_form (the paper's, Eqs. 19, 26: least "
                    "squares in Gamma), constrained (the same with the contact constraints, per "
                    "sample) or limit_weighted (least squares in each torque as a fraction of its "
-                   "Table IV limit), for every gait; default: the profile's (walkable: closed_form "
-                   "for gait 1, limit_weighted for gait 2; paper and robust: closed_form)")
+                   "Table IV limit); default: the profile's (walkable: limit_weighted, paper and "
+                   "robust: closed_form)")
 
 
 def _add_profile(p: argparse.ArgumentParser) -> None:
@@ -428,7 +420,7 @@ def _run_sweep(args) -> int:
     from .report import plot_cost_vs_speed   # matplotlib: after the batch, not before it
 
     doc = feasibility_document(results, _grid(args.speeds),
-                               extra={"split": _splits(args), "profile": args.profile})
+                               extra={"split": _problem_options(args).split, "profile": args.profile})
     write_feasibility(args.out, doc)
     plot_cost_vs_speed(doc, args.figure)
     journal.remove()
@@ -452,7 +444,7 @@ def _run_table(args) -> int:
     from .table import write_gait_files
 
     doc = feasibility_document(results, _grid(args.speeds),
-                               extra={"split": _splits(args), "profile": args.profile,
+                               extra={"split": _problem_options(args).split, "profile": args.profile,
                                       "method": "cold solve per speed from the shipped seeds"})
     write_feasibility(args.out, doc)
     if args.gait_files:
@@ -485,7 +477,7 @@ def _run_study(args) -> int:
     result, journal = _batch(args, "study", identity, lambda client, journal: run_study(
         DEFAULT_ROBOT, sorted(set(args.gait)), args.speeds, params,
         options=_problem_options(args), client=client, journal=journal))
-    doc = study_document(result, extra={"split": _splits(args), "profile": args.profile})
+    doc = study_document(result, extra={"split": _problem_options(args).split, "profile": args.profile})
     write_json_atomic(args.out, doc, sort_keys=True)
     plot_study(doc, args.figure)
     journal.remove()

@@ -124,7 +124,7 @@ def gait_document(problem: GaitProblem, result: SolveResult) -> dict:
             "wall_time": result.wall_time,
             "binding": list(result.binding),
             "margins": result.margins,
-            "split": problem.options.split_for(problem.gait),
+            "split": problem.options.split,
             "design_margins": problem.options.margins(),
             "grid": [result.options.n_ds_samples, result.options.n_ss_samples],
             "n_ss": problem.layout.n_ss,

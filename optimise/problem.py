@@ -28,7 +28,9 @@ clearance  swing heel and toe heights ``>= 0`` inside single support (Eq. 32); t
 knee       no counterflexion: each relative knee angle ``<= 0``; every inverse-kinematics leg at
            least ``min_reach_margin`` short of straight (straight knees are singular for the
            inverse kinematics)
-torque     ``|Gamma_j| <= tau_max_j`` (Table IV), as two inequalities
+torque     ``|Gamma_j| <= tau_max_j`` (Table IV), as two inequalities; with design margins
+           ``tau_max_j (1 - torque_margin)``, and in double support ``tau_max_j (1 -
+           torque_margin - ds_torque_margin)``
 velocity   ``|relative rate_j| <= omega_max_j``, as two inequalities
 power      ``|Gamma_j * rate_j| <= P_max_j``, as two inequalities
 timing     single support at least ``min_ss_duration`` long
@@ -75,7 +77,7 @@ IMPULSE_TOLERANCE = 1e-3
 #: The design-margin fields of ``ProblemOptions`` (all off in the paper's problem).
 MARGIN_FIELDS = ("min_ds_duration", "swing_clearance", "max_landing_speed", "heel_landing_speed",
                  "min_landing_descent", "friction_margin", "friction_load_reserve", "torque_margin",
-                 "zmp_margin", "min_normal_load")
+                 "zmp_margin", "min_normal_load", "ds_torque_margin")
 
 
 @dataclass(frozen=True)
@@ -85,8 +87,7 @@ class ProblemOptions:
     n_ds_samples, n_ss_samples: solve-grid samples per phase, both ends included, odd (Simpson).
     split: double-support torque split (``optimise.torques.SPLITS``): "closed_form" (the paper's),
         "limit_weighted" (the same least squares in torques as fractions of their limits) or
-        "constrained"; ``split_per_gait``: ((gait, split), ...) for the gaits that differ
-        (``split_for``).
+        "constrained".
     min_reach_margin: m, how far short of straight an inverse-kinematics leg must stay.
     min_ss_duration: s.
     """
@@ -94,7 +95,6 @@ class ProblemOptions:
     n_ds_samples: int = 11
     n_ss_samples: int = 31
     split: str = "closed_form"
-    split_per_gait: tuple[tuple[int, str], ...] = ()
     min_reach_margin: float = 2e-4
     min_ss_duration: float = 0.1
     # Design margins beyond the paper (all off by default; ``ROBUST`` sets them). A plan that
@@ -108,6 +108,9 @@ class ProblemOptions:
     friction_margin: float = 0.0       # plan with mu * (1 - margin)
     friction_load_reserve: float = 0.0  # of the weight: friction holds with r_y this much smaller
     torque_margin: float = 0.0         # plan with tau_max * (1 - margin)
+    #: in double support, plan with tau_max * (1 - torque_margin - this): the landing
+    #: transient's feedback acts there
+    ds_torque_margin: float = 0.0
     zmp_margin: float = 0.0            # m: a flat foot's centre of pressure this far inside its sole
     min_normal_load: float = 0.0       # of the weight: every loaded contact carries at least this
 
@@ -116,18 +119,13 @@ class ProblemOptions:
             n = getattr(self, name)
             if n < 3 or n % 2 == 0:
                 raise ValueError(f"{name} must be odd and at least 3 (Simpson's rule), got {n}")
-        for split in (self.split, *(s for _, s in self.split_per_gait)):
-            if split not in SPLITS:
-                raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
+        if self.split not in SPLITS:
+            raise ValueError(f"split must be one of {SPLITS}, got {self.split!r}")
 
     def refined(self, factor: int) -> "ProblemOptions":
         """The same options on a grid ``factor`` times finer (for re-checks)."""
         return dataclasses.replace(self, n_ds_samples=(self.n_ds_samples - 1) * factor + 1,
                                    n_ss_samples=(self.n_ss_samples - 1) * factor + 1)
-
-    def split_for(self, gait: int) -> str:
-        """The double-support split ``gait`` is solved with."""
-        return dict(self.split_per_gait).get(gait, self.split)
 
     def margins(self) -> dict:
         """The design-margin fields and their values (for gait files and reports)."""
@@ -206,16 +204,12 @@ ROBUST = ProblemOptions(min_ds_duration=0.03, swing_clearance=0.01, max_landing_
 #:   planned lift-off: twice the load at which a sole counts as touching, so no planned support
 #:   grazes the floor;
 #: - friction: 15 % reserve on mu, holding with each normal force 2 % of the weight smaller;
-#: - gait 2's double-support split in torques as fractions of their limits ("limit_weighted"):
-#:   the paper's split minimises Gamma^T Gamma and so puts the most load on the knees, whose limit
-#:   is a third of the hips', leaving them no authority for feedback where the load changes feet.
-#:   Gait 1 keeps the paper's: with the weighted one its optima hold double support about four
-#:   times longer with every joint near its reserve, and the feedback then saturates
-#:   (measured, docs/decisions.md);
+#: - the double-support split in torques as fractions of their limits ("limit_weighted"): the
+#:   paper's split minimises Gamma^T Gamma and so puts the most load on the knees, whose limit is
+#:   a third of the hips', leaving them no authority for feedback where the load changes feet;
 #: - 10 % torque reserve: the feedback's RMS torque on the knees, the tightest joints, is 5-10 %
 #:   of their limit on the validator's replays (``validate``'s feedback check measures it).
-WALKABLE = ProblemOptions(split="limit_weighted", split_per_gait=((1, "closed_form"),),
-                          min_ds_duration=0.03, swing_clearance=0.01, max_landing_speed=0.2,
+WALKABLE = ProblemOptions(split="limit_weighted", min_ds_duration=0.03, swing_clearance=0.01, max_landing_speed=0.2,
                           heel_landing_speed=0.4, friction_margin=0.15,
                           friction_load_reserve=0.02, torque_margin=0.10, zmp_margin=0.02,
                           min_normal_load=0.02)
@@ -295,7 +289,7 @@ class GaitProblem:
         traj = build_trajectory(robot, self.layout, params, self.speed, self.s_ds, self.s_ss)
         ds, ss = traj.ds, traj.ss
         tau_ds, r1_ds, r2_ds = double_support(robot, ds.q, ds.dq, ds.ddq, gait=gait,
-                                              split=self.options.split_for(gait))
+                                              split=self.options.split)
         tau_ss, r1_ss = single_support(robot, ss.q, ss.dq, ss.ddq)
 
         # Cost, Eq. (8).
@@ -382,10 +376,11 @@ class GaitProblem:
         # Actuators, Table IV.
         lim = robot.limits
         torque_limit = lim.torque * (1.0 - opts.torque_margin)
-        for tau, q, dq in ((tau_ds, ds.q, ds.dq), (tau_ss, ss.q, ss.dq)):
+        for tau, q, dq, extra in ((tau_ds, ds.q, ds.dq, opts.ds_torque_margin),
+                                  (tau_ss, ss.q, ss.dq, 0.0)):
             rates = joint_rates(dq)
             flat = lambda a: a.reshape(a.shape[:-2] + (-1,))  # noqa: E731
-            cons["torque"].append(flat(_pm(tau, torque_limit)))
+            cons["torque"].append(flat(_pm(tau, torque_limit - extra * lim.torque)))
             cons["velocity"].append(flat(_pm(rates, lim.velocity)))
             cons["power"].append(flat(_pm(tau * rates, lim.power)))
 

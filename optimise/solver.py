@@ -104,7 +104,7 @@ class _Cached:
                  central: bool | None = None):
         self.problem, self.mode, self.working = problem, mode, working
         # Central differences where the problem is only piecewise smooth (module docstring).
-        self.central = problem.options.split_for(problem.gait) == "constrained" if central is None else central
+        self.central = problem.options.split == "constrained" if central is None else central
         self.scale = problem.layout.scale
         self.n = problem.layout.n_params
         self._x = None

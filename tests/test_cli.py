@@ -181,16 +181,14 @@ def test_bad_warm_starts_are_one_line_and_exit_2(walkable_gait1_path, tmp_path):
         assert len(lines) == 1 and lines[0].startswith(expected), result.stderr
 
 
-def test_split_option_overrides_the_profiles_split_for_every_gait():
+def test_split_option_overrides_the_profiles_split():
     from types import SimpleNamespace
 
-    from optimise.cli import _problem_options, _splits
+    from optimise.cli import _problem_options
 
     walkable = SimpleNamespace(profile="walkable", split=None, margin=None)
-    assert [_problem_options(walkable).split_for(g) for g in (1, 2)] == ["closed_form", "limit_weighted"]
-    assert _splits(walkable) == {"1": "closed_form", "2": "limit_weighted"}
+    assert _problem_options(walkable).split == "limit_weighted"
     forced = SimpleNamespace(profile="walkable", split="constrained", margin=[("torque_margin", 0.2)])
     options = _problem_options(forced)
-    assert [options.split_for(g) for g in (1, 2)] == ["constrained", "constrained"]
-    assert options.torque_margin == 0.2 and _splits(forced) == "constrained"
-    assert _splits(SimpleNamespace(profile="paper", split=None, margin=None)) == "closed_form"
+    assert options.split == "constrained" and options.torque_margin == 0.2
+    assert _problem_options(SimpleNamespace(profile="paper", split=None, margin=None)).split == "closed_form"

@@ -11,7 +11,7 @@ from validate.design import LANDING_DESCENT, MARGIN_FOR_CHECK, acting_margin, ma
 #: Every check a replay of either gait reports (gait 2's names include gait 1's).
 MARGIN_FIELDS = ("min_ds_duration", "swing_clearance", "max_landing_speed", "heel_landing_speed",
                  "min_landing_descent", "friction_margin", "friction_load_reserve", "torque_margin", "zmp_margin",
-                 "min_normal_load")
+                 "min_normal_load", "ds_torque_margin")
 
 
 def test_every_row_names_an_optimiser_margin_and_a_sane_rule():
@@ -61,8 +61,9 @@ def test_gait_2_lands_on_its_heel_so_its_landing_limit_is_the_heels():
 
 
 def _fake_loop(monkeypatch, robust_gait1_path, verdicts):
-    """design_speed with the optimiser copying a real gait file (noting its start and margins)
-    and the judge replaced by ``verdicts``: (start, margins) -> names of the failed checks."""
+    """design_speed with the optimiser copying a real gait file (noting its start, margins and
+    split; the profile's split is "limit_weighted") and the judge replaced by ``verdicts``:
+    (start, margins, split) -> names of the failed checks."""
     import json
     from types import SimpleNamespace
 
@@ -72,16 +73,17 @@ def _fake_loop(monkeypatch, robust_gait1_path, verdicts):
 
     calls = []
 
-    def optimiser(gait, speed, out, *, profile, margins, warm_start, log):
-        calls.append((None if warm_start is None else Path(warm_start).name, dict(margins)))
+    def optimiser(gait, speed, out, *, profile, margins, warm_start, split, log):
+        split = split or WALKABLE.split
+        calls.append((None if warm_start is None else Path(warm_start).name, dict(margins), split))
         doc = json.loads(Path(robust_gait1_path).read_text())
         doc["solver"]["design_margins"] = {**WALKABLE.margins(), **margins}
+        doc["solver"]["split"] = split
         doc["start"] = calls[-1][0]
         Path(out).write_text(json.dumps(doc))
 
     def judge(plan, options):
-        start, margins = calls[-1]
-        failed = verdicts(start, margins)
+        failed = verdicts(*calls[-1])
         names = ("impact: touchdown time", "slip: rear/swing foot speed", "no fall: hip height")
         checks = tuple(CheckResult(name=n, status=CheckStatus.FAIL if n in failed else
                                    CheckStatus.PASS, measured="", planned="", tolerance="")
@@ -100,8 +102,8 @@ def test_the_loop_keeps_the_better_first_start_and_raises_one_margin_a_round(
     neighbour = tmp_path / "neighbour.json"
     neighbour.write_text(Path(robust_gait1_path).read_text())
 
-    def verdicts(start, margins):
-        if start == "neighbour.json":
+    def verdicts(start, margins, split):
+        if start == "neighbour.json" or split == "closed_form":
             return {"impact: touchdown time", "slip: rear/swing foot speed"}
         # The seeds' gait, and what follows it: only the touchdown fails, until the descent is up.
         return set() if margins.get("min_landing_descent", 0) > 0 else {"impact: touchdown time"}
@@ -110,10 +112,11 @@ def test_the_loop_keeps_the_better_first_start_and_raises_one_margin_a_round(
     result = design_speed(1, 0.5, profile="walkable", out=tmp_path / "out.json",
                           warm_start=neighbour)
     # Round 1 solved from the neighbour and from the seeds, and kept the seeds' gait ...
-    assert calls[0] == ("neighbour.json", {}) and calls[1] == (None, {})
-    assert result.first_start == "cold"
-    # ... then round 2 started from round 1's gait, with the touchdown's first margin raised.
-    assert calls[2] == ("round1.json", {"min_landing_descent": LANDING_DESCENT})
+    assert calls[:2] == [("neighbour.json", {}, "limit_weighted"), (None, {}, "limit_weighted")]
+    assert result.first_start == "cold" and result.split == "limit_weighted"
+    # ... then round 2 started from round 1's gait, with the touchdown's first margin raised; it
+    # validated, so the paper's split was not tried.
+    assert calls[2] == ("round1.json", {"min_landing_descent": LANDING_DESCENT}, "limit_weighted")
     assert result.validated and result.rounds == 2 and len(calls) == 3
     assert [(r.round, r.margin) for r in result.raises] == [(1, "min_landing_descent")]
     doc = __import__("json").loads((tmp_path / "out.json").read_text())
@@ -125,14 +128,39 @@ def test_a_margin_at_its_bound_gives_way_to_the_next_row(monkeypatch, tmp_path,
                                                           robust_gait1_path):
     from validate.design import design_speed
 
-    calls = _fake_loop(monkeypatch, robust_gait1_path,
-                       lambda start, margins: {"impact: touchdown time"})
+    def verdicts(start, margins, split):
+        # The paper's split walks worse here: the slip fails too.
+        return {"impact: touchdown time"} | ({"slip: rear/swing foot speed"}
+                                             if split == "closed_form" else set())
+
+    calls = _fake_loop(monkeypatch, robust_gait1_path, verdicts)
     result = design_speed(1, 0.5, profile="walkable", out=tmp_path / "out.json", max_rounds=3)
     # No neighbour: one cold solve a round. The descent goes to its value (its bound), then the
-    # clearance is raised.
-    assert [c[0] for c in calls] == [None, "round1.json", "round2.json"]
+    # clearance is raised; nothing validated, so the loop ran again with the paper's split.
+    assert [c[0] for c in calls] == [None, "round1.json", "round2.json"] * 2
+    assert [c[2] for c in calls] == ["limit_weighted"] * 3 + ["closed_form"] * 3
     assert calls[1][1] == {"min_landing_descent": LANDING_DESCENT}
     assert calls[2][1] == {"min_landing_descent": LANDING_DESCENT,
                            "swing_clearance": pytest.approx(0.015)}
+    assert result.split == "limit_weighted"
     # No round did better than the first, so the first is the result, with nothing raised.
     assert not result.validated and result.first_start == "cold" and result.raises == ()
+
+
+def test_where_the_profiles_split_does_not_validate_the_papers_may(monkeypatch, tmp_path,
+                                                                   robust_gait1_path):
+    import json
+
+    from validate.design import design_speed
+
+    calls = _fake_loop(monkeypatch, robust_gait1_path,
+                       lambda start, margins, split: set() if split == "closed_form"
+                       else {"impact: touchdown time"})
+    out = tmp_path / "out.json"
+    result = design_speed(1, 0.5, profile="walkable", out=out, max_rounds=2)
+    assert [c[2] for c in calls] == ["limit_weighted", "limit_weighted", "closed_form"]
+    assert calls[2][1] == {}  # the paper's split starts from the profile's margins again
+    assert result.validated and result.split == "closed_form" and result.path == out
+    assert result.raises == () and result.rounds == 1
+    written = json.loads(out.read_text())
+    assert written["solver"]["split"] == "closed_form" and written["design"]["verdict"] == "pass"

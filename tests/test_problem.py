@@ -66,6 +66,19 @@ def test_torque_is_one_minus_torque_over_limit(plan):
     assert margin.worst()["torque"] == pytest.approx(1 - 2 * worst_ratio, abs=1e-9)
 
 
+def test_the_double_support_reserve_lowers_only_the_double_support_limits(plan):
+    problem, params, ev = plan
+    limit = ROBOT.limits.torque
+    base = _with(problem, torque_margin=0.1).evaluate(params).constraints["torque"]
+    both = _with(problem, torque_margin=0.1, ds_torque_margin=0.2).evaluate(params).constraints["torque"]
+    n_ds = 2 * ev.torques_ds.size  # each sample and joint: the upper and the lower bound
+    # Single support keeps the 10 % reserve; double support plans with 1 - 0.1 - 0.2 of the limit.
+    assert np.array_equal(both[n_ds:], base[n_ds:])
+    ratio = ev.torques_ds / (0.7 * limit)                    # (samples, 6)
+    expected = np.concatenate([1 - ratio, 1 + ratio], -1)    # per sample: upper bounds, lower
+    assert np.allclose(both[:n_ds], expected.reshape(-1), atol=1e-12)
+
+
 def test_velocity_and_power_are_one_minus_value_over_limit(plan):
     problem, params, ev = plan
     tr = ev.trajectory
@@ -209,24 +222,18 @@ def test_options_are_checked():
         ProblemOptions(n_ss_samples=30)
     with pytest.raises(ValueError, match="split"):
         ProblemOptions(split="magic")
-    with pytest.raises(ValueError, match="split must be one of"):
-        ProblemOptions(split_per_gait=((2, "magic"),))
     with pytest.raises(ValueError, match="speed"):
         GaitProblem(ROBOT, 1, -0.5)
 
 
-def test_each_gait_is_solved_with_its_profiles_split():
+def test_the_walkable_problem_solves_double_support_with_the_limit_weighted_split():
     from optimise.problem import PAPER, WALKABLE
-    from optimise.seeds import load_seeds
     from optimise.torques import double_support
 
-    assert (PAPER.split_for(1), PAPER.split_for(2)) == ("closed_form", "closed_form")
-    assert (WALKABLE.split_for(1), WALKABLE.split_for(2)) == ("closed_form", "limit_weighted")
-    # The problem's double-support torques are the split's the options name for its gait.
+    assert (PAPER.split, WALKABLE.split) == ("closed_form", "limit_weighted")
     for gait in (1, 2):
         problem = GaitProblem(ROBOT, gait, 0.6, options=WALKABLE)
         ev = problem.evaluate(load_seeds(problem.layout)[0.6])
         ds = ev.trajectory.ds
-        expected = double_support(ROBOT, ds.q, ds.dq, ds.ddq, gait=gait,
-                                  split=WALKABLE.split_for(gait))[0]
+        expected = double_support(ROBOT, ds.q, ds.dq, ds.ddq, gait=gait, split="limit_weighted")[0]
         assert np.allclose(ev.torques_ds, expected, rtol=0, atol=1e-12)

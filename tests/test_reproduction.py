@@ -68,7 +68,7 @@ def test_the_validated_range_section_gives_the_cause_of_each_failure():
     from optimise.reproduction import validated_range_section
 
     torque_row = {
-        "feasible": True, "validated": False, "first_start": "warm", "checks_passed": 23,
+        "feasible": True, "validated": False, "first_start": "warm", "split": "limit_weighted", "checks_passed": 23,
         "checks_total": 24, "strict": {"checks_passed": 20, "checks_total": 24},
         "weak_plan_fails": True, "ensemble_pass_fraction": None, "margins": {}, "cost": 1667.0,
         "cost_ratio": 1.8,
@@ -85,7 +85,7 @@ def test_the_validated_range_section_gives_the_cause_of_each_failure():
                            "speeds": {"0.60": torque_row, "0.65": infeasible_row}}}}
     lines = validated_range_section(doc)
     row = next(line for line in lines if line.startswith("| 0.60 |"))
-    assert "| not validated | warm | 23/24 | 20/24 |" in row
+    assert "| not validated | warm | limit_weighted | 23/24 | 20/24 |" in row
     assert ("knee1 asked 11.3 N·m against 10 (median while clamped; clamped 149 ms in double, "
             "5 ms in single support)") in row
     assert row.index("knee1 asked") < row.index("ankle1 asked")  # the most clamped first

@@ -106,3 +106,46 @@ def test_the_range_designs_outward_and_takes_a_second_look(monkeypatch, tmp_path
     assert rows["0.30"]["warm_start"] == 0.25 and rows["0.20"]["warm_start"] == 0.25
     assert doc["gaits"]["1"]["validated_range"] == [0.2, 0.35]
     assert _json.loads((tmp_path / "range.json").read_text())["anchor"] == 0.3
+
+
+def test_a_feasible_speed_that_did_not_validate_gets_a_second_look_kept_only_if_it_validates(
+        monkeypatch, tmp_path):
+    import json as _json
+    from pathlib import Path
+
+    from validate import speed_range
+    from validate.design import DesignResult
+
+    calls = []
+
+    def design(gait, speed, *, profile, out, max_rounds, warm_start, log):
+        start = None if warm_start is None else Path(warm_start).name
+        calls.append((speed, start))
+        Path(out).write_text(_json.dumps({"solver": {"P": [speed], "grid": [11, 31]},
+                                          "cost": 1.0, "start": start}))
+        return DesignResult(gait=gait, speed=speed, profile=profile, rounds=1, feasible=True,
+                            path=Path(out), validation=None, first_start="cold")
+
+    def judge(path, *, ensemble):
+        doc = _json.loads(Path(path).read_text())
+        speed, start = doc["solver"]["P"][0], doc["start"]
+        # The anchor (0.30) validates only from 0.35's gait; 0.20 validates from nowhere.
+        ok = speed != 0.2 and (speed != 0.3 or start == "gait1_v0.350.json")
+        return {"validated": ok, "checks_passed": 2 if ok else 1, "checks_total": 2,
+                "failed": [] if ok else [{"check": "x", "measured": "", "tolerance": ""}],
+                "strict": {"checks_passed": 1, "checks_total": 2}, "weak_plan_fails": True,
+                "ensemble_pass_fraction": 0.0 if ok else None, "torque_demand": {}, "cost": 1.0}
+
+    monkeypatch.setattr(speed_range, "design_speed", design)
+    monkeypatch.setattr(speed_range, "judge_speed", judge)
+    doc = speed_range.run_range([1], [0.2, 0.25, 0.3, 0.35], out=tmp_path / "range.json",
+                                gait_dir=tmp_path, log=lambda line: None)
+    # 0.20 started from 0.25 and gets no second look; the anchor gets one from 0.25 (no gait
+    # that validates: not kept), then from 0.35 (kept).
+    assert calls[4:] == [(0.3, "gait1_v0.250.json"), (0.3, "gait1_v0.350.json")]
+    rows = doc["gaits"]["1"]["speeds"]
+    assert rows["0.30"]["validated"] and rows["0.30"]["second_look"]
+    assert rows["0.30"]["warm_start"] == 0.35 and "second_look" not in rows["0.20"]
+    kept = _json.loads((tmp_path / "gait1_v0.300.json").read_text())
+    assert kept["start"] == "gait1_v0.350.json"
+    assert doc["gaits"]["1"]["validated_range"] == [0.25, 0.35]

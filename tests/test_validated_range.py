@@ -61,7 +61,8 @@ CASES = [(g, v) for g in (1, 2) for v in _representative(_document(), g)] if RAN
 @pytest.mark.parametrize("gait,speed", CASES, ids=[f"gait{g}-{v:.2f}" for g, v in CASES])
 def test_the_validated_range_still_validates(gait, speed, tmp_path):
     row = _document()["gaits"][str(gait)]["speeds"][f"{speed:.2f}"]
-    options = dataclasses.replace(WALKABLE, **row["margins"])
+    options = dataclasses.replace(WALKABLE, split=row.get("split") or WALKABLE.split,
+                                  **row["margins"])
     solution = row["solution"]
     path = write_optimised(tmp_path / f"gait{gait}_v{speed:.3f}.json", gait, speed, options,
                            feasible=True, warm=(speed, np.asarray(solution["P"])),

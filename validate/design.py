@@ -13,7 +13,9 @@ For one gait and speed, starting from a profile's margins (``optimise --profile`
 3. if a check fails, the margin of the first ``MARGIN_FOR_CHECK`` row that matches a failed
    check (the table is in order of priority) is raised once (``raise_margin``), and the loop goes
    back to 1, for at most ``MAX_ROUNDS`` rounds. One margin a round, so that each raise is seen
-   to help or not; the round that passed, or else passed the most checks, is the result.
+   to help or not; the round that passed, or else passed the most checks, is the result;
+4. if no round validated, steps 1-3 run again with the paper's double-support split
+   (``FALLBACK_SPLITS``), and the better of the two results is kept.
 
 The loop moves only the designer's margins. The judge - the model, its contact settings and every
 check's tolerance - is never touched: a plan passes on the same terms as any other.
@@ -24,6 +26,7 @@ new value, the failed checks that caused it), the round it comes from and its ve
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import tempfile
@@ -42,6 +45,13 @@ from .replay import ReplayOptions
 DESIGN_STEPS = 10
 #: Rounds of optimise-validate per speed (the first is the profile as it is).
 MAX_ROUNDS = 3
+
+#: The double-support torque splits the loop runs with again, in order, where the profile's does
+#: not validate: the paper's. The walkable profile's split leaves the knees headroom where the
+#: load changes feet, but at some speeds its optimum lands with a harsh forefoot impact, or holds
+#: a long double support with every joint near its reserve, where the paper's walks
+#: (docs/decisions.md).
+FALLBACK_SPLITS = ("closed_form",)
 
 #: m/s: the landing descent the loop asks for when touchdowns come early or late: a 1.6 mm error
 #: in the foot's height (2 mrad of joint tracking error over the 0.8 m leg) then moves the
@@ -68,10 +78,13 @@ MARGIN_FOR_CHECK = (
     # A flat foot rolling onto an edge: keep its centre of pressure further inside.
     ("DS front foot", "zmp_margin", "add", 0.01, 0.05),
     ("SS stance foot", "zmp_margin", "add", 0.01, 0.05),
+    # No authority left for the feedback: more torque reserve, first in double support, where
+    # the landing transient's feedback saturates the joints (the torque reserve again, on top of
+    # it). Before the slips: a foot held by a joint at its limit slides for that reason.
+    ("torque: time at a limit", "ds_torque_margin", "add", 0.1, 0.1),
+    ("torque: time at a limit", "torque_margin", "add", 0.05, 0.3),
     # A slide: more friction reserve.
     ("slip:", "friction_margin", "add", 0.1, 0.5),
-    # No authority left for the feedback: more torque reserve.
-    ("torque: time at a limit", "torque_margin", "add", 0.05, 0.3),
     ("feedback:", "torque_margin", "add", 0.05, 0.3),
     ("tracking:", "torque_margin", "add", 0.05, 0.3),
     ("no fall:", "torque_margin", "add", 0.05, 0.3),
@@ -134,6 +147,8 @@ class DesignResult:
     #: Where round 1 started: "warm" (from ``warm_start``) or "cold" (the shipped seeds), None if
     #: no round had a feasible gait.
     first_start: str | None = None
+    #: The double-support split of the final gait (its gait file's), None if none was feasible.
+    split: str | None = None
     #: Where no gait was feasible: the optimiser's verdict and the constraint families that
     #: bound at its best point (from the gait file it writes marked infeasible), if it wrote one.
     infeasible: dict | None = None
@@ -148,17 +163,53 @@ def _profile_margins(gait_file: Path) -> dict:
     return dict(doc.get("solver", {}).get("design_margins", {}))
 
 
+def _split_of(gait_file: Path) -> str | None:
+    return json.loads(Path(gait_file).read_text()).get("solver", {}).get("split")
+
+
 def design_speed(gait: int, speed: float, *, profile: str, out: Path,
                  max_rounds: int = MAX_ROUNDS, steps: int = DESIGN_STEPS,
                  options: ReplayOptions | None = None, warm_start: Path | None = None,
                  log=lambda line: None) -> DesignResult:
     """Run the loop for one gait and speed; the final gait file is written to ``out``.
-    ``warm_start``: a feasible gait file of the same gait the first round starts from."""
+    ``warm_start``: a feasible gait file of the same gait the first round starts from.
+
+    The loop runs with the profile's double-support split; if that does not validate, it runs
+    again with each ``FALLBACK_SPLITS`` split the profile does not already use, and the better
+    result (validated, else more checks passed) is kept."""
     options = options or ReplayOptions(steps=steps)
+    out = Path(out)
+    best: DesignResult | None = None
+    with tempfile.TemporaryDirectory() as tmp:
+        for split in (None, *FALLBACK_SPLITS):
+            if best is not None and (best.validated or best.split == split):
+                continue
+            attempt = Path(tmp) / f"{split or 'profile'}.json"
+            result = _design_loop(gait, speed, profile=profile, out=attempt, split=split,
+                                  max_rounds=max_rounds, options=options, warm_start=warm_start,
+                                  log=lambda line, s=split: log(line if s is None
+                                                                else f"{s} split: {line}"))
+            if best is None or _score(result) > _score(best):
+                best = result
+        if best.path is not None:
+            write_json_atomic(out, json.loads(best.path.read_text()))
+            best = dataclasses.replace(best, path=out)
+    return best
+
+
+def _score(result: DesignResult) -> tuple:
+    if result.validation is None:
+        return (False, -1)
+    return (result.validated, result.validation.passed_count)
+
+
+def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str | None,
+                 max_rounds: int, options: ReplayOptions, warm_start: Path | None,
+                 log) -> DesignResult:
+    """The loop with one double-support ``split`` (None: the profile's)."""
     overrides: dict[str, float] = {}
     raises: list[Raise] = []
     best = None  # (validated, checks passed, round, validation, margins)
-    out = Path(out)
     rounds = 0
     infeasible = None
     first_start = None
@@ -176,7 +227,7 @@ def design_speed(gait: int, speed: float, *, profile: str, out: Path,
                 path = attempt.with_suffix(f".{len(tried)}.json")
                 try:
                     run_optimiser(gait, speed, path, profile=profile, margins=overrides,
-                                  warm_start=begin, log=lambda line: None)
+                                  warm_start=begin, split=split, log=lambda line: None)
                     plan = load_gait_file(path)
                 except (GaitSourceError, GaitFileError) as exc:
                     log(f"round {round_}: no feasible gait from "
@@ -201,7 +252,7 @@ def design_speed(gait: int, speed: float, *, profile: str, out: Path,
                    if round_ == 1 and len(starts) > 1 else ""))
             score = (passed, validation.passed_count)
             if best is None or score > best[0]:
-                best = (score, round_, validation, dict(overrides))
+                best = (score, round_, validation, dict(overrides), _split_of(attempt))
                 _write(out, json.loads(attempt.read_text()), profile, raises, round_, validation)
             if passed or round_ == max_rounds:
                 break
@@ -227,12 +278,12 @@ def design_speed(gait: int, speed: float, *, profile: str, out: Path,
     if best is None:
         return DesignResult(gait=gait, speed=speed, profile=profile, rounds=rounds,
                             feasible=False, path=None, validation=None, raises=tuple(raises),
-                            margins=dict(overrides), infeasible=infeasible)
-    _, round_, validation, margins = best
+                            margins=dict(overrides), infeasible=infeasible, split=split)
+    _, round_, validation, margins, chosen_split = best
     return DesignResult(gait=gait, speed=speed, profile=profile, rounds=rounds, feasible=True,
                         path=out, validation=validation,
                         raises=tuple(r for r in raises if r.round < round_), margins=margins,
-                        first_start=first_start)
+                        first_start=first_start, split=chosen_split)
 
 
 def _infeasible_verdict(attempt: Path, overrides: dict) -> dict | None:
@@ -261,5 +312,5 @@ def _finite(value):
     return value if value is None or math.isfinite(value) else None
 
 
-__all__ = ["DESIGN_STEPS", "LANDING_DESCENT", "DesignResult", "MARGIN_FOR_CHECK", "MAX_ROUNDS", "Raise",
-           "design_speed", "margin_for", "raise_margin"]
+__all__ = ["DESIGN_STEPS", "FALLBACK_SPLITS", "LANDING_DESCENT", "DesignResult", "MARGIN_FOR_CHECK",
+           "MAX_ROUNDS", "Raise", "acting_margin", "design_speed", "margin_for", "raise_margin"]

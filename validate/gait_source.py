@@ -131,10 +131,11 @@ def cache_is_current(path: Path, digest: str | None = None) -> bool:
 
 def optimiser_command(gait: int, speed: float, out: Path, *, profile: str = DEFAULT_PROFILE,
                       margins: dict[str, float] | None = None,
-                      warm_start: Path | None = None) -> list[str]:
+                      warm_start: Path | None = None, split: str | None = None) -> list[str]:
     """The optimiser's command line (console script if installed beside this Python);
     ``margins`` override single design margins of the profile; ``warm_start``: a gait file of
-    the same gait whose solution is the first start point."""
+    the same gait whose solution is the first start point; ``split``: the double-support torque
+    split, if not the profile's."""
     _check_profile(profile)
     script = shutil.which("optimise", path=str(Path(sys.executable).parent))
     base = [script] if script else [sys.executable, "-m", "optimise.cli"]
@@ -142,7 +143,8 @@ def optimiser_command(gait: int, speed: float, out: Path, *, profile: str = DEFA
              for arg in ("--margin", f"{name}={value!r}")]
     return base + ["--gait", str(gait), "--speed", f"{speed:.3f}", "--profile", profile,
                    "--out", str(out)] + extra + (
-        [] if warm_start is None else ["--warm-start", str(warm_start)])
+        [] if warm_start is None else ["--warm-start", str(warm_start)]) + (
+        [] if split is None else ["--split", split])
 
 
 def _check_match(plan: GaitPlan, gait: int | None, speed: float | None, path: Path) -> None:
@@ -162,11 +164,11 @@ def _load(path: Path) -> GaitPlan:
 
 def run_optimiser(gait: int, speed: float, out: Path, *, profile: str = DEFAULT_PROFILE,
                   margins: dict[str, float] | None = None, warm_start: Path | None = None,
-                  log=_log.info) -> None:
+                  split: str | None = None, log=_log.info) -> None:
     """Run the optimiser into ``out``; raise ``GaitSourceError`` if it writes no gait file."""
     out.parent.mkdir(parents=True, exist_ok=True)
     cmd = optimiser_command(gait, speed, out, profile=profile, margins=margins,
-                            warm_start=warm_start)
+                            warm_start=warm_start, split=split)
     log(f"running the optimiser: {' '.join(cmd)}")
     try:
         result = subprocess.run(cmd, capture_output=True, text=True, timeout=OPTIMISER_TIMEOUT)

@@ -22,6 +22,8 @@ margins where checks fail. Each row records:
   families that bound at its best point;
 - ``warm_start``: the neighbouring speed whose designed gait the first round also started
   from (None: none), and ``first_start`` which start it kept ("warm" or "cold");
+- ``split``: the double-support torque split of the designed gait (the profile's, or the
+  paper's where the loop with the profile's did not validate and the paper's did better);
 - ``margins``: the margins the loop raised above the profile, and ``raised`` why;
 - ``cost``, and ``paper_cost`` / ``cost_ratio`` against the paper profile's optimum at that speed
   (from the golden feasibility table): what the margins cost.
@@ -32,8 +34,10 @@ from the designed gait of the nearest feasible speed between it and the anchor, 
 continuation sweep does (``design_order``). A cold start at each speed on its own misses
 feasible speeds that continuation reaches, and lands neighbouring speeds on unrelated branches.
 A speed left without a feasible gait then gets a second look from a feasible neighbour that was
-not its start (``second_look`` in its row): the anchor itself, and any speed whose inner
-neighbour failed, were only solved from one side.
+not its start, and a speed left feasible but not validated one from a validated neighbour that
+was not its start (``second_look`` in its row; kept only if it found a gait, or a validated
+one): the anchor itself, and any speed whose inner neighbour failed, were only solved from one
+side.
 
 Each gait gets ``validated_range``: the longest run of contiguous validated grid speeds. The
 document is rewritten (atomically) after every speed, so an interrupted run keeps what it did.
@@ -44,6 +48,8 @@ from __future__ import annotations
 import json
 import logging
 import math
+import shutil
+import tempfile
 from dataclasses import replace
 from pathlib import Path
 
@@ -208,25 +214,31 @@ def run_range(gaits, speeds, *, out: Path, gait_dir: Path, profile: str = DEFAUL
                 else:
                     inner = {+1: (speed, result.path), -1: (speed, result.path)}
             _record(doc, gait, rows, f"{speed:.2f}", row, out, log)
-        # A second look at each speed left without a gait beside one that has a gait and was
-        # not its start: continuation from the other side reaches what the first pass did not.
+        # A second look at each speed left without a gait beside one that has a gait, or left
+        # without a validated gait beside one that validated, and that neighbour was not its
+        # start: continuation from the other side reaches what the first pass did not.
         grid = sorted(float(v) for v in speeds)
         for i, speed in enumerate(grid):
-            if rows[f"{speed:.2f}"]["feasible"]:
+            current = rows[f"{speed:.2f}"]
+            if current["validated"]:
                 continue
+            need = "validated" if current["feasible"] else "feasible"
             for j in (i - 1, i + 1):
-                if not 0 <= j < len(grid) or not rows[f"{grid[j]:.2f}"]["feasible"]:
+                if not 0 <= j < len(grid) or not rows[f"{grid[j]:.2f}"][need]:
                     continue
-                if rows[f"{speed:.2f}"].get("warm_start") == grid[j]:
+                if current.get("warm_start") == grid[j]:
                     continue
                 neighbour = (grid[j], Path(gait_dir) / gait_file_name(gait, grid[j]))
-                result, row = _design_row(gait, speed, neighbour, gait_dir=gait_dir,
-                                          profile=profile, max_rounds=max_rounds,
-                                          ensemble=ensemble, costs=costs, log=log)
-                if result.feasible:
-                    row["second_look"] = True
-                    _record(doc, gait, rows, f"{speed:.2f}", row, out, log)
-                    break
+                with tempfile.TemporaryDirectory() as tmp:
+                    result, row = _design_row(gait, speed, neighbour, gait_dir=Path(tmp),
+                                              profile=profile, max_rounds=max_rounds,
+                                              ensemble=ensemble, costs=costs, log=log)
+                    if not (row["validated"] if current["feasible"] else result.feasible):
+                        continue
+                    shutil.copyfile(result.path, Path(gait_dir) / gait_file_name(gait, speed))
+                row["second_look"] = True
+                _record(doc, gait, rows, f"{speed:.2f}", row, out, log)
+                break
     return doc
 
 
@@ -241,6 +253,7 @@ def _design_row(gait: int, speed: float, warm: tuple[float, Path] | None, *, gai
                           log=lambda line: log(f"  gait {gait} at {key}: {line}"))
     row = {"feasible": result.feasible, "validated": False, "rounds": result.rounds,
            "warm_start": warm[0] if warm else None, "first_start": result.first_start,
+           "split": result.split,
            "margins": result.margins,
            "raised": [{"round": r.round, "margin": r.margin, "to": r.after,
                        "because": list(r.because)} for r in result.raises]}
@@ -279,7 +292,7 @@ def _summary(row: dict) -> str:
                                  if verdict else "")
     text = (f"{'VALIDATED' if row['validated'] else 'not validated'} "
             f"{row['checks_passed']}/{row['checks_total']}, strict {row['strict']['checks_passed']}/"
-            f"{row['strict']['checks_total']}, cost {row['cost']:.0f}")
+            f"{row['strict']['checks_total']}, cost {row['cost']:.0f}, {row['split']} split")
     if row["margins"]:
         text += f", margins raised {row['margins']}"
     if row["validated"]:
