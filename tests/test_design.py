@@ -164,3 +164,48 @@ def test_where_the_profiles_split_does_not_validate_the_papers_may(monkeypatch, 
     assert result.raises == () and result.rounds == 1
     written = json.loads(out.read_text())
     assert written["solver"]["split"] == "closed_form" and written["design"]["verdict"] == "pass"
+
+
+def test_a_raise_that_makes_the_replay_worse_is_undone_and_the_next_row_tried(
+        monkeypatch, tmp_path, robust_gait1_path):
+    from validate.design import design_speed
+
+    def verdicts(start, margins, split):
+        if "swing_clearance" in margins and "min_landing_descent" not in margins:
+            return set()
+        if "min_landing_descent" in margins:  # the descent makes it worse
+            return {"impact: touchdown time", "slip: rear/swing foot speed"}
+        return {"impact: touchdown time"}
+
+    calls = _fake_loop(monkeypatch, robust_gait1_path, verdicts)
+    result = design_speed(1, 0.5, profile="walkable", out=tmp_path / "out.json", max_rounds=4)
+    # Round 2 raised the descent and did worse; round 3 went back to round 1's gait and margins
+    # and raised the clearance instead, which passed.
+    assert [c[:2] for c in calls] == [(None, {}), ("round1.json", {"min_landing_descent": LANDING_DESCENT}),
+                                      ("round1.json", {"swing_clearance": pytest.approx(0.015)})]
+    assert result.validated and result.rounds == 3
+    assert result.margins == {"swing_clearance": pytest.approx(0.015)}
+    assert [(r.round, r.margin) for r in result.raises] == [(2, "swing_clearance")]
+
+
+def test_a_raise_that_leaves_no_feasible_gait_is_undone_too(monkeypatch, tmp_path,
+                                                            robust_gait1_path):
+    from validate import design
+    from validate.design import design_speed
+    from validate.gait_source import GaitSourceError
+
+    calls = _fake_loop(monkeypatch, robust_gait1_path,
+                       lambda start, margins, split: set() if "swing_clearance" in margins
+                       else {"impact: touchdown time"})
+    copying = design.run_optimiser
+
+    def optimiser(gait, speed, out, *, margins, **kwargs):
+        if "min_landing_descent" in margins:
+            calls.append(("infeasible", dict(margins), None))
+            raise GaitSourceError("no feasible gait")
+        copying(gait, speed, out, margins=margins, **kwargs)
+
+    monkeypatch.setattr(design, "run_optimiser", optimiser)
+    result = design_speed(1, 0.5, profile="walkable", out=tmp_path / "out.json", max_rounds=4)
+    assert [c[0] for c in calls] == [None, "infeasible", "round1.json"]
+    assert result.validated and result.margins == {"swing_clearance": pytest.approx(0.015)}

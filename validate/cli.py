@@ -350,7 +350,8 @@ def _run_range(argv) -> int:
 
     parser = _Parser(prog="validate range", description="The validated speed range: at every "
                      "grid speed, optimise with the profile, replay over 10 steps, raise the "
-                     "margin a failed check maps to and try again (at most 3 rounds); record "
+                     f"margin a failed check maps to and try again (at most {MAX_ROUNDS} rounds by "
+                     "default; a raise that made things worse is undone); record "
                      "the verdicts, the strict-clock verdict, the weak-plan replays, the "
                      "model-error ensemble and the cost against the paper's optimum.")
     parser.add_argument("--gait", type=int, nargs="+", choices=(1, 2), default=[1, 2])

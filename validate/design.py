@@ -13,7 +13,9 @@ For one gait and speed, starting from a profile's margins (``optimise --profile`
 3. if a check fails, the margin of the first ``MARGIN_FOR_CHECK`` row that matches a failed
    check (the table is in order of priority) is raised once (``raise_margin``), and the loop goes
    back to 1, for at most ``MAX_ROUNDS`` rounds. One margin a round, so that each raise is seen
-   to help or not; the round that passed, or else passed the most checks, is the result;
+   to help or not; a raise that made the replay worse, or left no feasible gait, is undone and
+   the next row's margin is raised instead; the round that passed, or else passed the most
+   checks, is the result;
 4. if no round validated, steps 1-3 run again with the paper's double-support split
    (``FALLBACK_SPLITS``), and the better of the two results is kept.
 
@@ -44,7 +46,7 @@ from .replay import ReplayOptions
 #: Steps each round is judged over: the validated range's own length.
 DESIGN_STEPS = 10
 #: Rounds of optimise-validate per speed (the first is the profile as it is).
-MAX_ROUNDS = 3
+MAX_ROUNDS = 4
 
 #: The double-support torque splits the loop runs with again, in order, where the profile's does
 #: not validate: the paper's. The walkable profile's split leaves the knees headroom where the
@@ -203,13 +205,35 @@ def _score(result: DesignResult) -> tuple:
     return (result.validated, result.validation.passed_count)
 
 
+@dataclass(frozen=True)
+class _Round:
+    """A round the loop may build on: its gait file, verdict, margins and the raises behind them."""
+
+    path: Path
+    validation: Validation
+    margins: dict
+    raises: tuple[Raise, ...]
+    split: str | None
+
+    @property
+    def score(self) -> tuple[bool, int]:
+        return (self.validation.status is CheckStatus.PASS, self.validation.passed_count)
+
+
 def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str | None,
                  max_rounds: int, options: ReplayOptions, warm_start: Path | None,
                  log) -> DesignResult:
-    """The loop with one double-support ``split`` (None: the profile's)."""
+    """The loop with one double-support ``split`` (None: the profile's).
+
+    Each round's raise builds on the base: the latest round that did at least as well as every
+    round before it. A raise that made the replay worse, or left no feasible gait, is undone:
+    the next round goes back to the base and raises the next margin its failed checks map to.
+    """
     overrides: dict[str, float] = {}
-    raises: list[Raise] = []
-    best = None  # (validated, checks passed, round, validation, margins)
+    chain: tuple[Raise, ...] = ()
+    best: tuple[_Round, int] | None = None   # the best round so far and its number
+    base: _Round | None = None
+    tried: set[tuple[str, float]] = set()   # raises tried from the current base
     rounds = 0
     infeasible = None
     first_start = None
@@ -217,14 +241,12 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
         for round_ in range(1, max_rounds + 1):
             attempt = Path(tmp) / f"round{round_}.json"
             # Round 1 from the neighbour and from the shipped seeds, the better replay kept;
-            # each later round from the round before it.
-            if round_ == 1:
-                starts = [warm_start, None] if warm_start is not None else [None]
-            else:
-                starts = [Path(tmp) / f"round{round_ - 1}.json"]
-            tried = []
+            # each later round from its base.
+            starts = ([warm_start, None] if warm_start is not None else [None]) if base is None \
+                else [base.path]
+            entries = []
             for begin in starts:
-                path = attempt.with_suffix(f".{len(tried)}.json")
+                path = attempt.with_suffix(f".{len(entries)}.json")
                 try:
                     run_optimiser(gait, speed, path, profile=profile, margins=overrides,
                                   warm_start=begin, split=split, log=lambda line: None)
@@ -236,54 +258,66 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
                     # The optimiser tries the shipped seeds after a failed warm start itself.
                     break
                 validation = validate_plan(plan, options).validation
-                tried.append(((validation.status is CheckStatus.PASS, validation.passed_count),
-                              path, validation, begin))
-            if not tried:
-                break
-            _, chosen_path, validation, begin = max(tried, key=lambda entry: entry[0])
-            chosen_path.replace(attempt)
-            if round_ == 1:
-                first_start = "cold" if begin is None else "warm"
+                entries.append(((validation.status is CheckStatus.PASS, validation.passed_count),
+                                path, validation, begin))
             rounds = round_
-            passed = validation.status is CheckStatus.PASS
-            log(f"round {round_}: {validation.status.value} {validation.passed_count}/"
-                f"{len(validation.checks)} with {overrides or 'the profile'}"
-                + (f", from {'the seeds' if begin is None else 'the neighbour'}"
-                   if round_ == 1 and len(starts) > 1 else ""))
-            score = (passed, validation.passed_count)
-            if best is None or score > best[0]:
-                best = (score, round_, validation, dict(overrides), _split_of(attempt))
-                _write(out, json.loads(attempt.read_text()), profile, raises, round_, validation)
-            if passed or round_ == max_rounds:
+            if entries:
+                _, chosen_path, validation, begin = max(entries, key=lambda entry: entry[0])
+                chosen_path.replace(attempt)
+                if round_ == 1:
+                    first_start = "cold" if begin is None else "warm"
+                this = _Round(attempt, validation, dict(overrides), chain, _split_of(attempt))
+                log(f"round {round_}: {validation.status.value} {validation.passed_count}/"
+                    f"{len(validation.checks)} with {overrides or 'the profile'}"
+                    + (f", from {'the seeds' if begin is None else 'the neighbour'}"
+                       if round_ == 1 and len(starts) > 1 else ""))
+                if best is None or this.score > best[0].score:
+                    best = (this, round_)
+                    _write(out, json.loads(attempt.read_text()), profile, list(chain), round_,
+                           validation)
+                if base is None or this.score >= base.score:
+                    base, tried = this, set()
+                if this.score[0]:
+                    break
+            elif base is None:
+                break  # no gait at all from the profile's margins
+            if round_ == max_rounds:
                 break
-            failed = [c.name for c in validation.failed()]
-            current = _profile_margins(attempt)
-            chosen = None
-            for prefix, margin, how, amount, bound in MARGIN_FOR_CHECK:
-                because = [name for name in failed if name.startswith(prefix)]
-                if not because:
-                    continue
-                margin = acting_margin(margin, gait, current)
-                before = current.get(margin)
-                after = raise_margin(before, how, amount, bound)
-                if before is not None and math.isfinite(before) and after == before:
-                    continue  # at its bound already: the next row's margin
-                chosen = Raise(round=round_, margin=margin, before=before, after=after,
-                               because=tuple(because))
-                break
+            chosen = _next_raise(gait, base, tried, round_)
             if chosen is None:
                 break
-            overrides[chosen.margin] = chosen.after
-            raises.append(chosen)
+            tried.add((chosen.margin, chosen.after))
+            overrides = {**base.margins, chosen.margin: chosen.after}
+            chain = base.raises + (chosen,)
     if best is None:
         return DesignResult(gait=gait, speed=speed, profile=profile, rounds=rounds,
-                            feasible=False, path=None, validation=None, raises=tuple(raises),
+                            feasible=False, path=None, validation=None, raises=chain,
                             margins=dict(overrides), infeasible=infeasible, split=split)
-    _, round_, validation, margins, chosen_split = best
+    kept, _ = best
     return DesignResult(gait=gait, speed=speed, profile=profile, rounds=rounds, feasible=True,
-                        path=out, validation=validation,
-                        raises=tuple(r for r in raises if r.round < round_), margins=margins,
-                        first_start=first_start, split=chosen_split)
+                        path=out, validation=kept.validation, raises=kept.raises,
+                        margins=kept.margins, first_start=first_start, split=kept.split)
+
+
+def _next_raise(gait: int, base: _Round, tried: set, round_: int) -> Raise | None:
+    """The first ``MARGIN_FOR_CHECK`` raise for ``base``'s failed checks that is not at its bound
+    and was not tried from ``base`` already."""
+    failed = [c.name for c in base.validation.failed()]
+    current = _profile_margins(base.path)
+    for prefix, margin, how, amount, bound in MARGIN_FOR_CHECK:
+        because = [name for name in failed if name.startswith(prefix)]
+        if not because:
+            continue
+        margin = acting_margin(margin, gait, current)
+        before = current.get(margin)
+        after = raise_margin(before, how, amount, bound)
+        if before is not None and math.isfinite(before) and after == before:
+            continue  # at its bound already: the next row's margin
+        if (margin, after) in tried:
+            continue  # made the replay worse from this base: the next row's margin
+        return Raise(round=round_, margin=margin, before=before, after=after,
+                     because=tuple(because))
+    return None
 
 
 def _infeasible_verdict(attempt: Path, overrides: dict) -> dict | None:
