@@ -6,6 +6,8 @@ Everything both halves must agree on, and nothing else, lives here, so that each
   indices for the coordinates;
 - the relabelling of the legs at a landing (``SWAP_COORDINATES``, ``SWAP_JOINTS``);
 - the name of a gait file in a directory of gait files (``gait_file_name``);
+- which of a gait file's design margins bounds its landing contact's speed
+  (``landing_limit_field``): the optimiser reads it, the validator's design loop raises it;
 - the speeds a user may ask either command for (``parse_speed``, ``MAX_SPEED``);
 - the schema of the validator's verdicts on a feasibility table, which the optimiser's figures
   and report read (``VALIDATION_TABLE_SCHEMA``).
@@ -53,6 +55,15 @@ def gait_file_name(gait: int, speed: float, profile: str = "paper") -> str:
     """
     suffix = "" if profile == "paper" else f"_{profile}"
     return f"gait{gait}_v{speed:.3f}{suffix}.json"
+
+
+def landing_limit_field(gait: int, margins: dict) -> str:
+    """The design margin (a key of a gait file's ``solver.design_margins``) that bounds each
+    velocity component of ``gait``'s landing contact: gait 2 lands on its heel, whose own limit
+    ``heel_landing_speed``, once ``margins`` give one, replaces ``max_landing_speed``."""
+    if gait == 2 and margins.get("heel_landing_speed") is not None:
+        return "heel_landing_speed"
+    return "max_landing_speed"
 
 
 def parse_speed(text: str) -> float:

@@ -49,6 +49,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gaitspec import landing_limit_field
+
 from .kinematics import joint_angles, joint_rates, point_jacobian, point_position
 from .layout import GaitLayout
 from .parameters import RobotParameters
@@ -133,9 +135,7 @@ class ProblemOptions:
 
     def landing_limit(self, gait: int) -> float:
         """m/s: the bound on each velocity component of ``gait``'s landing contact."""
-        if gait == 2 and self.heel_landing_speed is not None:
-            return self.heel_landing_speed
-        return self.max_landing_speed
+        return getattr(self, landing_limit_field(gait, self.margins()))
 
 
 @dataclass(frozen=True)

@@ -71,3 +71,14 @@ def test_bad_speeds_raise_a_one_line_argparse_error(text):
 
 def test_good_speeds_parse():
     assert parse_speed("0.5") == 0.5 and parse_speed(f"{MAX_SPEED}") == MAX_SPEED
+
+
+def test_the_landing_limit_is_the_heels_for_gait_2_once_it_has_one():
+    from gaitspec import landing_limit_field
+
+    heel = {"max_landing_speed": 0.2, "heel_landing_speed": 0.4}
+    assert landing_limit_field(1, heel) == "max_landing_speed"
+    assert landing_limit_field(2, heel) == "heel_landing_speed"
+    assert landing_limit_field(2, {"max_landing_speed": 0.2, "heel_landing_speed": None}) \
+        == "max_landing_speed"
+    assert landing_limit_field(2, {}) == "max_landing_speed"

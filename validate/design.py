@@ -35,6 +35,7 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from gaitspec import landing_limit_field
 from gaitspec.atomic import write_json_atomic
 
 from .checks import CheckStatus, Validation
@@ -102,12 +103,10 @@ def margin_for(check_name: str):
 
 
 def acting_margin(margin: str, gait: int, margins: dict) -> str:
-    """The field that holds ``margin`` for ``gait``: gait 2 lands on its heel, whose speed
-    limit, once the profile gives one, replaces the landing limit (as
-    ``ProblemOptions.landing_limit`` reads them)."""
-    if margin == "max_landing_speed" and gait == 2 and margins.get("heel_landing_speed") is not None:
-        return "heel_landing_speed"
-    return margin
+    """The field that holds ``margin`` for ``gait`` with the design ``margins`` in force: the
+    landing limit is the one the gait lands under (``gaitspec.landing_limit_field``, as the
+    optimiser reads it)."""
+    return landing_limit_field(gait, margins) if margin == "max_landing_speed" else margin
 
 
 def raise_margin(value: float | None, how: str, amount: float, bound: float) -> float:
@@ -160,15 +159,6 @@ class DesignResult:
         return self.validation is not None and self.validation.status is CheckStatus.PASS
 
 
-def _profile_margins(gait_file: Path) -> dict:
-    doc = json.loads(Path(gait_file).read_text())
-    return dict(doc.get("solver", {}).get("design_margins", {}))
-
-
-def _split_of(gait_file: Path) -> str | None:
-    return json.loads(Path(gait_file).read_text()).get("solver", {}).get("split")
-
-
 def design_speed(gait: int, speed: float, *, profile: str, out: Path,
                  max_rounds: int = MAX_ROUNDS, steps: int = DESIGN_STEPS,
                  options: ReplayOptions | None = None, warm_start: Path | None = None,
@@ -191,7 +181,7 @@ def design_speed(gait: int, speed: float, *, profile: str, out: Path,
                                   max_rounds=max_rounds, options=options, warm_start=warm_start,
                                   log=lambda line, s=split: log(line if s is None
                                                                 else f"{s} split: {line}"))
-            if best is None or _score(result) > _score(best):
+            if best is None or _score(result.validation) > _score(best.validation):
                 best = result
         if best.path is not None:
             write_json_atomic(out, json.loads(best.path.read_text()))
@@ -199,25 +189,28 @@ def design_speed(gait: int, speed: float, *, profile: str, out: Path,
     return best
 
 
-def _score(result: DesignResult) -> tuple:
-    if result.validation is None:
+def _score(validation: Validation | None) -> tuple[bool, int]:
+    """What the loop maximises: validated first, then checks passed (no gait: below any)."""
+    if validation is None:
         return (False, -1)
-    return (result.validated, result.validation.passed_count)
+    return (validation.status is CheckStatus.PASS, validation.passed_count)
 
 
 @dataclass(frozen=True)
 class _Round:
-    """A round the loop may build on: its gait file, verdict, margins and the raises behind them."""
+    """A round the loop may build on: its gait file, verdict, the margins raised for it and the
+    raises behind them, and, from its gait file, the design margins in force and its split."""
 
     path: Path
     validation: Validation
     margins: dict
     raises: tuple[Raise, ...]
+    design_margins: dict
     split: str | None
 
     @property
     def score(self) -> tuple[bool, int]:
-        return (self.validation.status is CheckStatus.PASS, self.validation.passed_count)
+        return _score(self.validation)
 
 
 def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str | None,
@@ -231,7 +224,7 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
     """
     overrides: dict[str, float] = {}
     chain: tuple[Raise, ...] = ()
-    best: tuple[_Round, int] | None = None   # the best round so far and its number
+    best: _Round | None = None
     base: _Round | None = None
     tried: set[tuple[str, float]] = set()   # raises tried from the current base
     rounds = 0
@@ -258,23 +251,24 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
                     # The optimiser tries the shipped seeds after a failed warm start itself.
                     break
                 validation = validate_plan(plan, options).validation
-                entries.append(((validation.status is CheckStatus.PASS, validation.passed_count),
-                                path, validation, begin))
+                entries.append((_score(validation), path, validation, begin))
             rounds = round_
             if entries:
                 _, chosen_path, validation, begin = max(entries, key=lambda entry: entry[0])
                 chosen_path.replace(attempt)
                 if round_ == 1:
                     first_start = "cold" if begin is None else "warm"
-                this = _Round(attempt, validation, dict(overrides), chain, _split_of(attempt))
+                doc = json.loads(attempt.read_text())
+                solver = doc.get("solver", {})
+                this = _Round(attempt, validation, dict(overrides), chain,
+                              dict(solver.get("design_margins", {})), solver.get("split"))
                 log(f"round {round_}: {validation.status.value} {validation.passed_count}/"
                     f"{len(validation.checks)} with {overrides or 'the profile'}"
                     + (f", from {'the seeds' if begin is None else 'the neighbour'}"
                        if round_ == 1 and len(starts) > 1 else ""))
-                if best is None or this.score > best[0].score:
-                    best = (this, round_)
-                    _write(out, json.loads(attempt.read_text()), profile, list(chain), round_,
-                           validation)
+                if best is None or this.score > best.score:
+                    best = this
+                    _write(out, doc, profile, list(chain), round_, validation)
                 if base is None or this.score >= base.score:
                     base, tried = this, set()
                 if this.score[0]:
@@ -293,17 +287,16 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
         return DesignResult(gait=gait, speed=speed, profile=profile, rounds=rounds,
                             feasible=False, path=None, validation=None, raises=chain,
                             margins=dict(overrides), infeasible=infeasible, split=split)
-    kept, _ = best
     return DesignResult(gait=gait, speed=speed, profile=profile, rounds=rounds, feasible=True,
-                        path=out, validation=kept.validation, raises=kept.raises,
-                        margins=kept.margins, first_start=first_start, split=kept.split)
+                        path=out, validation=best.validation, raises=best.raises,
+                        margins=best.margins, first_start=first_start, split=best.split)
 
 
 def _next_raise(gait: int, base: _Round, tried: set, round_: int) -> Raise | None:
     """The first ``MARGIN_FOR_CHECK`` raise for ``base``'s failed checks that is not at its bound
     and was not tried from ``base`` already."""
     failed = [c.name for c in base.validation.failed()]
-    current = _profile_margins(base.path)
+    current = base.design_margins
     for prefix, margin, how, amount, bound in MARGIN_FOR_CHECK:
         because = [name for name in failed if name.startswith(prefix)]
         if not because:
