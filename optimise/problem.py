@@ -13,7 +13,9 @@ violated. Each is scaled to be of order one: forces by the robot's weight
 family     constraints (on every solve sample unless said)
 ========== ===================================================================================
 unilateral ``r_y / W >= NORMAL_FORCE_FLOOR`` for each foot in contact (Eq. 29); each impact
-           impulse's normal component ``>= -IMPULSE_TOLERANCE`` (Eq. 30)
+           impulse's normal component ``>= -IMPULSE_TOLERANCE`` (Eq. 30); with design margins
+           ``r_y / W >= min_normal_load`` but at the rear foot's planned lift-off, and there
+           ``r_y / W <= max_liftoff_load``
 friction   ``mu r_y -+ r_x >= 0`` for each contact force, ``>= -IMPULSE_TOLERANCE`` for each
            impact impulse (Eqs. 29, 30); with design margins ``mu (1 - friction_margin)
            (r_y - friction_load_reserve W) -+ r_x >= 0`` for the forces
@@ -79,7 +81,7 @@ IMPULSE_TOLERANCE = 1e-3
 #: The design-margin fields of ``ProblemOptions`` (all off in the paper's problem).
 MARGIN_FIELDS = ("min_ds_duration", "swing_clearance", "max_landing_speed", "heel_landing_speed",
                  "min_landing_descent", "friction_margin", "friction_load_reserve", "torque_margin",
-                 "zmp_margin", "min_normal_load", "ds_torque_margin")
+                 "zmp_margin", "min_normal_load", "ds_torque_margin", "max_liftoff_load")
 
 
 @dataclass(frozen=True)
@@ -115,6 +117,9 @@ class ProblemOptions:
     ds_torque_margin: float = 0.0
     zmp_margin: float = 0.0            # m: a flat foot's centre of pressure this far inside its sole
     min_normal_load: float = 0.0       # of the weight: every loaded contact carries at least this
+    #: of the weight: the rear foot carries at most this at its planned lift-off (the last
+    #: double-support sample), so that it leaves unloaded rather than being pulled off the floor
+    max_liftoff_load: float = math.inf
 
     def __post_init__(self):
         for name in ("n_ds_samples", "n_ss_samples"):
@@ -316,6 +321,8 @@ class GaitProblem:
                 # The rear foot's last double-support sample is its planned lift-off, where its
                 # load may fall to the paper's floor.
                 load[..., -1] = f[..., -1, 1] / weight - NORMAL_FORCE_FLOOR
+                if math.isfinite(opts.max_liftoff_load):
+                    cons["unilateral"].append(opts.max_liftoff_load - f[..., -1:, 1] / weight)
             cons["unilateral"].append(load)
             held = f[..., 1] - opts.friction_load_reserve * weight
             cons["friction"].append(np.concatenate([mu * held - f[..., 0],

@@ -4,8 +4,9 @@ plan clock does not, and the double-support gains schedule the rear leg."""
 import numpy as np
 import pytest
 
-from validate.controller import (EVENT_BLEND, LEG_JOINTS, REAR_COMPLIANCE, check_clock,
-                                 event_correction, phase_gains)
+from validate.controller import (EVENT_BLEND, IMPACT_WINDOW, LEG_JOINTS, REAR_COMPLIANCE,
+                                 check_clock, event_correction, phase_gains)
+from validate.mujoco_model import CONTACT_GEOMS
 from validate.reference import ACTUATOR_QPOS
 from validate.gaitfile import load_gait_file
 from validate.replay import ReplayOptions, replay
@@ -95,7 +96,8 @@ def _angle_feedback_at_step_starts(trace, kp, kd):
     out = []
     for k in range(1, trace.steps):
         i = int(round(trace.step_start[k] / trace.timestep))
-        angle_part = trace.ctrl[i] - trace.feedforward[i] - kd * trace.ref.joint_qd[i]
+        # (at a touchdown, inside the impact window, the controls carry no damping term)
+        angle_part = trace.ctrl[i] - trace.feedforward[i]
         out.append(angle_part - kp * trace.qpos[i, ACTUATOR_QPOS])
     return np.array(out)
 
@@ -111,3 +113,66 @@ def test_the_event_correction_removes_the_angle_error_at_each_touchdown(robust_g
     # reference's jump to the plan's start (several N*m).
     assert np.abs(corrected).max() < 1e-6
     assert np.abs(jumped).max() > 1.0
+
+
+def _torque_law(trace, kp, kd):
+    """The applied torques (n, 6) the PD + feedforward law gives with and without its damping
+    term, from the trace's own states and reference (the servo's clamp included)."""
+    q, qd = trace.qpos[:, ACTUATOR_QPOS], trace.qvel[:, ACTUATOR_QPOS]
+    lim = trace.torque_limit
+    angle = trace.feedforward + kp * (trace.ref.joint_q - q)
+    return (np.clip(angle + kd * (trace.ref.joint_qd - qd), -lim, lim),
+            np.clip(angle, -lim, lim))
+
+
+def _impact_samples(trace, gait, n_window):
+    """(n,) bool: the n_window samples from each impact as the reference has it: each new
+    step's first sample after the first step (its landing), and for gait 2 each single
+    support's first sample (the forefoot impact)."""
+    step, ds = trace.ref.step, trace.ref.ds
+    starts = list(np.flatnonzero(np.diff(step) != 0) + 1)
+    if gait == 2:
+        starts += list(np.flatnonzero(ds[:-1] & ~ds[1:]) + 1)
+    mask = np.zeros(trace.t.size, dtype=bool)
+    for i in starts:
+        mask[i:i + n_window] = True
+    return mask
+
+
+@pytest.mark.parametrize("clock", ["event", "plan"])
+def test_no_velocity_feedback_in_the_impact_window_and_damping_everywhere_else(
+        walkable_gait1_path, robust_gait2_path, clock):
+    kp, kd = ReplayOptions().gains()
+    n_window = int(round(IMPACT_WINDOW / 0.001))
+    assert n_window >= 1
+    for path in (walkable_gait1_path, robust_gait2_path):
+        plan = load_gait_file(path)
+        trace = replay(plan, ReplayOptions(steps=3, clock=clock))
+        assert trace.timestep == 0.001
+        damped, undamped = _torque_law(trace, kp, kd)
+        window = _impact_samples(trace, plan.gait, n_window)
+        assert window.sum() == n_window * (3 if plan.gait == 1 else 6)
+        np.testing.assert_allclose(trace.torque[window], undamped[window], atol=1e-9)
+        np.testing.assert_allclose(trace.torque[~window], damped[~window], atol=1e-9)
+        # ... and the window matters: the damping term is large just after a touchdown.
+        assert np.abs(damped[window] - undamped[window]).max() > 1.0
+
+
+def test_the_impact_window_is_one_time_constant_of_the_models_contact():
+    from validate.replay import load_replay_model
+    model = load_replay_model()
+    floor = model.geom(CONTACT_GEOMS[0]).id
+    assert IMPACT_WINDOW == pytest.approx(model.geom_solref[floor][0])
+
+
+def test_an_impact_window_of_zero_damps_throughout(walkable_gait1_path):
+    plan = load_gait_file(walkable_gait1_path)
+    kp, kd = ReplayOptions().gains()
+    trace = replay(plan, ReplayOptions(steps=2, impact_window=0.0))
+    damped, _ = _torque_law(trace, kp, kd)
+    np.testing.assert_allclose(trace.torque, damped, atol=1e-9)
+
+
+def test_a_negative_impact_window_is_refused():
+    with pytest.raises(ValueError, match="impact window must be a non-negative time, got -0.001"):
+        ReplayOptions(impact_window=-0.001)

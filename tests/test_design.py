@@ -11,7 +11,7 @@ from validate.design import LANDING_DESCENT, MARGIN_FOR_CHECK, acting_margin, ma
 #: Every check a replay of either gait reports (gait 2's names include gait 1's).
 MARGIN_FIELDS = ("min_ds_duration", "swing_clearance", "max_landing_speed", "heel_landing_speed",
                  "min_landing_descent", "friction_margin", "friction_load_reserve", "torque_margin", "zmp_margin",
-                 "min_normal_load", "ds_torque_margin")
+                 "min_normal_load", "ds_torque_margin", "max_liftoff_load")
 
 
 def test_every_row_names_an_optimiser_margin_and_a_sane_rule():

@@ -79,6 +79,20 @@ def test_the_double_support_reserve_lowers_only_the_double_support_limits(plan):
     assert np.allclose(both[:n_ds], expected.reshape(-1), atol=1e-12)
 
 
+def test_the_lift_off_load_cap_bounds_only_the_rear_foot_at_its_planned_lift_off(plan):
+    problem, params, ev = plan
+    base = ev.constraints["unilateral"]
+    rear_at_liftoff = ev.grf2_ds[-1, 1] / WEIGHT
+    assert rear_at_liftoff > 0.05  # the seed lifts its rear foot under load
+    capped = _with(problem, max_liftoff_load=0.05).evaluate(params).constraints["unilateral"]
+    # One entry more, 0.05 less the rear foot's load there, in weights; the others unchanged.
+    expected = np.append(base, 0.05 - rear_at_liftoff)
+    assert np.allclose(np.sort(capped), np.sort(expected), atol=1e-12)
+    assert capped.min() < FEASIBLE
+    # Off (the default): no entry.
+    assert problem.options.max_liftoff_load == float("inf")
+
+
 def test_velocity_and_power_are_one_minus_value_over_limit(plan):
     problem, params, ev = plan
     tr = ev.trajectory

@@ -53,14 +53,14 @@ def test_the_commanded_torque_is_what_the_actuators_apply_below_their_limits(rob
     # Planned torques sent at 1.6 times: some joints must reach their limits.
     options = ReplayOptions(steps=3, feedforward_scale=1.6)
     trace = replay(plan, options)
-    asked = commanded_torque(trace, options)
+    asked = commanded_torque(trace)
     limit = trace.torque_limit
     free = np.abs(trace.torque) < limit * (1 - 1e-3)
     # Below the limits MuJoCo's actuators apply exactly the command (their own computation).
     np.testing.assert_allclose(asked[free], trace.torque[free], atol=1e-6)
     clamped = np.abs(trace.torque) >= limit * (1 - AT_LIMIT_FRACTION)
     assert clamped.any() and np.all(np.abs(asked[clamped]) >= limit[np.nonzero(clamped)[1]] - 1e-9)
-    demand = torque_demand(trace, options)
+    demand = torque_demand(trace)
     assert demand
     for name, d in demand.items():
         assert d["median_at_limit"] >= d["limit"] and d["peak"] >= d["median_at_limit"]

@@ -41,6 +41,20 @@ support starts at the plan's time, not at an event, and carries on the step's co
 2's starts at the sensed forefoot impact and gets its own. The plan clock (the strict mode) has
 no correction.
 
+Impact window. For ``IMPACT_WINDOW`` after each impact (each touchdown, and gait 2's forefoot
+impact: sensed on the event clock, planned on the plan clock) the damping term is dropped:
+
+    torque_j = clamp(s tau_ff,j(tau) + Kp_j (q_ref,j(tau) - q_j))
+
+The plan's impact changes the joint rates at once and the reference with it, while the soft
+contact takes up the impact over a few of its time constants; in between, the measured rates
+lie between the pre- and post-impact ones, and Kd times their difference from the post-impact
+reference (tens of N*m at a knee) is no tracking error, yet it saturates the joints just when
+the landing loads them. Controllers that track through impacts do the same (the velocity error
+in the directions an impact changes is not fed back during a window around it: Yang and Posa's
+impact-invariant control). The window is one contact time constant (``solref``'s 5 ms), the time
+in which the contact takes up most of the impact.
+
 Phase gains. In double support the six joints close a chain through the floor that leaves four
 (gait 1: front foot flat, rear toe pivoting) or five (gait 2: front heel pivoting too)
 independent coordinates. The front leg's three joints place the trunk on the front foot and
@@ -87,6 +101,10 @@ REACTION_SAMPLES = 1
 #: and stays a designer's option (``ReplayOptions.event_blend``).
 EVENT_BLEND = 0.0  # s
 
+#: s after each impact during which the joints get no velocity feedback (see the module
+#: docstring): one time constant of the model's contact, in which it takes up most of an impact.
+IMPACT_WINDOW = 0.005  # s
+
 #: Actuator indices of each leg's (ankle, knee, hip), actuator order.
 LEG_JOINTS = {1: (0, 1, 2), 2: (5, 4, 3)}
 
@@ -126,6 +144,7 @@ def phase_gains(kp: np.ndarray, kd: np.ndarray, *, double_support: bool, stance_
     return kp, kd
 
 
-__all__ = ["CLOCKS", "EVENT_BLEND", "EVENT_GUARD_FRACTION", "FOREFOOT_TOE_HEIGHT", "LATE_LIMIT", "LEG_JOINTS",
+__all__ = ["CLOCKS", "EVENT_BLEND", "EVENT_GUARD_FRACTION", "FOREFOOT_TOE_HEIGHT", "IMPACT_WINDOW",
+           "LATE_LIMIT", "LEG_JOINTS",
            "REACTION_SAMPLES", "REAR_COMPLIANCE", "TOUCHDOWN_LOAD_FRACTION", "check_clock",
            "event_correction", "phase_gains"]

@@ -86,7 +86,11 @@ MARGIN_FOR_CHECK = (
     # it). Before the slips: a foot held by a joint at its limit slides for that reason.
     ("torque: time at a limit", "ds_torque_margin", "add", 0.1, 0.1),
     ("torque: time at a limit", "torque_margin", "add", 0.05, 0.3),
-    # A slide: more friction reserve.
+    # A slide: first of a rear foot that the swing pulls off the floor while it still carries
+    # load (gait 1's rear toe may leave with a fifth of the weight on it), so let it leave
+    # nearly unloaded: a cap from a tenth of the weight, halved down to the load floor the
+    # walkable profile keeps on every other contact; then more friction reserve.
+    ("slip: rear/swing", "max_liftoff_load", "scale", 0.5, 0.02),
     ("slip:", "friction_margin", "add", 0.1, 0.5),
     ("feedback:", "torque_margin", "add", 0.05, 0.3),
     ("tracking:", "torque_margin", "add", 0.05, 0.3),

@@ -43,9 +43,9 @@ import numpy as np
 from .coordinates import ACTUATED_JOINTS, MUJOCO_JOINTS, absolute_to_mujoco
 from .gaitfile import GaitPlan
 from .mujoco_model import CONTACT_GEOMS, DEFAULT_MODEL_PATH, ModelFileError, check_model, robot_weight
-from .controller import (EVENT_BLEND, EVENT_GUARD_FRACTION, FOREFOOT_TOE_HEIGHT, LATE_LIMIT,
-                         REACTION_SAMPLES, REAR_COMPLIANCE, TOUCHDOWN_LOAD_FRACTION, check_clock,
-                         event_correction, phase_gains)
+from .controller import (EVENT_BLEND, EVENT_GUARD_FRACTION, FOREFOOT_TOE_HEIGHT, IMPACT_WINDOW,
+                         LATE_LIMIT, REACTION_SAMPLES, REAR_COMPLIANCE, TOUCHDOWN_LOAD_FRACTION,
+                         check_clock, event_correction, phase_gains)
 from .model_errors import NOMINAL, ModelError, perturbed_model
 from .reference import ACTUATOR_QPOS, Reference, reference, stance_leg
 from .servo import DEFAULT_KD, DEFAULT_KP, with_pd
@@ -154,6 +154,9 @@ class ReplayOptions:
     #: s of plan time over which the event clock's reference returns from the measured angles
     #: to the plan after an event (``controller.event_correction``); 0: it jumps to the plan.
     event_blend: float = EVENT_BLEND
+    #: s after each sensed (or, on the plan clock, planned) impact during which the joints get
+    #: no velocity feedback (``controller.IMPACT_WINDOW``); 0: damping throughout.
+    impact_window: float = IMPACT_WINDOW
 
     def __post_init__(self):
         contact_variant(self.contact)
@@ -166,6 +169,9 @@ class ReplayOptions:
                              f"{self.rear_compliance!r}")
         if not (math.isfinite(self.event_blend) and self.event_blend >= 0):
             raise ValueError(f"event blend must be a non-negative time, got {self.event_blend!r}")
+        if not (math.isfinite(self.impact_window) and self.impact_window >= 0):
+            raise ValueError(f"impact window must be a non-negative time, got "
+                             f"{self.impact_window!r}")
 
     def gains(self) -> tuple[np.ndarray, np.ndarray]:
         """The base gains (6,) each; ``controller.phase_gains`` schedules them by phase."""
@@ -197,6 +203,8 @@ class SimTrace:
     step_start (steps + 1,)  s: when each step's reference started (the last: the final
                              touchdown, after which the replay runs ``POST_LANDING_TIME`` on)
     ss_start (steps,)        s: when each step's single-support reference started
+    kp, kd (n, 6)            the servo gains in force at each sample (the phase's, and no
+                             damping in an impact window), actuator order
     """
 
     t: np.ndarray
@@ -220,6 +228,8 @@ class SimTrace:
     step_start: np.ndarray = field(default_factory=lambda: np.zeros(0))
     ss_start: np.ndarray = field(default_factory=lambda: np.zeros(0))
     clock: str = "event"
+    kp: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)), repr=False)
+    kd: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)), repr=False)
 
     @property
     def end_time(self) -> float:
@@ -349,7 +359,7 @@ DETECTION_LOOKAHEAD = 4
 @dataclass(frozen=True)
 class _Part:
     """Samples of one phase as replayed: sensordata (m, nsensor), the reference's step index,
-    plan time tau (m,), phase and controls (m, 6)."""
+    plan time tau (m,), phase, controls (m, 6) and the servo gains in force (m, 6) each."""
 
     sensordata: np.ndarray
     step: int
@@ -357,6 +367,8 @@ class _Part:
     ds: bool
     ctrl: np.ndarray
     feedforward: np.ndarray
+    kp: np.ndarray
+    kd: np.ndarray
 
 
 class _Replayer:
@@ -378,7 +390,7 @@ class _Replayer:
         self.weight = robot_weight(base)
         kp, kd = options.gains()
         self.offset = np.asarray(error.joint_offset, dtype=float)
-        self.models, self.gains = {}, {}
+        self.models, self.gains, self.window_damping = {}, {}, {}
         for ds in (True, False):
             for leg in (1, 2):
                 p, d = phase_gains(kp, kd, double_support=ds, stance_leg=leg,
@@ -387,6 +399,12 @@ class _Replayer:
                 d_eff = d - p * error.delay
                 self.gains[(ds, leg)] = (p, d_eff)
                 self.models[(ds, leg)] = with_pd(base, p, d_eff, torque_gain=error.torque_gain)
+                # In an impact window: no velocity feedback (the delay's term stays: it is
+                # the position feedback's lag).
+                self.window_damping[(ds, leg)] = -p * error.delay
+                self.models[(ds, leg, "impact")] = with_pd(base, p, -p * error.delay,
+                                                           torque_gain=error.torque_gain)
+        self.n_window = int(round(options.impact_window / self.dt))
         self.data = mujoco.MjData(self.models[(True, 1)])
         self.scratch = mujoco.MjData(self.models[(True, 1)])
         self.sl = sensor_slices(self.models[(True, 1)])
@@ -409,7 +427,7 @@ class _Replayer:
                             ds=np.full(tau.size, ds))
             scale = self.options.torque_scale
             ctrl = control_sequence(ref, p, d, torque_scale=scale, joint_offset=self.offset)
-            self._control_cache[key] = (ctrl, scale * ref.torque)
+            self._control_cache[key] = (ctrl, scale * ref.torque, d * ref.joint_qd)
         return self._control_cache[key]
 
     def _rollout(self, model, state: np.ndarray, ctrl: np.ndarray):
@@ -422,6 +440,26 @@ class _Replayer:
                          nstep=n, state=states, sensordata=sensordata,
                          control_spec=mujoco.mjtState.mjSTATE_CTRL.value)
         return states[0], sensordata[0]
+
+    def _rollout_window(self, model, window_key, n_window: int, state: np.ndarray,
+                        ctrl: np.ndarray):
+        """``_rollout`` of ``ctrl`` whose first ``n_window`` samples run on the impact window's
+        servo model."""
+        if n_window <= 0:
+            return self._rollout(model, state, ctrl)
+        s1, d1 = self._rollout(self.models[window_key], state, ctrl[:n_window])
+        if ctrl.shape[0] <= n_window:
+            return s1, d1
+        s2, d2 = self._rollout(model, s1[-1], ctrl[n_window:])
+        return np.concatenate([s1, s2]), np.concatenate([d1, d2])
+
+    def _gains_in_force(self, ds: bool, leg: int, n: int, n_window: int):
+        """Kp, Kd (n, 6) of the servo models a phase's n samples ran on: the phase's, with no
+        damping (but the delay's) over the first ``n_window``."""
+        p, d = self.gains[(ds, leg)]
+        kp, kd = np.tile(p, (n, 1)), np.tile(d, (n, 1))
+        kd[:n_window] = self.window_damping[(ds, leg)]
+        return kp, kd
 
     def _event(self, step: int, detect: str, sensordata: np.ndarray) -> np.ndarray:
         """(m,) bool: samples at which the controller senses ``detect``."""
@@ -442,32 +480,41 @@ class _Replayer:
         return self.scratch.qpos[ACTUATOR_QPOS] + self.offset - ref.joint_q[0]
 
     def phase(self, state: np.ndarray, *, step: int, ds: bool, tau0: float, n_planned: int,
-              detect: str | None, correction: tuple[float, np.ndarray] | None = None
-              ) -> tuple[_Part, np.ndarray]:
+              detect: str | None, correction: tuple[float, np.ndarray] | None = None,
+              impact: bool = False) -> tuple[_Part, np.ndarray]:
         """Replay one phase from ``state``; returns its samples and the state after them.
 
         Without ``detect`` the phase lasts ``n_planned`` samples. With it, it lasts until the
         controller senses the event (from ``EVENT_GUARD_FRACTION`` of the phase on) and has
         reacted, or ``LATE_LIMIT`` past its planned end. ``correction``: (plan time of the
-        event, angle error (6,)) of the event correction in force.
+        event, angle error (6,)) of the event correction in force. ``impact``: the phase starts
+        at an impact, so its first ``impact_window`` gets no velocity feedback.
         """
         dt = self.dt
-        model = self.models[(ds, int(stance_leg(step)))]
+        leg = int(stance_leg(step))
+        model = self.models[(ds, leg)]
         n_max = n_planned + (int(round(LATE_LIMIT / dt)) if detect else 0)
         tau = tau0 + np.arange(n_max) * dt
-        ctrl, ff = self._controls(step, ds, tau)
+        ctrl, ff, damping_ref = self._controls(step, ds, tau)
         if correction is not None:
-            p, d = self.gains[(ds, int(stance_leg(step)))]
+            p, d = self.gains[(ds, leg)]
             shift, rate = event_correction(tau, correction[0], correction[1],
                                            blend=self.options.event_blend)
             ctrl = ctrl + p * shift + d * rate
+        n_window = min(self.n_window if impact else 0, n_max)
+        if n_window:
+            ctrl = ctrl.copy()
+            ctrl[:n_window] -= damping_ref[:n_window]
+            if correction is not None:
+                ctrl[:n_window] -= d * rate[:n_window]
         if detect is None:
-            states, sd = self._rollout(model, state, ctrl)
+            states, sd = self._rollout_window(model, (ds, leg, "impact"), n_window, state, ctrl)
             end = n_max
         else:
             guard = int(EVENT_GUARD_FRACTION * n_planned)
-            stop = min(n_max, max(guard + 1, n_planned - DETECTION_LOOKAHEAD))
-            states, sd = self._rollout(model, state, ctrl[:stop])
+            stop = min(n_max, max(guard + 1, n_planned - DETECTION_LOOKAHEAD, n_window))
+            states, sd = self._rollout_window(model, (ds, leg, "impact"), n_window, state,
+                                              ctrl[:stop])
             found = None
             scanned = guard
             while True:
@@ -485,8 +532,9 @@ class _Replayer:
             if len(sd) < end:
                 s2, d2 = self._rollout(model, states[-1], ctrl[len(sd):end])
                 states, sd = np.concatenate([states, s2]), np.concatenate([sd, d2])
+        kp, kd = self._gains_in_force(ds, leg, end, min(n_window, end))
         part = _Part(sensordata=sd[:end], step=step, tau=tau[:end], ds=ds, ctrl=ctrl[:end],
-                     feedforward=ff[:end])
+                     feedforward=ff[:end], kp=kp, kd=kd)
         return part, states[end - 1]
 
     # --- the whole replay ------------------------------------------------------------------
@@ -502,13 +550,20 @@ class _Replayer:
         parts = []
         for a, b in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [nstep]])):
             step, ds = int(ref.step[a]), bool(ref.ds[a])
-            p, d = self.gains[(ds, int(stance_leg(step)))]
+            leg = int(stance_leg(step))
+            p, d = self.gains[(ds, leg)]
             ff = scale * ref.torque[a:b]
             ctrl = ff + p * (ref.joint_q[a:b] - self.offset) + d * ref.joint_qd[a:b]
-            states, sd = self._rollout(self.models[(ds, int(stance_leg(step)))], state, ctrl)
+            # The planned impacts: each step's landing, and gait 2's forefoot impact.
+            impact = a > 0 and (ds or plan.gait == 2)
+            n_window = min(self.n_window if impact else 0, b - a)
+            ctrl[:n_window] -= d * ref.joint_qd[a:a + n_window]
+            states, sd = self._rollout_window(self.models[(ds, leg)], (ds, leg, "impact"),
+                                              n_window, state, ctrl)
             state = states[-1]
+            kp, kd = self._gains_in_force(ds, leg, b - a, n_window)
             parts.append(_Part(sensordata=sd, step=step, tau=ref.tau[a:b], ds=ds, ctrl=ctrl,
-                               feedforward=ff))
+                               feedforward=ff, kp=kp, kd=kd))
         return parts
 
     def _correction(self, state: np.ndarray, *, step: int, ds: bool, tau: float):
@@ -531,20 +586,21 @@ class _Replayer:
             if k == steps:  # after the last touchdown: the next step's start, for the landing
                 n_tail = int(round(POST_LANDING_TIME / dt))
                 part, state = self.phase(state, step=k, ds=True, tau0=0.0, n_planned=n_tail,
-                                         detect=None)
+                                         detect=None, impact=True)
                 parts.append(part)
                 break
             correction = self._correction(state, step=k, ds=True, tau=0.0)
             part, state = self.phase(state, step=k, ds=True, tau0=0.0, n_planned=n_ds,
                                      detect="forefoot" if plan.gait == 2 else None,
-                                     correction=correction)
+                                     correction=correction, impact=k > 0)
             parts.append(part)
             count += part.tau.size
             ss_start.append(count * dt)
             if plan.gait == 2:  # single support starts at the sensed forefoot impact
                 correction = self._correction(state, step=k, ds=False, tau=plan.t_ds)
             part, state = self.phase(state, step=k, ds=False, tau0=plan.t_ds, n_planned=n_ss,
-                                     detect="touchdown", correction=correction)
+                                     detect="touchdown", correction=correction,
+                                     impact=plan.gait == 2)
             parts.append(part)
             count += part.tau.size
         return parts, np.array(step_start), np.array(ss_start)
@@ -578,7 +634,8 @@ def _trace(replayer: _Replayer, parts: list[_Part], step_start: np.ndarray,
         torque_limit=replayer.base.actuator_forcerange[:, 1].copy(), initial_sink=sink,
         weight=replayer.weight, feedforward=np.concatenate([p.feedforward for p in parts]),
         step_start=step_start, ss_start=ss_start,
-        clock=options.clock)
+        clock=options.clock, kp=np.concatenate([p.kp for p in parts]),
+        kd=np.concatenate([p.kd for p in parts]))
 
 
 def replay(plan: GaitPlan, options: ReplayOptions = ReplayOptions(), *,

@@ -59,9 +59,8 @@ from gaitspec import gait_file_name
 from gaitspec.atomic import write_json_atomic
 
 from .checks import CheckStatus, validate_trace
-from .controller import phase_gains
 from .coordinates import ACTUATED_JOINTS
-from .reference import ACTUATOR_QPOS, stance_leg
+from .reference import ACTUATOR_QPOS
 from .design import DESIGN_STEPS, MAX_ROUNDS, design_speed
 from .gait_source import DEFAULT_PROFILE
 from .gaitfile import load_gait_file
@@ -122,26 +121,19 @@ def _paper_costs(path: Path | None) -> dict[tuple[int, str], float]:
     return out
 
 
-def commanded_torque(trace, options: ReplayOptions) -> np.ndarray:
+def commanded_torque(trace) -> np.ndarray:
     """(n, 6) N*m: what the controller asked of each actuator before the clamp - the controls
-    sent less the phase's PD bias at the measured state, actuator order."""
-    kp, kd = options.gains()
-    gains = {(ds, leg): phase_gains(kp, kd, double_support=ds, stance_leg=leg,
-                                    rear_compliance=options.rear_compliance)
-             for ds in (True, False) for leg in (1, 2)}
-    legs = stance_leg(trace.ref.step)
-    p = np.array([gains[(bool(ds), int(leg))][0] for ds, leg in zip(trace.ref.ds, legs)])
-    d = np.array([gains[(bool(ds), int(leg))][1] for ds, leg in zip(trace.ref.ds, legs)])
-    return trace.ctrl - p * trace.qpos[:, ACTUATOR_QPOS] - d * trace.qvel[:, ACTUATOR_QPOS]
+    sent less the PD bias of the gains in force at the measured state, actuator order."""
+    return trace.ctrl - trace.kp * trace.qpos[:, ACTUATOR_QPOS] - trace.kd * trace.qvel[:, ACTUATOR_QPOS]
 
 
-def torque_demand(trace, options: ReplayOptions) -> dict[str, dict]:
+def torque_demand(trace) -> dict[str, dict]:
     """Per actuated joint that reached its limit over the replayed steps: what the controller
     asked of it (``commanded_torque``) - ``peak`` and ``median_at_limit`` (the median over the
     samples it was clamped, N*m: the peaks are the damping's impact spikes) against ``limit``,
     and ``ds_time`` / ``ss_time`` (s) at the limit in double and in single support. The cause
     behind a failed ``torque: time at a limit``, in the judge's own terms."""
-    demand = commanded_torque(trace, options)
+    demand = commanded_torque(trace)
     inside = trace.inside
     limit = trace.torque_limit
     at_limit = np.abs(trace.torque) >= limit * (1 - AT_LIMIT_FRACTION)
@@ -168,7 +160,7 @@ def judge_speed(plan_path: Path, *, steps: int = DESIGN_STEPS, ensemble: int = E
     nominal = [c for c in outcome.validation.checks if not c.name.startswith("robustness:")]
     failed = [c for c in nominal if c.status is not CheckStatus.PASS]
     strict = validate_trace(plan, replay(plan, replace(options, clock="plan")))
-    demand = torque_demand(outcome.trace, options)
+    demand = torque_demand(outcome.trace)
     weak = validate_trace(plan, replay(plan, replace(options, feedforward_scale=WEAK_FEEDFORWARD)))
     none = validate_trace(plan, replay(plan, replace(options, feedforward=False)))
     return {
