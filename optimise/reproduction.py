@@ -232,6 +232,24 @@ def _margins(margins: dict) -> str:
     return ", ".join(f"{k} {v:g}" for k, v in sorted(margins.items())) or "-"
 
 
+def write_unless_only_timing_changed(path: Path, document: dict) -> bool:
+    """Write the gait file ``document`` to ``path`` unless the file there already holds it but
+    for the solve's wall time (a measurement of the run, not of the gait), so that a regenerated
+    report leaves shipped gait files alone. Returns whether it wrote."""
+    def timeless(doc):
+        solver = {k: v for k, v in doc.get("solver", {}).items() if k != "wall_time"}
+        return {**doc, "solver": solver}
+
+    if path.is_file():
+        try:
+            if timeless(json.loads(path.read_text())) == timeless(json.loads(json.dumps(document))):
+                return False
+        except (OSError, ValueError):
+            pass
+    write_gait_file(path, document)
+    return True
+
+
 def build_report(reports: Path, *, speed: float = REPORT_SPEED) -> Path:
     validation = reports / GOLDEN_VALIDATION
     feas = read_feasibility(reports / GOLDEN_TABLE, validation if validation.is_file() else None)
@@ -256,7 +274,7 @@ def build_report(reports: Path, *, speed: float = REPORT_SPEED) -> Path:
                 continue
         problem = GaitProblem(DEFAULT_ROBOT, gait, sol.speed, options=sol.result.options)
         doc = gait_document(problem, sol.result)
-        write_gait_file(reports / "gaits" / f"gait{gait}_v{sol.speed:.2f}.json", doc)
+        write_unless_only_timing_changed(reports / "gaits" / f"gait{gait}_v{sol.speed:.2f}.json", doc)
         plot_stick_diagram(DEFAULT_ROBOT, doc, figures / f"stick_gait{gait}.png")
         plot_foot_orientations(doc, figures / f"feet_gait{gait}.png")
         plot_torques(doc, figures / f"torques_gait{gait}.png")

@@ -95,3 +95,20 @@ def test_the_validated_range_section_gives_the_cause_of_each_failure():
     torque_row["failed"].append({"check": "no fall: hip height", "measured": "-800 mm"})
     row = next(line for line in validated_range_section(doc) if line.startswith("| 0.60 |"))
     assert "asked" not in row and "no fall: hip height" in row
+
+
+def test_a_regenerated_report_keeps_a_gait_file_whose_only_change_is_the_wall_time(tmp_path):
+    import json as _json
+
+    from optimise.reproduction import write_unless_only_timing_changed
+
+    path = tmp_path / "gait1_v0.90.json"
+    doc = {"speed": 0.9, "cost": 1.5, "solver": {"status": "converged", "wall_time": 1.0}}
+    assert write_unless_only_timing_changed(path, doc)
+    before = path.read_bytes()
+    # Another run of the same solve: only its wall time differs, so the file stays as it was.
+    assert not write_unless_only_timing_changed(path, {**doc, "solver": {**doc["solver"], "wall_time": 2.0}})
+    assert path.read_bytes() == before
+    # A different gait is written.
+    assert write_unless_only_timing_changed(path, {**doc, "cost": 1.6})
+    assert _json.loads(path.read_text())["cost"] == 1.6
