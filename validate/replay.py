@@ -390,7 +390,9 @@ class _Replayer:
         self.weight = robot_weight(base)
         kp, kd = options.gains()
         self.offset = np.asarray(error.joint_offset, dtype=float)
-        self.models, self.gains, self.window_damping = {}, {}, {}
+        # Keyed alike: (double support, stance leg), and with "impact" the same phase in an
+        # impact window.
+        self.models, self.gains = {}, {}
         for ds in (True, False):
             for leg in (1, 2):
                 p, d = phase_gains(kp, kd, double_support=ds, stance_leg=leg,
@@ -398,12 +400,12 @@ class _Replayer:
                 # The measurement delay's first-order effect: Kp * delay less damping.
                 d_eff = d - p * error.delay
                 self.gains[(ds, leg)] = (p, d_eff)
-                self.models[(ds, leg)] = with_pd(base, p, d_eff, torque_gain=error.torque_gain)
                 # In an impact window: no velocity feedback (the delay's term stays: it is
                 # the position feedback's lag).
-                self.window_damping[(ds, leg)] = -p * error.delay
-                self.models[(ds, leg, "impact")] = with_pd(base, p, -p * error.delay,
-                                                           torque_gain=error.torque_gain)
+                self.gains[(ds, leg, "impact")] = (p, -p * error.delay)
+                for key in ((ds, leg), (ds, leg, "impact")):
+                    self.models[key] = with_pd(base, *self.gains[key],
+                                               torque_gain=error.torque_gain)
         self.n_window = int(round(options.impact_window / self.dt))
         self.data = mujoco.MjData(self.models[(True, 1)])
         self.scratch = mujoco.MjData(self.models[(True, 1)])
@@ -441,24 +443,22 @@ class _Replayer:
                          control_spec=mujoco.mjtState.mjSTATE_CTRL.value)
         return states[0], sensordata[0]
 
-    def _rollout_window(self, model, window_key, n_window: int, state: np.ndarray,
-                        ctrl: np.ndarray):
-        """``_rollout`` of ``ctrl`` whose first ``n_window`` samples run on the impact window's
-        servo model."""
+    def _rollout_window(self, key, n_window: int, state: np.ndarray, ctrl: np.ndarray):
+        """``_rollout`` of ``ctrl`` on phase ``key``'s servo model, its first ``n_window``
+        samples on the same phase's impact-window model."""
         if n_window <= 0:
-            return self._rollout(model, state, ctrl)
-        s1, d1 = self._rollout(self.models[window_key], state, ctrl[:n_window])
+            return self._rollout(self.models[key], state, ctrl)
+        s1, d1 = self._rollout(self.models[(*key, "impact")], state, ctrl[:n_window])
         if ctrl.shape[0] <= n_window:
             return s1, d1
-        s2, d2 = self._rollout(model, s1[-1], ctrl[n_window:])
+        s2, d2 = self._rollout(self.models[key], s1[-1], ctrl[n_window:])
         return np.concatenate([s1, s2]), np.concatenate([d1, d2])
 
-    def _gains_in_force(self, ds: bool, leg: int, n: int, n_window: int):
-        """Kp, Kd (n, 6) of the servo models a phase's n samples ran on: the phase's, with no
-        damping (but the delay's) over the first ``n_window``."""
-        p, d = self.gains[(ds, leg)]
-        kp, kd = np.tile(p, (n, 1)), np.tile(d, (n, 1))
-        kd[:n_window] = self.window_damping[(ds, leg)]
+    def _gains_in_force(self, key, n: int, n_window: int):
+        """Kp, Kd (n, 6) of the servo models phase ``key``'s n samples ran on (its first
+        ``n_window`` in the impact window)."""
+        kp, kd = (np.tile(g, (n, 1)) for g in self.gains[key])
+        kp[:n_window], kd[:n_window] = self.gains[(*key, "impact")]
         return kp, kd
 
     def _event(self, step: int, detect: str, sensordata: np.ndarray) -> np.ndarray:
@@ -508,13 +508,12 @@ class _Replayer:
             if correction is not None:
                 ctrl[:n_window] -= d * rate[:n_window]
         if detect is None:
-            states, sd = self._rollout_window(model, (ds, leg, "impact"), n_window, state, ctrl)
+            states, sd = self._rollout_window((ds, leg), n_window, state, ctrl)
             end = n_max
         else:
             guard = int(EVENT_GUARD_FRACTION * n_planned)
             stop = min(n_max, max(guard + 1, n_planned - DETECTION_LOOKAHEAD, n_window))
-            states, sd = self._rollout_window(model, (ds, leg, "impact"), n_window, state,
-                                              ctrl[:stop])
+            states, sd = self._rollout_window((ds, leg), n_window, state, ctrl[:stop])
             found = None
             scanned = guard
             while True:
@@ -532,7 +531,7 @@ class _Replayer:
             if len(sd) < end:
                 s2, d2 = self._rollout(model, states[-1], ctrl[len(sd):end])
                 states, sd = np.concatenate([states, s2]), np.concatenate([sd, d2])
-        kp, kd = self._gains_in_force(ds, leg, end, min(n_window, end))
+        kp, kd = self._gains_in_force((ds, leg), end, min(n_window, end))
         part = _Part(sensordata=sd[:end], step=step, tau=tau[:end], ds=ds, ctrl=ctrl[:end],
                      feedforward=ff[:end], kp=kp, kd=kd)
         return part, states[end - 1]
@@ -558,10 +557,9 @@ class _Replayer:
             impact = a > 0 and (ds or plan.gait == 2)
             n_window = min(self.n_window if impact else 0, b - a)
             ctrl[:n_window] -= d * ref.joint_qd[a:a + n_window]
-            states, sd = self._rollout_window(self.models[(ds, leg)], (ds, leg, "impact"),
-                                              n_window, state, ctrl)
+            states, sd = self._rollout_window((ds, leg), n_window, state, ctrl)
             state = states[-1]
-            kp, kd = self._gains_in_force(ds, leg, b - a, n_window)
+            kp, kd = self._gains_in_force((ds, leg), b - a, n_window)
             parts.append(_Part(sensordata=sd, step=step, tau=ref.tau[a:b], ds=ds, ctrl=ctrl,
                                feedforward=ff, kp=kp, kd=kd))
         return parts
