@@ -27,7 +27,8 @@ Chain = Generator["SolveRequest", object, object]
 
 @dataclass(frozen=True, kw_only=True)
 class SolveRequest:
-    """One solve of ``optimise.sweep.solve_speed``: its arguments."""
+    """One solve of ``solve_speed`` (``optimise.multistart``, looked up through ``optimise.sweep``):
+    its arguments."""
 
     robot: RobotParameters
     gait: int

@@ -9,6 +9,23 @@ violated. Each is scaled to be of order one: forces by the robot's weight
 ``W = m g``, impulses by ``m * 0.1 m/s``, moments by ``0.1 m * W``, heights by 1 cm, speeds by
 0.1 m/s, angles by 0.1 rad, and actuator quantities as ``1 -+ value / limit``.
 
+Each family is one function of the evaluated step, registered in ``FAMILY_REGISTRY`` with its
+name and scale (tests/test_problem.py holds both tables below to the registry):
+
+========== ==========================================================================
+family     scaled by
+========== ==========================================================================
+unilateral W; impulses m x 0.1 m/s
+friction   W; impulses m x 0.1 m/s
+zmp        0.1 m x W; impulses 0.1 m x m x 0.1 m/s
+clearance  1 cm; foot speeds and the landing descent 0.1 m/s; landing speed its limit
+knee       0.1 rad; reach 1 cm
+torque     its limit
+velocity   its limit
+power      its limit
+timing     0.1 s
+========== ==========================================================================
+
 ========== ===================================================================================
 family     constraints (on every solve sample unless said)
 ========== ===================================================================================
@@ -35,7 +52,8 @@ torque     ``|Gamma_j| <= tau_max_j`` (Table IV), as two inequalities; with desi
            torque_margin - ds_torque_margin)``
 velocity   ``|relative rate_j| <= omega_max_j``, as two inequalities
 power      ``|Gamma_j * rate_j| <= P_max_j``, as two inequalities
-timing     single support at least ``min_ss_duration`` long
+timing     single support at least ``min_ss_duration`` long; with design margins double
+           support at least ``min_ds_duration``
 ========== ===================================================================================
 
 Cost: ``C_W = (1 / step_length) * integral of Gamma^T Gamma dt`` over both phases (Eq. 8, with
@@ -47,6 +65,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,8 +78,6 @@ from .parameters import RobotParameters
 from .torques import SPLITS, double_support, single_support
 from .trajectory import StepTrajectory, build_trajectory
 
-FAMILIES = ("unilateral", "friction", "zmp", "clearance", "knee", "torque", "velocity", "power",
-            "timing")
 NORMAL_FORCE_FLOOR = 1e-3   # of the weight: "r_y > 0" as a margin SQP can hold
 IMPULSE_SCALE_SPEED = 0.1   # m/s: impulses are scaled by m times this
 MOMENT_ARM_SCALE = 0.1      # m: moments are scaled by this times the weight
@@ -303,103 +320,210 @@ class GaitProblem:
                   + traj.t_ss * np.einsum("n,...n->...", w_ss, np.sum(tau_ss**2, -1)))
         cost = effort / traj.step_length
 
-        weight = robot.total_mass * robot.gravity
-        impulse_scale = robot.total_mass * IMPULSE_SCALE_SPEED
-        opts = self.options
-        mu = robot.friction * (1.0 - opts.friction_margin)
-        heel, toe = robot.heel_behind_ankle, robot.toe_ahead_of_ankle
-        cons: dict[str, list[np.ndarray]] = {f: [] for f in FAMILIES}
-
-        forces = [r1_ds, r2_ds, r1_ss]
-        impulses = [traj.landing.impulse1[..., None, :2], traj.landing.impulse2[..., None, :]]
-        if traj.forefoot is not None:
-            impulses.append(traj.forefoot.impulse1[..., None, :2])
-        floor = max(opts.min_normal_load, NORMAL_FORCE_FLOOR)
-        for f in forces:
-            load = f[..., 1] / weight - floor
-            if f is r2_ds:
-                # The rear foot's last double-support sample is its planned lift-off, where its
-                # load may fall to the paper's floor.
-                load[..., -1] = f[..., -1, 1] / weight - NORMAL_FORCE_FLOOR
-                if math.isfinite(opts.max_liftoff_load):
-                    cons["unilateral"].append(opts.max_liftoff_load - f[..., -1:, 1] / weight)
-            cons["unilateral"].append(load)
-            held = f[..., 1] - opts.friction_load_reserve * weight
-            cons["friction"].append(np.concatenate([mu * held - f[..., 0],
-                                                    mu * held + f[..., 0]], -1) / weight)
-        for i in impulses:
-            cons["unilateral"].append((i[..., 1] + IMPULSE_TOLERANCE) / impulse_scale)
-            cons["friction"].append((np.concatenate([mu * i[..., 1] - i[..., 0],
-                                                     mu * i[..., 1] + i[..., 0]], -1)
-                                     + IMPULSE_TOLERANCE) / impulse_scale)
-        flat_wrenches = [(r1_ss, MOMENT_ARM_SCALE * weight)]
-        if gait == 1:
-            flat_wrenches += [(r1_ds, MOMENT_ARM_SCALE * weight),
-                              (traj.landing.impulse1[..., None, :], MOMENT_ARM_SCALE * impulse_scale)]
-        else:
-            flat_wrenches += [(traj.forefoot.impulse1[..., None, :], MOMENT_ARM_SCALE * impulse_scale)]
-        d = opts.zmp_margin
-        for wrench, scale in flat_wrenches:
-            cons["zmp"].append(np.concatenate([wrench[..., 2] + (heel - d) * wrench[..., 1],
-                                               (toe - d) * wrench[..., 1] - wrench[..., 2]], -1)
-                               / scale)
-
-        # Clearance and the direction of motion of feet at contact changes.
-        inner = slice(1, -1)
-        profile = opts.swing_clearance * np.sin(np.pi * self.s_ss[inner])
-        for point in ("heel2", "toe2"):
-            height = point_position(robot, ss.q[..., inner, :], point)[..., 1]
-            cons["clearance"].append((height - profile) / HEIGHT_SCALE)
-        cons["clearance"].append(point_position(robot, ds.q[..., 1:, :], "heel2")[..., 1] / HEIGHT_SCALE)
-        if gait == 2:
-            cons["clearance"].append(point_position(robot, ds.q[..., :-1, :], "toe1")[..., 1] / HEIGHT_SCALE)
-        up = lambda q, dq, point: np.einsum(  # noqa: E731 - vertical speed of a point
-            "...j,...j->...", point_jacobian(robot, q, point)[..., 1, :], dq)
-        lifts = [up(ds.q[..., 0, :], ds.dq[..., 0, :], "heel2")]  # rear heel rises after landing
-        if gait == 2:
-            lifts.append(up(ss.q[..., 0, :], ss.dq[..., 0, :], "toe2"))  # rear toe after forefoot
-        for v in lifts:
-            cons["clearance"].append(v[..., None] / FOOT_SPEED_SCALE)
-        landing_limit = opts.landing_limit(gait)
-        descent = min(opts.min_landing_descent, landing_limit)
-        if math.isfinite(landing_limit) or descent > 0:
-            point = "sole2" if gait == 1 else "heel2"
-            v = np.einsum("...ij,...j->...i", point_jacobian(robot, traj.landing_q, point),
-                          traj.landing_dq_minus)
-            if math.isfinite(landing_limit):
-                cons["clearance"].append(_pm(v, landing_limit))
-            if descent > 0:
-                # Positive while the contact comes down faster than the minimum (v_y < 0: down).
-                cons["clearance"].append(((-v[..., 1] - descent) / FOOT_SPEED_SCALE)[..., None])
-
-        # Knees and reach.
-        min_reach = self.options.min_reach_margin
-        for q in (ds.q, ss.q):
-            knees = joint_angles(q)[..., [1, 4]]
-            cons["knee"].append(-knees.reshape(knees.shape[:-2] + (-1,)) / ANGLE_SCALE)
-        cons["knee"].append((ds.reach_margin - min_reach) / HEIGHT_SCALE)
-        cons["knee"].append((traj.landing_reach - min_reach) / HEIGHT_SCALE)
-
-        # Actuators, Table IV.
-        lim = robot.limits
-        torque_limit = lim.torque * (1.0 - opts.torque_margin)
-        for tau, q, dq, extra in ((tau_ds, ds.q, ds.dq, opts.ds_torque_margin),
-                                  (tau_ss, ss.q, ss.dq, 0.0)):
-            rates = joint_rates(dq)
-            flat = lambda a: a.reshape(a.shape[:-2] + (-1,))  # noqa: E731
-            cons["torque"].append(flat(_pm(tau, torque_limit - extra * lim.torque)))
-            cons["velocity"].append(flat(_pm(rates, lim.velocity)))
-            cons["power"].append(flat(_pm(tau * rates, lim.power)))
-
-        cons["timing"].append(((traj.t_ss - opts.min_ss_duration) / TIME_SCALE)[..., None])
-        if opts.min_ds_duration > 0:
-            cons["timing"].append(((traj.t_ds - opts.min_ds_duration) / TIME_SCALE)[..., None])
-
-        constraints = {f: np.concatenate([np.reshape(a, a.shape[: cost.ndim] + (-1,)) for a in v], -1)
-                       for f, v in cons.items()}
+        step = _Step(problem=self, trajectory=traj, torques_ds=tau_ds, torques_ss=tau_ss,
+                     grf1_ds=r1_ds, grf2_ds=r2_ds, grf1_ss=r1_ss)
+        lead = cost.ndim
+        constraints = {family.name: np.concatenate([np.reshape(a, a.shape[:lead] + (-1,))
+                                                    for a in family.blocks(step)], -1)
+                       for family in FAMILY_REGISTRY}
         # SLSQP needs finite numbers everywhere inside the bounds.
         for f, v in constraints.items():
             constraints[f] = np.where(np.isfinite(v), v, NON_FINITE_PENALTY)
         cost = np.where(np.isfinite(cost), cost, 1e6 * COST_SCALE)
         return Evaluation(trajectory=traj, cost=cost, constraints=constraints, torques_ds=tau_ds,
                           torques_ss=tau_ss, grf1_ds=r1_ds, grf2_ds=r2_ds, grf1_ss=r1_ss)
+
+
+@dataclass(frozen=True)
+class _Step:
+    """What the constraint families read: one evaluation's step, torques and reactions."""
+
+    problem: GaitProblem
+    trajectory: StepTrajectory
+    torques_ds: np.ndarray
+    torques_ss: np.ndarray
+    grf1_ds: np.ndarray
+    grf2_ds: np.ndarray
+    grf1_ss: np.ndarray
+
+    @property
+    def weight(self) -> float:
+        return self.problem.robot.total_mass * self.problem.robot.gravity
+
+    @property
+    def impulse_scale(self) -> float:
+        return self.problem.robot.total_mass * IMPULSE_SCALE_SPEED
+
+    @property
+    def mu(self) -> float:
+        return self.problem.robot.friction * (1.0 - self.problem.options.friction_margin)
+
+    def forces(self) -> tuple[np.ndarray, ...]:
+        """Each contact force, (..., N, 2 or 3: r_x, r_y and a flat foot's moment): both feet in
+        double support, then the stance foot."""
+        return (self.grf1_ds, self.grf2_ds, self.grf1_ss)
+
+    def impulses(self) -> list[np.ndarray]:
+        """Each impact impulse, (..., 1, 2 or 3)."""
+        traj = self.trajectory
+        out = [traj.landing.impulse1[..., None, :2], traj.landing.impulse2[..., None, :]]
+        if traj.forefoot is not None:
+            out.append(traj.forefoot.impulse1[..., None, :2])
+        return out
+
+
+#: A family's constraints: blocks of values (..., k), concatenated in order.
+Blocks = list[np.ndarray]
+
+
+def _unilateral(st: _Step) -> Blocks:
+    opts, weight = st.problem.options, st.weight
+    floor = max(opts.min_normal_load, NORMAL_FORCE_FLOOR)
+    blocks = []
+    for f in st.forces():
+        load = f[..., 1] / weight - floor
+        if f is st.grf2_ds:
+            # The rear foot's last double-support sample is its planned lift-off, where its
+            # load may fall to the paper's floor.
+            load[..., -1] = f[..., -1, 1] / weight - NORMAL_FORCE_FLOOR
+            if math.isfinite(opts.max_liftoff_load):
+                blocks.append(opts.max_liftoff_load - f[..., -1:, 1] / weight)
+        blocks.append(load)
+    for i in st.impulses():
+        blocks.append((i[..., 1] + IMPULSE_TOLERANCE) / st.impulse_scale)
+    return blocks
+
+
+def _friction(st: _Step) -> Blocks:
+    opts, weight, mu = st.problem.options, st.weight, st.mu
+    blocks = []
+    for f in st.forces():
+        held = f[..., 1] - opts.friction_load_reserve * weight
+        blocks.append(np.concatenate([mu * held - f[..., 0], mu * held + f[..., 0]], -1) / weight)
+    for i in st.impulses():
+        blocks.append((np.concatenate([mu * i[..., 1] - i[..., 0], mu * i[..., 1] + i[..., 0]], -1)
+                       + IMPULSE_TOLERANCE) / st.impulse_scale)
+    return blocks
+
+
+def _zmp(st: _Step) -> Blocks:
+    """The centre of pressure of each flat foot, and of each flat-foot impulse, on its sole."""
+    robot, traj, weight = st.problem.robot, st.trajectory, st.weight
+    impulse_moment = MOMENT_ARM_SCALE * st.impulse_scale
+    wrenches = [(st.grf1_ss, MOMENT_ARM_SCALE * weight)]
+    if st.problem.gait == 1:
+        wrenches += [(st.grf1_ds, MOMENT_ARM_SCALE * weight),
+                     (traj.landing.impulse1[..., None, :], impulse_moment)]
+    else:
+        wrenches += [(traj.forefoot.impulse1[..., None, :], impulse_moment)]
+    d = st.problem.options.zmp_margin
+    heel, toe = robot.heel_behind_ankle, robot.toe_ahead_of_ankle
+    return [np.concatenate([w[..., 2] + (heel - d) * w[..., 1], (toe - d) * w[..., 1] - w[..., 2]], -1)
+            / scale for w, scale in wrenches]
+
+
+def _clearance(st: _Step) -> Blocks:
+    """Clearance and the direction of motion of feet at contact changes."""
+    problem, traj = st.problem, st.trajectory
+    robot, gait, opts = problem.robot, problem.gait, problem.options
+    ds, ss = traj.ds, traj.ss
+    inner = slice(1, -1)
+    profile = opts.swing_clearance * np.sin(np.pi * problem.s_ss[inner])
+    blocks = []
+    for point in ("heel2", "toe2"):
+        height = point_position(robot, ss.q[..., inner, :], point)[..., 1]
+        blocks.append((height - profile) / HEIGHT_SCALE)
+    blocks.append(point_position(robot, ds.q[..., 1:, :], "heel2")[..., 1] / HEIGHT_SCALE)
+    if gait == 2:
+        blocks.append(point_position(robot, ds.q[..., :-1, :], "toe1")[..., 1] / HEIGHT_SCALE)
+
+    def up(q, dq, point):  # vertical speed of a point
+        return np.einsum("...j,...j->...", point_jacobian(robot, q, point)[..., 1, :], dq)
+
+    lifts = [up(ds.q[..., 0, :], ds.dq[..., 0, :], "heel2")]  # rear heel rises after landing
+    if gait == 2:
+        lifts.append(up(ss.q[..., 0, :], ss.dq[..., 0, :], "toe2"))  # rear toe after forefoot
+    blocks += [v[..., None] / FOOT_SPEED_SCALE for v in lifts]
+    landing_limit = opts.landing_limit(gait)
+    descent = min(opts.min_landing_descent, landing_limit)
+    if math.isfinite(landing_limit) or descent > 0:
+        point = "sole2" if gait == 1 else "heel2"
+        v = np.einsum("...ij,...j->...i", point_jacobian(robot, traj.landing_q, point),
+                      traj.landing_dq_minus)
+        if math.isfinite(landing_limit):
+            blocks.append(_pm(v, landing_limit))
+        if descent > 0:
+            # Positive while the contact comes down faster than the minimum (v_y < 0: down).
+            blocks.append(((-v[..., 1] - descent) / FOOT_SPEED_SCALE)[..., None])
+    return blocks
+
+
+def _knee(st: _Step) -> Blocks:
+    """Knees and reach."""
+    problem, traj = st.problem, st.trajectory
+    min_reach = problem.options.min_reach_margin
+    blocks = []
+    for q in (traj.ds.q, traj.ss.q):
+        knees = joint_angles(q)[..., [1, 4]]
+        blocks.append(-knees.reshape(knees.shape[:-2] + (-1,)) / ANGLE_SCALE)
+    blocks.append((traj.ds.reach_margin - min_reach) / HEIGHT_SCALE)
+    blocks.append((traj.landing_reach - min_reach) / HEIGHT_SCALE)
+    return blocks
+
+
+def _actuator(quantity: str) -> Callable[[_Step], Blocks]:
+    """Table IV's torque, velocity or power limit on both phases' samples, as 1 -+ value / limit;
+    the torque limit less ``torque_margin``, and in double support less ``ds_torque_margin``
+    too."""
+
+    def blocks(st: _Step) -> Blocks:
+        problem, traj = st.problem, st.trajectory
+        lim, opts = problem.robot.limits, problem.options
+        torque_limit = lim.torque * (1.0 - opts.torque_margin)
+        out = []
+        for tau, dq, extra in ((st.torques_ds, traj.ds.dq, opts.ds_torque_margin),
+                               (st.torques_ss, traj.ss.dq, 0.0)):
+            if quantity == "torque":
+                value, limit = tau, torque_limit - extra * lim.torque
+            elif quantity == "velocity":
+                value, limit = joint_rates(dq), lim.velocity
+            else:
+                value, limit = tau * joint_rates(dq), lim.power
+            bound = _pm(value, limit)
+            out.append(bound.reshape(bound.shape[:-2] + (-1,)))
+        return out
+
+    return blocks
+
+
+def _timing(st: _Step) -> Blocks:
+    traj, opts = st.trajectory, st.problem.options
+    blocks = [((traj.t_ss - opts.min_ss_duration) / TIME_SCALE)[..., None]]
+    if opts.min_ds_duration > 0:
+        blocks.append(((traj.t_ds - opts.min_ds_duration) / TIME_SCALE)[..., None])
+    return blocks
+
+
+@dataclass(frozen=True)
+class Family:
+    """One constraint family: its name, what its values are scaled by, and its constraints."""
+
+    name: str
+    scale: str
+    blocks: Callable[[_Step], Blocks]
+
+
+#: Every constraint family in ``Evaluation.stacked`` order (the module docstring's tables).
+FAMILY_REGISTRY = (
+    Family("unilateral", "W; impulses m x 0.1 m/s", _unilateral),
+    Family("friction", "W; impulses m x 0.1 m/s", _friction),
+    Family("zmp", "0.1 m x W; impulses 0.1 m x m x 0.1 m/s", _zmp),
+    Family("clearance", "1 cm; foot speeds and the landing descent 0.1 m/s; landing speed its limit",
+           _clearance),
+    Family("knee", "0.1 rad; reach 1 cm", _knee),
+    Family("torque", "its limit", _actuator("torque")),
+    Family("velocity", "its limit", _actuator("velocity")),
+    Family("power", "its limit", _actuator("power")),
+    Family("timing", "0.1 s", _timing),
+)
+FAMILIES = tuple(f.name for f in FAMILY_REGISTRY)

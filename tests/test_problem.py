@@ -251,3 +251,18 @@ def test_the_walkable_problem_solves_double_support_with_the_limit_weighted_spli
         ds = ev.trajectory.ds
         expected = double_support(ROBOT, ds.q, ds.dq, ds.ddq, gait=gait, split="limit_weighted")[0]
         assert np.allclose(ev.torques_ds, expected, rtol=0, atol=1e-12)
+
+
+def test_the_docstring_tables_are_the_family_registry():
+    """The module docstring's two tables (scales, constraints) list the registered families in
+    their order, and the scale table gives each family's registered scale."""
+    doc = problem_module.__doc__.splitlines()
+    rules = [i for i, line in enumerate(doc) if line.startswith("==========")]
+    assert len(rules) == 6   # two tables of three rules each
+    scales = [line for line in doc[rules[1] + 1:rules[2]] if line.strip()]
+    assert [line.split()[0] for line in scales] == list(FAMILIES)
+    registry = {f.name: f.scale for f in problem_module.FAMILY_REGISTRY}
+    assert {line[:10].strip(): line[11:].strip() for line in scales} == registry
+    constraints = [line.split()[0] for line in doc[rules[4] + 1:rules[5]] if line[:1].strip()]
+    assert constraints == list(FAMILIES)
+    assert tuple(registry) == FAMILIES
