@@ -78,7 +78,6 @@ TESTED_ELSEWHERE = {
     "optimise.feasibility": "test_regression",
     "optimise.gaitfile": "test_optimised_gaits",
     "optimise.layout": "test_trajectory",
-    "optimise.multistart": "test_sweep",
     "optimise.nominal": "test_trajectory",
     "optimise.report": "test_reproduction",
     "optimise.solver": "test_solver_gradients",
