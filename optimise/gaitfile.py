@@ -98,7 +98,7 @@ def gait_document(problem: GaitProblem, result: SolveResult) -> dict:
                     "energy_loss": float(land.energy_loss)})
 
     worst = ev.worst()
-    return _jsonable({
+    doc = _jsonable({
         "schema": SCHEMA,
         "gait": gait,
         "speed": problem.speed,
@@ -133,6 +133,11 @@ def gait_document(problem: GaitProblem, result: SolveResult) -> dict:
             "P": result.params,
         },
     })
+    if math.isfinite(problem.options.max_ds_duration):
+        # Not a design margin (it fixes a double support for a comparison, optimise.shapes), so
+        # apart from them, and absent when off: every other gait file stays as it was.
+        doc["solver"]["max_ds_duration"] = problem.options.max_ds_duration
+    return doc
 
 
 def _jsonable(obj):

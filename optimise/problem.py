@@ -53,7 +53,8 @@ torque     ``|Gamma_j| <= tau_max_j`` (Table IV), as two inequalities; with desi
 velocity   ``|relative rate_j| <= omega_max_j``, as two inequalities
 power      ``|Gamma_j * rate_j| <= P_max_j``, as two inequalities
 timing     single support at least ``min_ss_duration`` long; with design margins double
-           support at least ``min_ds_duration``
+           support at least ``min_ds_duration``; double support at most ``max_ds_duration``
+           when that is finite (equal to ``min_ds_duration``: a fixed double support)
 ========== ===================================================================================
 
 Cost: ``C_W = (1 / step_length) * integral of Gamma^T Gamma dt`` over both phases (Eq. 8, with
@@ -137,6 +138,9 @@ class ProblemOptions:
     #: of the weight: the rear foot carries at most this at its planned lift-off (the last
     #: double-support sample), so that it leaves unloaded rather than being pulled off the floor
     max_liftoff_load: float = math.inf
+    #: s: longest double support (off by default). Not a design margin: it fixes the paper's
+    #: double support for a comparison (``optimise.shapes``, with ``min_ds_duration`` equal).
+    max_ds_duration: float = math.inf
 
     def __post_init__(self):
         for name in ("n_ds_samples", "n_ss_samples"):
@@ -145,6 +149,9 @@ class ProblemOptions:
                 raise ValueError(f"{name} must be odd and at least 3 (Simpson's rule), got {n}")
         if self.split not in SPLITS:
             raise ValueError(f"split must be one of {SPLITS}, got {self.split!r}")
+        if not self.max_ds_duration >= self.min_ds_duration:
+            raise ValueError(f"max_ds_duration must be at least min_ds_duration "
+                             f"({self.min_ds_duration:g} s), got {self.max_ds_duration!r}")
 
     def refined(self, factor: int) -> "ProblemOptions":
         """The same options on a grid ``factor`` times finer (for re-checks)."""
@@ -501,6 +508,8 @@ def _timing(st: _Step) -> Blocks:
     blocks = [((traj.t_ss - opts.min_ss_duration) / TIME_SCALE)[..., None]]
     if opts.min_ds_duration > 0:
         blocks.append(((traj.t_ds - opts.min_ds_duration) / TIME_SCALE)[..., None])
+    if math.isfinite(opts.max_ds_duration):
+        blocks.append(((opts.max_ds_duration - traj.t_ds) / TIME_SCALE)[..., None])
     return blocks
 
 

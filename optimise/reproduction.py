@@ -3,7 +3,9 @@
 Reads ``reports/golden_feasibility.json`` (the golden table, ``make golden``), solves both gaits at
 0.9 m/s from the shipped seeds, writes their gait files under ``reports/gaits/``, draws
 Figs. 8-14 under ``reports/figures/`` and writes the table of the paper's claims (errata
-item 10) beside ours.
+item 10) beside ours. The design study, the validated range and the paper's shapes at 0.9 m/s
+(``reports/paper_shapes.json``, ``python -m optimise.shapes``) each add a section when their
+document is present.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from .kinematics import point_jacobian
 from .parameters import DEFAULT_ROBOT
 from .problem import GaitProblem, ProblemOptions
 from .report import plot_cost_vs_speed, plot_foot_orientations, plot_stick_diagram, plot_torques
+from .solver import FEASIBILITY_TOL
 from .study import UNITS
 from .sweep import solve_speed
 
@@ -34,6 +37,8 @@ STUDY_FIGURE = "figures/study_knee_torque.png"
 #: The walkable profile's validated range (``make range``: ``validate range``) and its figure.
 VALIDATED_RANGE = "validated_range.json"
 VALIDATED_RANGE_FIGURE = "figures/validated_range.png"
+#: The paper's shapes at 0.9 m/s beside the free optimum (``python -m optimise.shapes``).
+PAPER_SHAPES = "paper_shapes.json"
 
 REPORT_SPEED = 0.9  # m/s, the paper's Figs. 9-14
 PAPER = {"range1": (0.22, 1.0), "range2": (0.5, 0.94), "min1": 0.36, "cross": 0.55,
@@ -228,6 +233,139 @@ def _demand(demand: dict) -> str:
                      f"{d['ss_time'] * 1e3:.0f} ms in single support)" for name, d in worst)
 
 
+def _verdict(row: dict) -> str:
+    return "feasible" if row["feasible"] else row["status"].replace("_", " ")
+
+
+def _velocity(row: dict) -> str:
+    return "({:+.2f}, {:+.2f})".format(*row["landing_velocity"])
+
+
+def _change(row: dict, base: dict) -> str:
+    return f"{100 * (row['cost'] / base['cost'] - 1):+.1f} %"
+
+
+def _shortfall(row: dict, scales: dict) -> str:
+    """Why a case is not feasible, and by how much its best point misses (its worst family's
+    scaled units)."""
+    family, miss = row["worst_family"], max(0.0, -row["worst_margin"])
+    scale = scales.get(family)
+    by = f"the {family} constraints by {miss:.4f}" + (f" (scaled by {scale})" if scale else "")
+    binding = f"binding: {', '.join(row['binding'])}"
+    if row["status"] == "not_converged":
+        where = ("it holds on the re-check grid too" if miss == 0 else
+                 f"between its samples it misses {by}")
+        return (f"no converged solve from the starts tried: its last point holds on the solve "
+                f"grid but is no optimum, and {where}; {binding}")
+    if row["status"] == "recheck_failed":
+        return f"converged on the solve grid, but between its samples it misses {by}; {binding}"
+    solve_miss = row.get("solve_worst_margin")
+    on_grids = ("" if solve_miss is None else
+                f" by {max(0.0, -solve_miss):.4f} on the solve grid (within {FEASIBILITY_TOL:g} "
+                "would hold) and, on the re-check grid,")
+    return (f"no feasible point found from the starts tried: its best point misses{on_grids} "
+            f"{by}; {binding}")
+
+
+def _case(rows: dict, fixed_ds: bool, slow_landing: bool) -> dict | None:
+    return next((r for r in rows.values()
+                 if r["fixed_ds"] == fixed_ds and r["slow_landing"] == slow_landing), None)
+
+
+def shapes_section(doc: dict) -> list[str]:
+    """The paper's shapes at 0.9 m/s beside the free optimum (``optimise.shapes``' document)."""
+    speed, limit = doc["speed"], doc["landing_speed_limit"]
+    lines = [
+        f"## The paper's shapes at {speed:.2f} m/s",
+        "",
+        f"The paper's gait 1 at {speed:.2f} m/s ends its double support at "
+        f"{doc['paper_t_ds']['1']:.2f} s and its gait 2 has the front foot flat at "
+        f"{doc['paper_t_ds']['2']:.2f} s, both with a landing foot that arrives slowly. Each is "
+        "solved here as the paper's problem with the double support's duration fixed to the "
+        f"paper's, alone and with each velocity component of the landing contact under {limit:g} "
+        "m/s, beside the free optimum and the free optimum with that landing limit alone "
+        "(`python -m optimise.shapes` writes `reports/paper_shapes.json`). Cost in N²·m·s "
+        "(against the free optimum where both are feasible); the landing velocity (v_x, v_y) is "
+        "the landing contact's just before the impact; worst margin: the smallest scaled margin "
+        "on the re-check grid four times finer than the solve grid (negative: violated). "
+        "*Infeasible* means that no feasible point was found from the starts tried (the case "
+        "it adds a constraint to, the shipped seeds, the nominal walk), not that none exists; "
+        "*not converged*: the last point holds on the solve grid but SLSQP did not converge; "
+        "*recheck failed*: converged, but violated between the solve samples.",
+        "",
+        "| gait | problem | verdict | cost | T_DS (s) | landing velocity (m/s) | worst margin | binding |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for gait, rows in doc["gaits"].items():
+        free = _case(rows, False, False)
+        for name, r in rows.items():
+            cost = f"{r['cost']:.1f}"
+            if free and r is not free and r["feasible"] and free["feasible"]:
+                cost += f" ({_change(r, free)})"
+            lines.append(f"| {gait} | {name} | {_verdict(r)} | {cost} | {r['t_ds']:.3f} | "
+                         f"{_velocity(r)} | {r['worst_margin']:+.5f} | "
+                         f"{', '.join(r['binding']) or '-'} |")
+    lines.append("")
+    for gait, rows in doc["gaits"].items():
+        lines += [_shape_reading(gait, rows, doc["paper_t_ds"][gait], limit, doc.get("scales", {})),
+                  ""]
+    lines += [
+        "Why the free optimum differs: the sthenic cost counts torque alone. A fast landing foot",
+        "is stopped by the inelastic impact of Eqs. (4)-(5), which costs kinetic energy but no",
+        "torque, so the free optimum swings the foot into the floor; a slow landing is a choice",
+        "the criterion does not make by itself, and the table gives its price. Where the paper's",
+        "double support is feasible and cheaper than our free optimum, our solves end on another",
+        "local optimum of the same problem; where no feasible point was found, either none exists",
+        "in our reading of the paper (docs/paper.md) or the starts tried do not reach one, and the",
+        "table gives by how much the best point found misses.",
+        "",
+    ]
+    return lines
+
+
+def _shape_reading(gait: str, rows: dict, t_ds: float, limit: float, scales: dict) -> str:
+    """One paragraph on a gait's paper shape against its free optimum, and the slow landing."""
+    free, free_slow = _case(rows, False, False), _case(rows, False, True)
+    fixed, fixed_slow = _case(rows, True, False), _case(rows, True, True)
+    free_text = (f"the free optimum ({free['cost']:.1f}, T_DS {free['t_ds']:.3f} s)"
+                 if free["feasible"] else
+                 f"the free solve, which ends {_verdict(free)} (T_DS {free['t_ds']:.3f} s)")
+    where = f"Gait {gait} with the paper's double support ({t_ds:.2f} s)"
+    if fixed["feasible"] and free["feasible"]:
+        cheaper = fixed["cost"] < free["cost"]
+        text = (f"{where} is feasible at {fixed['cost']:.1f}, {_change(fixed, free)} against "
+                f"{free_text}: " + ("the paper's shape is the cheaper local optimum." if cheaper
+                                    else "the free optimum is the cheaper one."))
+    elif fixed["feasible"]:
+        text = f"{where} is feasible at {fixed['cost']:.1f}, beside {free_text}."
+    else:
+        text = f"{where}: {_shortfall(fixed, scales)}. Beside it, {free_text}."
+    for name, slow, base in (("the paper's shape", fixed_slow, fixed),
+                             ("the free problem", free_slow, free)):
+        if slow is None:
+            continue
+        if slow["feasible"]:
+            price = f", {_change(slow, base)} against it without the limit" if base["feasible"] else ""
+            text += (f" With the landing under {limit:g} m/s, {name} is feasible at "
+                     f"{slow['cost']:.1f}{price} (landing velocity {_velocity(base)} -> "
+                     f"{_velocity(slow)} m/s).")
+        else:
+            text += f" With the landing under {limit:g} m/s, {name}: {_shortfall(slow, scales)}."
+    # Fixing the double support only adds constraints: a feasible fixed shape is a feasible
+    # point of the free problem too, so a free solve that ends worse missed it.
+    for fixed_row, free_row, landing in ((fixed, free, ""),
+                                         (fixed_slow, free_slow, " with the slow landing")):
+        if not (fixed_row and free_row and fixed_row["feasible"]):
+            continue
+        shape = (f" The paper's shape{landing} ({fixed_row['cost']:.1f}) is a feasible point of "
+                 f"the free problem{landing} too (fixing the double support only adds constraints)")
+        if not free_row["feasible"]:
+            text += shape + ", which that problem's own starts do not reach."
+        elif landing and fixed_row["cost"] < free_row["cost"]:
+            text += shape + f", cheaper than where that problem's own starts end ({free_row['cost']:.1f})."
+    return text
+
+
 def _margins(margins: dict) -> str:
     return ", ".join(f"{k} {v:g}" for k, v in sorted(margins.items())) or "-"
 
@@ -365,6 +503,9 @@ def build_report(reports: Path, *, speed: float = REPORT_SPEED) -> Path:
         "converge to the degenerate corner where all impulse constraints are active at once.",
         "",
     ]
+    shapes = reports / PAPER_SHAPES
+    if shapes.is_file():
+        lines += shapes_section(json.loads(shapes.read_text()))
     lines += [
         "## Landing",
         "",

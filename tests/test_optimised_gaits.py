@@ -164,3 +164,18 @@ def test_shipped_seeds_exist_for_both_gaits():
     for gait in (1, 2):
         seeds = load_seeds(GaitLayout.for_gait(gait))
         assert len(seeds) >= 3, f"gait {gait} has {len(seeds)} shipped seeds"
+
+
+def test_a_bounded_double_support_is_recorded_beside_the_design_margins(solved):
+    import dataclasses
+
+    problem, sol, doc = solved
+    # Off (the default): not in the file, and not among the design margins.
+    assert "max_ds_duration" not in doc["solver"]
+    assert "max_ds_duration" not in doc["solver"]["design_margins"]
+    fixed = dataclasses.replace(problem.options, min_ds_duration=0.1, max_ds_duration=0.1)
+    result = dataclasses.replace(sol.result, options=fixed)
+    bounded = gait_document(problem.with_options(fixed), result)
+    assert bounded["solver"]["max_ds_duration"] == 0.1
+    assert bounded["solver"]["design_margins"] == {**doc["solver"]["design_margins"],
+                                                   "min_ds_duration": 0.1}

@@ -226,6 +226,25 @@ def test_timing_is_duration_beyond_its_minimum_over_a_tenth_of_a_second(plan):
     assert long_ds == pytest.approx((float(tr.t_ds) - 5.0) / TIME_SCALE, abs=1e-9)
 
 
+def test_the_longest_double_support_adds_one_timing_constraint_only_when_finite(plan):
+    problem, params, ev = plan
+    t_ds = float(ev.trajectory.t_ds)
+    base = ev.constraints["timing"]
+    # Off (the default): no entry, every family as it was.
+    assert problem.options.max_ds_duration == float("inf")
+    for longest in (t_ds + 0.05, 0.001):
+        capped = _with(problem, max_ds_duration=longest).evaluate(params).constraints
+        assert np.array_equal(capped["timing"][:-1], base)
+        assert capped["timing"][-1] == pytest.approx((longest - t_ds) / TIME_SCALE, abs=1e-12)
+        assert all(np.array_equal(capped[f], ev.constraints[f]) for f in FAMILIES if f != "timing")
+    # A fixed double support: both bounds at the same duration, each side its own entry.
+    fixed = _with(problem, min_ds_duration=0.12, max_ds_duration=0.12).evaluate(params)
+    assert np.allclose(fixed.constraints["timing"][1:], [(t_ds - 0.12) / TIME_SCALE,
+                                                         (0.12 - t_ds) / TIME_SCALE], atol=1e-12)
+    with pytest.raises(ValueError, match="max_ds_duration"):
+        ProblemOptions(min_ds_duration=0.05, max_ds_duration=0.04)
+
+
 def test_cost_residuals_square_to_the_cost(plan):
     problem, _, ev = plan
     assert np.sum(problem.cost_residuals(ev) ** 2) == pytest.approx(float(ev.cost), rel=1e-12)

@@ -112,3 +112,90 @@ def test_a_regenerated_report_keeps_a_gait_file_whose_only_change_is_the_wall_ti
     # A different gait is written.
     assert write_unless_only_timing_changed(path, {**doc, "cost": 1.6})
     assert _json.loads(path.read_text())["cost"] == 1.6
+
+
+def _shape(fixed_ds, slow_landing, **row):
+    base = {"fixed_ds": fixed_ds, "slow_landing": slow_landing, "options": {},
+            "status": "feasible", "feasible": True, "cost": 100.0, "t_ds": 0.02,
+            "landing_velocity": [2.0, -0.05], "binding": ["torque"], "worst_margin": 0.0,
+            "worst_family": "torque", "solve_worst_margin": 0.0,
+            "start": "shipped seed at 0.90 m/s", "starts_tried": 1}
+    return {**base, **row}
+
+
+def test_the_shapes_section_sets_each_problem_beside_the_free_optimum():
+    from optimise.reproduction import shapes_section
+
+    gait1 = {"free": _shape(False, False),
+             "free, slow landing": _shape(False, True, cost=120.0, landing_velocity=[0.1, -0.08]),
+             "T_DS = 0.12 s": _shape(True, False, cost=110.0, t_ds=0.12, binding=["torque", "timing"]),
+             "T_DS = 0.12 s, slow landing": _shape(True, True, status="infeasible", feasible=False,
+                                                   cost=90.0, t_ds=0.118, worst_margin=-0.0123,
+                                                   worst_family="friction", solve_worst_margin=-0.01,
+                                                   binding=["friction", "timing"])}
+    gait2 = {"free": _shape(False, False, status="not_converged", feasible=False, cost=900.0,
+                            t_ds=0.15, worst_margin=-0.0021, worst_family="zmp"),
+             "free, slow landing": _shape(False, True, status="infeasible", feasible=False,
+                                          cost=950.0, worst_margin=-0.3, worst_family="power",
+                                          solve_worst_margin=-0.28),
+             "T_DS = 0.04 s": _shape(True, False, status="infeasible", feasible=False, cost=700.0,
+                                     t_ds=0.041, worst_margin=-0.05, worst_family="timing",
+                                     solve_worst_margin=-0.05, binding=["timing", "zmp"]),
+             "T_DS = 0.04 s, slow landing": _shape(True, True, cost=720.0, t_ds=0.04)}
+    doc = {"speed": 0.9, "landing_speed_limit": 0.1, "paper_t_ds": {"1": 0.12, "2": 0.04},
+           "scales": {"friction": "W; impulses m x 0.1 m/s", "timing": "0.1 s", "power": "its limit"},
+           "gaits": {"1": gait1, "2": gait2}}
+    text = "\n".join(shapes_section(doc))
+    assert "## The paper's shapes at 0.90 m/s" in text
+    assert "no feasible point was found from the starts tried" in text
+    # The table: each case, its cost against the free optimum only where both are feasible.
+    assert "| 1 | free | feasible | 100.0 | 0.020 | (+2.00, -0.05) | +0.00000 | torque |" in text
+    assert "| 1 | T_DS = 0.12 s | feasible | 110.0 (+10.0 %) | 0.120 |" in text
+    assert "| 1 | T_DS = 0.12 s, slow landing | infeasible | 90.0 | 0.118 |" in text
+    assert "| 2 | T_DS = 0.04 s, slow landing | feasible | 720.0 | 0.040 |" in text
+    # The readings: the paper's shape against the free optimum, and what the slow landing costs.
+    assert ("Gait 1 with the paper's double support (0.12 s) is feasible at 110.0, +10.0 % against "
+            "the free optimum (100.0, T_DS 0.020 s): the free optimum is the cheaper one.") in text
+    assert ("With the landing under 0.1 m/s, the paper's shape: no feasible point found from the "
+            "starts tried: its best point misses by 0.0100 on the solve grid (within 0.0001 "
+            "would hold) and, on the re-check grid, the friction constraints by 0.0123 "
+            "(scaled by W; impulses m x 0.1 m/s); binding: friction, timing.") in text
+    assert ("With the landing under 0.1 m/s, the free problem is feasible at 120.0, +20.0 % against "
+            "it without the limit (landing velocity (+2.00, -0.05) -> (+0.10, -0.08) m/s).") in text
+    assert ("Gait 2 with the paper's double support (0.04 s): no feasible point found from the "
+            "starts tried: its best point misses by 0.0500 on the solve grid (within 0.0001 "
+            "would hold) and, on the re-check grid, the timing constraints by 0.0500 "
+            "(scaled by 0.1 s); binding: timing, zmp. Beside it, the free solve, which ends not "
+            "converged (T_DS 0.150 s).") in text
+    # No cost change against a case that is not feasible.
+    assert "the paper's shape is feasible at 720.0 (landing velocity" in text
+    assert ("With the landing under 0.1 m/s, the free problem: no feasible point found from the "
+            "starts tried: its best point misses by 0.2800 on the solve grid") in text
+    assert "the power constraints by 0.3000 (scaled by its limit)" in text
+    # The fixed shape only adds constraints, so a feasible one is a point of the free problem.
+    assert ("The paper's shape with the slow landing (720.0) is a feasible point of the free "
+            "problem with the slow landing too (fixing the double support only adds "
+            "constraints), which that problem's own starts do not reach.") in text
+    assert "The paper's shape (700.0)" not in text
+
+
+def test_the_shapes_section_tells_an_unconverged_solve_from_an_infeasible_one():
+    from optimise.reproduction import shapes_section
+
+    t_ds = "T_DS = 0.12 s"
+    rows = {"free": _shape(False, False), "free, slow landing": _shape(False, True),
+            t_ds: _shape(True, False, status="not_converged", feasible=False, cost=80.0,
+                         worst_margin=-0.0021, worst_family="zmp", binding=["zmp"]),
+            t_ds + ", slow landing": _shape(True, True, status="recheck_failed", feasible=False,
+                                            worst_margin=-0.02, worst_family="torque")}
+    doc = {"speed": 0.9, "landing_speed_limit": 0.1, "paper_t_ds": {"1": 0.12, "2": 0.04},
+           "scales": {"zmp": "0.1 m x W", "torque": "its limit"}, "gaits": {"1": rows}}
+    text = "\n".join(shapes_section(doc))
+    assert "| 1 | T_DS = 0.12 s | not converged | 80.0 |" in text
+    assert ("Gait 1 with the paper's double support (0.12 s): no converged solve from the starts "
+            "tried: its last point holds on the solve grid but is no optimum, and between its "
+            "samples it misses the zmp constraints by 0.0021 (scaled by 0.1 m x W); binding: "
+            "zmp.") in text
+    assert ("the paper's shape: converged on the solve grid, but between its samples it misses "
+            "the torque constraints by 0.0200 (scaled by its limit)") in text
+    assert "the sthenic cost counts torque alone" in text
