@@ -73,7 +73,8 @@ golden-paper: setup
 
 # The validated speed range of the walkable profile (reports/validated_range.json and
 # reports/figures/validated_range.png): at each 0.05 m/s speed the design loop (optimise,
-# validate over 10 steps, raise the margin a failed check maps to; 3 rounds), the strict-clock
+# validate over 10 steps, raise the margin a failed check maps to; 4 rounds; a stepping stone
+# halfway to the neighbour where a speed does not validate), the strict-clock
 # verdict, the weak-plan replays, the model-error ensemble and the cost against the paper's
 # optimum. Long: about a minute per round and speed on 2 cores.
 range: setup

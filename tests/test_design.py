@@ -84,7 +84,8 @@ def _fake_loop(monkeypatch, robust_gait1_path, verdicts):
 
     def judge(plan, options):
         failed = verdicts(*calls[-1])
-        names = ("impact: touchdown time", "slip: rear/swing foot speed", "no fall: hip height")
+        names = ("impact: touchdown time", "slip: rear/swing foot speed", "no fall: hip height",
+                 "torque: time at a limit")
         checks = tuple(CheckResult(name=n, status=CheckStatus.FAIL if n in failed else
                                    CheckStatus.PASS, measured="", planned="", tolerance="")
                        for n in names)
@@ -124,6 +125,71 @@ def test_the_loop_keeps_the_better_first_start_and_raises_one_margin_a_round(
     assert doc["design"]["raised"][0]["because"] == ["impact: touchdown time"]
 
 
+def test_a_later_round_also_starts_from_the_neighbour_and_keeps_the_better_replay(
+        monkeypatch, tmp_path, robust_gait1_path):
+    import json
+
+    from validate.design import design_speed
+
+    neighbour = tmp_path / "neighbour.json"
+    neighbour.write_text(Path(robust_gait1_path).read_text())
+
+    def verdicts(start, margins, split):
+        if start == "neighbour.json":
+            return set() if margins else {"impact: touchdown time", "slip: rear/swing foot speed"}
+        return {"impact: touchdown time"}
+
+    calls = _fake_loop(monkeypatch, robust_gait1_path, verdicts)
+    result = design_speed(1, 0.5, profile="walkable", out=tmp_path / "out.json",
+                          warm_start=neighbour)
+    # Round 1 kept the seeds' gait; round 2 solved from it, then from the neighbour, whose
+    # gait validated and was kept.
+    assert calls == [("neighbour.json", {}, "limit_weighted"), (None, {}, "limit_weighted"),
+                     ("round1.json", {"min_landing_descent": LANDING_DESCENT}, "limit_weighted"),
+                     ("neighbour.json", {"min_landing_descent": LANDING_DESCENT},
+                      "limit_weighted")]
+    assert result.validated and result.rounds == 2 and result.first_start == "cold"
+    assert json.loads((tmp_path / "out.json").read_text())["start"] == "neighbour.json"
+
+
+def test_a_gait_that_fails_on_the_event_clock_and_passes_on_the_plan_clock_walks_on_it(
+        monkeypatch, tmp_path, robust_gait1_path):
+    import json
+    from types import SimpleNamespace
+
+    from validate import design
+    from validate.checks import CheckResult, CheckStatus, Validation
+
+    calls = _fake_loop(monkeypatch, robust_gait1_path, lambda *call: set())
+    clocks = []
+
+    def judge(plan, options):
+        clocks.append(options.clock)
+        status = CheckStatus.PASS if options.clock == "plan" else CheckStatus.FAIL
+        check = CheckResult(name="impact: landing impulse", status=status, measured="",
+                            planned="", tolerance="")
+        return SimpleNamespace(validation=Validation(checks=(check,), events=(), signals=None))
+
+    monkeypatch.setattr(design, "validate_plan", judge)
+    result = design.design_speed(1, 0.5, profile="walkable", out=tmp_path / "out.json")
+    # One solve, judged on the event clock and then on the plan clock, which passed: no raise.
+    assert len(calls) == 1 and clocks == ["event", "plan"]
+    assert result.validated and result.clock == "plan" and result.raises == ()
+    assert json.loads((tmp_path / "out.json").read_text())["design"]["clock"] == "plan"
+
+
+def test_a_gait_that_passes_on_the_event_clock_is_not_replayed_on_the_plan_clock(
+        monkeypatch, tmp_path, robust_gait1_path):
+    import json
+
+    from validate import design
+
+    _fake_loop(monkeypatch, robust_gait1_path, lambda *call: set())
+    result = design.design_speed(1, 0.5, profile="walkable", out=tmp_path / "out.json")
+    assert result.validated and result.clock == "event"
+    assert json.loads((tmp_path / "out.json").read_text())["design"]["clock"] == "event"
+
+
 def test_a_margin_at_its_bound_gives_way_to_the_next_row(monkeypatch, tmp_path,
                                                           robust_gait1_path):
     from validate.design import design_speed
@@ -145,6 +211,24 @@ def test_a_margin_at_its_bound_gives_way_to_the_next_row(monkeypatch, tmp_path,
     assert result.split == "limit_weighted"
     # No round did better than the first, so the first is the result, with nothing raised.
     assert not result.validated and result.first_start == "cold" and result.raises == ()
+
+
+def test_joints_at_their_limit_raise_the_double_support_reserve_in_half_steps_then_the_reserve(
+        monkeypatch, tmp_path, robust_gait1_path):
+    from optimise.problem import WALKABLE
+    from validate.design import design_speed
+
+    def verdicts(start, margins, split):
+        return {"torque: time at a limit"}
+
+    calls = _fake_loop(monkeypatch, robust_gait1_path, verdicts)
+    design_speed(1, 0.5, profile="walkable", out=tmp_path / "out.json", max_rounds=4)
+    raised = [c[1] for c in calls[:4]]
+    assert raised[0] == {}
+    assert raised[1] == {"ds_torque_margin": pytest.approx(0.05)}
+    assert raised[2] == {"ds_torque_margin": pytest.approx(0.1)}
+    assert raised[3] == {"ds_torque_margin": pytest.approx(0.1),
+                         "torque_margin": pytest.approx(WALKABLE.torque_margin + 0.05)}
 
 
 def test_where_the_profiles_split_does_not_validate_the_papers_may(monkeypatch, tmp_path,

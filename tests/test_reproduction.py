@@ -95,6 +95,17 @@ def test_the_validated_range_section_gives_the_cause_of_each_failure():
     torque_row["failed"].append({"check": "no fall: hip height", "measured": "-800 mm"})
     row = next(line for line in validated_range_section(doc) if line.startswith("| 0.60 |"))
     assert "asked" not in row and "no fall: hip height" in row
+    # A design kept from its stepping stone says so in its start.
+    torque_row["stepping_stone"] = {"speed": 0.575, "validated": True, "checks_passed": 24}
+    row = next(line for line in validated_range_section(doc) if line.startswith("| 0.60 |"))
+    assert "| not validated | warm via 0.575 | limit_weighted |" in row
+    # A verdict reached on the plan clock names it, and what the event clock failed.
+    torque_row.update(validated=True, failed=[], clock="plan", event_clock={
+        "checks_passed": 23, "checks_total": 24,
+        "failed": [{"check": "impact: landing impulse", "measured": "4.16 N*s (step 0)"}]})
+    row = next(line for line in validated_range_section(doc) if line.startswith("| 0.60 |"))
+    assert ("| **validated** on the plan clock (event clock 23/24: impact: landing impulse "
+            "4.16 N*s (step 0)) | warm via 0.575 |") in row
 
 
 def test_a_regenerated_report_keeps_a_gait_file_whose_only_change_is_the_wall_time(tmp_path):

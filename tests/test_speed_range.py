@@ -88,7 +88,7 @@ def test_the_range_designs_outward_and_takes_a_second_look(monkeypatch, tmp_path
                             first_start="cold" if ok else None,
                             infeasible=None if ok else {"status": "infeasible", "binding": []})
 
-    def judge(path, *, ensemble):
+    def judge(path, *, ensemble, clock="event"):
         return {"validated": True, "checks_passed": 1, "checks_total": 1, "failed": [],
                 "strict": {"checks_passed": 1, "checks_total": 1}, "weak_plan_fails": True,
                 "ensemble_pass_fraction": 0.0, "torque_demand": {}, "cost": 1.0}
@@ -126,7 +126,7 @@ def test_a_feasible_speed_that_did_not_validate_gets_a_second_look_kept_only_if_
         return DesignResult(gait=gait, speed=speed, profile=profile, rounds=1, feasible=True,
                             path=Path(out), validation=None, first_start="cold")
 
-    def judge(path, *, ensemble):
+    def judge(path, *, ensemble, clock="event"):
         doc = _json.loads(Path(path).read_text())
         speed, start = doc["solver"]["P"][0], doc["start"]
         # The anchor (0.30) validates only from 0.35's gait; 0.20 validates from nowhere.
@@ -140,12 +140,75 @@ def test_a_feasible_speed_that_did_not_validate_gets_a_second_look_kept_only_if_
     monkeypatch.setattr(speed_range, "judge_speed", judge)
     doc = speed_range.run_range([1], [0.2, 0.25, 0.3, 0.35], out=tmp_path / "range.json",
                                 gait_dir=tmp_path, log=lambda line: None)
-    # 0.20 started from 0.25 and gets no second look; the anchor gets one from 0.25 (no gait
-    # that validates: not kept), then from 0.35 (kept).
-    assert calls[4:] == [(0.3, "gait1_v0.250.json"), (0.3, "gait1_v0.350.json")]
-    rows = doc["gaits"]["1"]["speeds"]
+    # 0.20 started from 0.25, did not validate, and is designed again through the stepping
+    # stone 0.225 (no better: the first design kept), and gets no second look; the anchor gets
+    # one from 0.25 (no gait that validates: not kept), then from 0.35 (kept).
+    assert calls[4:6] == [(0.225, "gait1_v0.250.json"), (0.2, "gait1_v0.225.json")]
+    assert calls[6:] == [(0.3, "gait1_v0.250.json"), (0.3, "gait1_v0.350.json")]
+    assert _json.loads((tmp_path / "gait1_v0.200.json").read_text())["start"] == "gait1_v0.250.json"
+    assert "stepping_stone" not in rows_of(doc)["0.20"]
+    rows = rows_of(doc)
     assert rows["0.30"]["validated"] and rows["0.30"]["second_look"]
     assert rows["0.30"]["warm_start"] == 0.35 and "second_look" not in rows["0.20"]
     kept = _json.loads((tmp_path / "gait1_v0.300.json").read_text())
     assert kept["start"] == "gait1_v0.350.json"
     assert doc["gaits"]["1"]["validated_range"] == [0.25, 0.35]
+
+
+def rows_of(doc):
+    return doc["gaits"]["1"]["speeds"]
+
+
+def test_the_stepping_stone_is_halfway_and_only_for_a_full_step():
+    from validate.speed_range import MIN_CONTINUATION_STEP, stepping_stone
+
+    assert stepping_stone(0.8, 0.75) == 0.775
+    assert stepping_stone(0.2, 0.25) == 0.225
+    assert stepping_stone(0.3, 0.3 + 2 * MIN_CONTINUATION_STEP) == 0.325
+    assert stepping_stone(0.2, 0.2 + MIN_CONTINUATION_STEP) is None
+
+
+def test_a_speed_that_validates_only_through_its_stepping_stone_keeps_that_design(
+        monkeypatch, tmp_path):
+    import json as _json
+    from pathlib import Path
+
+    from validate import speed_range
+    from validate.design import DesignResult
+
+    calls = []
+
+    def design(gait, speed, *, profile, out, max_rounds, warm_start, log):
+        start = None if warm_start is None else Path(warm_start).name
+        calls.append((speed, start))
+        # 0.40 has no gait from 0.30's; 0.35 validates only from the stone 0.325's gait.
+        ok = not (speed == 0.4 and start == "gait1_v0.300.json")
+        if ok:
+            Path(out).write_text(_json.dumps({"solver": {"P": [speed], "grid": [11, 31]},
+                                              "cost": 1.0, "start": start}))
+        return DesignResult(gait=gait, speed=speed, profile=profile, rounds=1, feasible=ok,
+                            path=Path(out) if ok else None, validation=None,
+                            first_start="warm" if ok else None)
+
+    def judge(path, *, ensemble, clock="event"):
+        doc = _json.loads(Path(path).read_text())
+        ok = doc["solver"]["P"][0] != 0.35 or doc["start"] == "gait1_v0.325.json"
+        return {"validated": ok, "checks_passed": 2 if ok else 1, "checks_total": 2,
+                "failed": [] if ok else [{"check": "x", "measured": "", "tolerance": ""}],
+                "strict": {"checks_passed": 1, "checks_total": 2}, "weak_plan_fails": True,
+                "ensemble_pass_fraction": 0.0 if ok else None, "torque_demand": {}, "cost": 1.0}
+
+    monkeypatch.setattr(speed_range, "design_speed", design)
+    monkeypatch.setattr(speed_range, "judge_speed", judge)
+    doc = speed_range.run_range([1], [0.3, 0.35, 0.4], out=tmp_path / "range.json",
+                                gait_dir=tmp_path, anchor=0.3, log=lambda line: None)
+    # 0.35 from 0.30 fails, then the stone 0.325 from 0.30, then 0.35 from the stone
+    # (validated: kept); 0.40 starts from that design and needs no stone.
+    assert calls == [(0.3, None), (0.35, "gait1_v0.300.json"), (0.325, "gait1_v0.300.json"),
+                     (0.35, "gait1_v0.325.json"), (0.4, "gait1_v0.350.json")]
+    row = rows_of(doc)["0.35"]
+    assert row["validated"] and row["warm_start"] == 0.3
+    assert row["stepping_stone"] == {"speed": 0.325, "validated": False, "checks_passed": None}
+    kept = _json.loads((tmp_path / "gait1_v0.350.json").read_text())
+    assert kept["start"] == "gait1_v0.325.json"
+    assert doc["gaits"]["1"]["validated_range"] == [0.3, 0.4]

@@ -138,6 +138,22 @@ def test_replay_prints_the_table_and_writes_the_report(capsys, tmp_path, monkeyp
     assert f"wrote {Path('reports/validation/gait1_v0.50.json')}" in out
 
 
+def test_a_designed_gait_replays_on_its_design_clock_unless_told(capsys, tmp_path, monkeypatch,
+                                                                 gait1_file):
+    monkeypatch.chdir(tmp_path)
+    designed = tmp_path / "designed.json"
+    doc = json.loads(gait1_file.read_text())
+    designed.write_text(json.dumps(dict(doc, design={"verdict": "pass", "clock": "plan"})))
+    report = tmp_path / "reports" / "validation" / "gait1_v0.50.json"
+    _, out, _ = _main(capsys, "--gait-file", str(designed), "--steps", "1")
+    assert "on the plan clock (the gait file's design clock)" in out
+    assert "on the event clock: " in out  # the other clock's verdict
+    assert json.loads(report.read_text())["controller"]["clock"] == "plan"
+    _, out, _ = _main(capsys, "--gait-file", str(designed), "--steps", "1", "--clock", "event")
+    assert ", on the event clock\n" in out and "on the plan clock (strict): " in out
+    assert json.loads(report.read_text())["controller"]["clock"] == "event"
+
+
 def test_cached_gait_is_used(capsys, tmp_path, monkeypatch, gait1_file):
     monkeypatch.chdir(tmp_path)
     cache = tmp_path / ".cache" / "gaits"

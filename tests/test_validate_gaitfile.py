@@ -57,6 +57,16 @@ def test_schema_errors_are_one_line(gait1_doc):
     _expect(relabel_gait(gait1_doc, 1) | {"impacts": []}, "gait 1 must have impacts ['flat'], got []")
 
 
+def test_the_design_entrys_clock_is_the_controllers_clock(gait1_doc):
+    assert parse_gait_document(gait1_doc).controller_clock is None
+    assert parse_gait_document(dict(gait1_doc, design={"verdict": "pass"})).controller_clock is None
+    for clock in ("event", "plan"):
+        doc = dict(gait1_doc, design={"verdict": "pass", "clock": clock})
+        assert parse_gait_document(doc).controller_clock == clock
+    _expect(dict(gait1_doc, design={"clock": "wall"}),
+            "design.clock must be one of event, plan, got 'wall'")
+
+
 def test_file_errors(tmp_path):
     with pytest.raises(GaitFileError, match=r"^gait file not found: .*none\.json$"):
         load_gait_file(tmp_path / "none.json")

@@ -67,7 +67,9 @@ def test_the_validated_range_still_validates(gait, speed, tmp_path):
     path = write_optimised(tmp_path / f"gait{gait}_v{speed:.3f}.json", gait, speed, options,
                            feasible=True, warm=(speed, np.asarray(solution["P"])),
                            warm_grid=tuple(solution["grid"]))
-    validation = validate_plan(load_gait_file(path), ReplayOptions(steps=DESIGN_STEPS)).validation
+    # On the controller's clock the design loop validated the gait on.
+    replay_options = ReplayOptions(steps=DESIGN_STEPS, clock=row.get("clock", "event"))
+    validation = validate_plan(load_gait_file(path), replay_options).validation
     failed = validation.failed()
     assert not failed, (f"gait {gait} at {speed:.2f} m/s no longer validates: "
                         + "; ".join(f"{c.name}: {c.measured}" for c in failed))

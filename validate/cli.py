@@ -164,10 +164,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--feedforward-scale", type=_scale, default=1.0, metavar="S",
                    help="experiment: send the planned torques scaled by S (0.6: a plan too weak "
                         "to walk, which must fail)")
-    p.add_argument("--clock", choices=CLOCKS, default="event",
-                   help="the reference's clock: event (default: each step restarts at the sensed "
+    p.add_argument("--clock", choices=CLOCKS, default=None,
+                   help="the reference's clock: event (each step restarts at the sensed "
                         "touchdown, gait 2's single support at the sensed forefoot impact) or "
-                        "plan (strict: the plan's own clock, timing errors accumulate)")
+                        "plan (strict: the plan's own clock, timing errors accumulate); default: "
+                        "the clock the gait file's design entry was validated on, else event")
     p.add_argument("--contact", choices=CONTACT_VARIANT_NAMES, default="model",
                    help="experiment: replay under this contact variant (default: the model's own "
                         "settings; see --contact-sensitivity)")
@@ -255,14 +256,18 @@ def _run_replay(argv) -> int:
     options = ReplayOptions(steps=args.steps, kp=args.kp, kd=args.kd,
                             feedforward=not args.no_feedforward,
                             feedforward_scale=args.feedforward_scale, friction=args.friction,
-                            model_path=str(args.model), contact=args.contact, clock=args.clock)
+                            model_path=str(args.model), contact=args.contact,
+                            clock=args.clock or plan.controller_clock or "event")
     print(f"gait {plan.gait} at {plan.speed:.3f} m/s from {source.path} ({source.kind}): step "
           f"{plan.step_length:.4f} m in {plan.step_time:.4f} s, T_DS {plan.t_ds:.4f} s")
     print(f"replay: {args.steps} steps in {args.model}, torque = tau_ff"
           f"{'' if options.feedforward else ' (zeroed)'} + Kp (q_ref - q) + Kd (qd_ref - qd), "
           f"Kp {','.join(f'{v:g}' for v in args.kp)}, Kd {','.join(f'{v:g}' for v in args.kd)}"
           + (f", friction {args.friction:g}" if args.friction else "")
-          + (f", contact variant {args.contact}" if args.contact != "model" else ""))
+          + (f", contact variant {args.contact}" if args.contact != "model" else "")
+          + f", on the {options.clock} clock"
+          + (" (the gait file's design clock)" if args.clock is None and plan.controller_clock
+             else ""))
     try:
         outcome = validate_plan(plan, options, rrd=args.rrd, spawn=args.spawn,
                                 ensemble=args.ensemble)

@@ -7,9 +7,13 @@ For one gait and speed, starting from a profile's margins (``optimise --profile`
    designed gait, as continuation does) the first round solves twice, from it and from the
    shipped seeds, and keeps the one whose replay passes more checks: the two reach different
    local optima, and either may walk where the other does not. Each later round starts from
-   the round before it: a raised margin moves the optimum a little, and a cold start could land
-   on another branch of gaits;
-2. the validator replays it over ``DESIGN_STEPS`` steps on the event clock;
+   the round before it (a raised margin moves the optimum a little, and a cold start could land
+   on another branch of gaits) and again from the neighbour, and keeps the better replay: the
+   raised margin's optimum near the round before may not walk where the one near the neighbour
+   does;
+2. the validator replays it over ``DESIGN_STEPS`` steps on the event clock, and where that
+   fails, on the plan clock (``_verdict``): a gait that passes every check on either walks, and
+   the gait file records the clock;
 3. if a check fails, the margin of the first ``MARGIN_FOR_CHECK`` row that matches a failed
    check (the table is in order of priority) is raised once (``raise_margin``), and the loop goes
    back to 1, for at most ``MAX_ROUNDS`` rounds. One margin a round, so that each raise is seen
@@ -23,7 +27,8 @@ The loop moves only the designer's margins. The judge - the model, its contact s
 check's tolerance - is never touched: a plan passes on the same terms as any other.
 
 The result's gait file gets a ``design`` entry: the profile, every raise (round, margin, old and
-new value, the failed checks that caused it), the round it comes from and its verdict.
+new value, the failed checks that caused it), the round it comes from, its verdict and the
+controller's clock it was reached on.
 """
 
 from __future__ import annotations
@@ -82,9 +87,10 @@ MARGIN_FOR_CHECK = (
     ("DS front foot", "zmp_margin", "add", 0.01, 0.05),
     ("SS stance foot", "zmp_margin", "add", 0.01, 0.05),
     # No authority left for the feedback: more torque reserve, first in double support, where
-    # the landing transient's feedback saturates the joints (the torque reserve again, on top of
-    # it). Before the slips: a foot held by a joint at its limit slides for that reason.
-    ("torque: time at a limit", "ds_torque_margin", "add", 0.1, 0.1),
+    # the landing transient's feedback saturates the joints (on top of the torque reserve), in
+    # two half steps: at a gait's top speeds the full step leaves no feasible gait. Before the
+    # slips: a foot held by a joint at its limit slides for that reason.
+    ("torque: time at a limit", "ds_torque_margin", "add", 0.05, 0.1),
     ("torque: time at a limit", "torque_margin", "add", 0.05, 0.3),
     # A slide: first of a rear foot that the swing pulls off the floor while it still carries
     # load (gait 1's rear toe may leave with a fifth of the weight on it), so let it leave
@@ -157,6 +163,8 @@ class DesignResult:
     #: Where no gait was feasible: the optimiser's verdict and the constraint families that
     #: bound at its best point (from the gait file it writes marked infeasible), if it wrote one.
     infeasible: dict | None = None
+    #: The replay controller's clock of ``validation`` (``_verdict``), None if none was feasible.
+    clock: str | None = None
 
     @property
     def validated(self) -> bool:
@@ -211,6 +219,7 @@ class _Round:
     raises: tuple[Raise, ...]
     design_margins: dict
     split: str | None
+    clock: str
 
     @property
     def score(self) -> tuple[bool, int]:
@@ -238,11 +247,17 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
         for round_ in range(1, max_rounds + 1):
             attempt = Path(tmp) / f"round{round_}.json"
             # Round 1 from the neighbour and from the shipped seeds, the better replay kept;
-            # each later round from its base.
-            starts = ([warm_start, None] if warm_start is not None else [None]) if base is None \
-                else [base.path]
+            # each later round from its base and from the neighbour (the base first, so that a
+            # tie keeps the base's branch).
+            if base is None:
+                starts = [warm_start, None] if warm_start is not None else [None]
+            else:
+                starts = [base.path] + ([warm_start] if warm_start is not None else [])
             entries = []
+            seeds_tried = False
             for begin in starts:
+                if begin is None and seeds_tried:
+                    continue
                 path = attempt.with_suffix(f".{len(entries)}.json")
                 try:
                     run_optimiser(gait, speed, path, profile=profile, margins=overrides,
@@ -253,26 +268,29 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
                         f"{'the seeds' if begin is None else begin.name} ({exc})")
                     infeasible = _infeasible_verdict(path, overrides) or infeasible
                     # The optimiser tries the shipped seeds after a failed warm start itself.
-                    break
-                validation = validate_plan(plan, options).validation
-                entries.append((_score(validation), path, validation, begin))
+                    seeds_tried = True
+                    continue
+                validation, clock = _verdict(plan, options)
+                entries.append((_score(validation), path, validation, begin, clock))
+                if validation.status is CheckStatus.PASS:
+                    break  # no start can do better
             rounds = round_
             if entries:
-                _, chosen_path, validation, begin = max(entries, key=lambda entry: entry[0])
+                _, chosen_path, validation, begin, clock = max(entries, key=lambda entry: entry[0])
                 chosen_path.replace(attempt)
                 if round_ == 1:
                     first_start = "cold" if begin is None else "warm"
                 doc = json.loads(attempt.read_text())
                 solver = doc.get("solver", {})
                 this = _Round(attempt, validation, dict(overrides), chain,
-                              dict(solver.get("design_margins", {})), solver.get("split"))
+                              dict(solver.get("design_margins", {})), solver.get("split"), clock)
                 log(f"round {round_}: {validation.status.value} {validation.passed_count}/"
                     f"{len(validation.checks)} with {overrides or 'the profile'}"
-                    + (f", from {'the seeds' if begin is None else 'the neighbour'}"
-                       if round_ == 1 and len(starts) > 1 else ""))
+                    + (f" on the {clock} clock" if clock != options.clock else "")
+                    + (f", from {_start_name(begin, warm_start)}" if len(starts) > 1 else ""))
                 if best is None or this.score > best.score:
                     best = this
-                    _write(out, doc, profile, list(chain), round_, validation)
+                    _write(out, doc, profile, list(chain), round_, validation, clock)
                 if base is None or this.score >= base.score:
                     base, tried = this, set()
                 if this.score[0]:
@@ -293,7 +311,14 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
                             margins=dict(overrides), infeasible=infeasible, split=split)
     return DesignResult(gait=gait, speed=speed, profile=profile, rounds=rounds, feasible=True,
                         path=out, validation=best.validation, raises=best.raises,
-                        margins=best.margins, first_start=first_start, split=best.split)
+                        margins=best.margins, first_start=first_start, split=best.split,
+                        clock=best.clock)
+
+
+def _start_name(begin: Path | None, warm_start: Path | None) -> str:
+    if begin is None:
+        return "the seeds"
+    return "the neighbour" if begin == warm_start else "the round before"
 
 
 def _next_raise(gait: int, base: _Round, tried: set, round_: int) -> Raise | None:
@@ -327,12 +352,28 @@ def _infeasible_verdict(attempt: Path, overrides: dict) -> dict | None:
         return None
 
 
+def _verdict(plan, options: ReplayOptions) -> tuple[Validation, str]:
+    """The replay's verdict and the controller's clock it was reached on: ``options``' clock,
+    or, where the event clock's replay fails, the plan clock's if that replay passes. The plan
+    clock (the strict mode) runs every step on the plan's own timing, so its errors accumulate
+    where the event clock restarts each step; a gait that walks on it meets every check without
+    the event clock's help, and the controller's clock is the designer's to choose."""
+    validation = validate_plan(plan, options).validation
+    if validation.status is CheckStatus.PASS or options.clock != "event":
+        return validation, options.clock
+    strict = validate_plan(plan, dataclasses.replace(options, clock="plan")).validation
+    if strict.status is CheckStatus.PASS:
+        return strict, "plan"
+    return validation, options.clock
+
+
 def _write(out: Path, doc: dict, profile: str, raises: list[Raise], round_: int,
-           validation: Validation) -> None:
+           validation: Validation, clock: str) -> None:
     doc["design"] = {
         "profile": profile,
         "round": round_,
         "verdict": validation.status.value,
+        "clock": clock,
         "raised": [{"round": r.round, "margin": r.margin, "from": _finite(r.before),
                     "to": r.after, "because": list(r.because)} for r in raises],
     }

@@ -28,6 +28,7 @@ import numpy as np
 
 from gaitspec import SCHEMA
 
+from .controller import CLOCKS
 from .coordinates import ACTUATED_JOINTS, PAPER_COORDINATES
 GAITS = (1, 2)
 CONTACT_KINDS = ("flat", "heel", "toe", "none")
@@ -85,6 +86,9 @@ class GaitPlan:
     contact2: tuple[str, ...]
     impacts: tuple[Impact, ...]
     robot: dict
+    #: The replay controller's clock the design loop validated the gait on (the file's
+    #: ``design.clock``), None if the file has no design entry.
+    controller_clock: str | None = None
 
     @property
     def n_samples(self) -> int:
@@ -264,13 +268,19 @@ def parse_gait_document(doc, path: str = "<document>", *, allow_infeasible: bool
         _fail(path, "in single support foot 1 must be on the ground and foot 2 in the air")
 
     impacts = _impacts(doc, gait, step_time, t_ds, path)
+    controller_clock = None
+    design = doc.get("design")
+    if isinstance(design, dict) and "clock" in design:
+        controller_clock = design["clock"]
+        if controller_clock not in CLOCKS:
+            _fail(path, f"design.clock must be one of {', '.join(CLOCKS)}, got {controller_clock!r}")
     if not doc["feasible"] and not allow_infeasible:
         raise InfeasibleGaitError(f"gait file {path} is marked infeasible (\"feasible\": false): "
                                   "the optimiser found no gait meeting every constraint")
     return GaitPlan(path=str(path), gait=int(gait), speed=speed, feasible=doc["feasible"],
                     step_length=step_length, step_time=step_time, t_ds=t_ds, t_ss=t_ss, t=t,
                     phase=phase, contact1=contact1, contact2=contact2, impacts=impacts,
-                    robot=robot, **arrays)
+                    robot=robot, controller_clock=controller_clock, **arrays)
 
 
 def load_gait_file(path: str | Path, *, allow_infeasible: bool = False) -> GaitPlan:

@@ -8,6 +8,10 @@ margins where checks fail. Each row records:
 - ``validated``: its replay passes every check over the design steps;
 - ``checks_passed`` / ``checks_total`` and ``failed`` (each failed check with what it measured:
   the cause of a feasible speed that does not validate);
+- ``clock``: the replay controller's clock of the verdict: the event clock, or the plan clock
+  where the design loop's event-clock replay failed and the plan clock's passed
+  (``design._verdict``); then ``event_clock`` gives the event clock's checks passed and
+  failures;
 - ``strict``: checks passed on the plan's clock (the strict mode);
 - ``weak_plan_fails``: the replays with the planned torques at 60 % and with none both fail;
 - ``torque_demand``: per joint that reached its limit, the torque the controller asked of it
@@ -22,6 +26,8 @@ margins where checks fail. Each row records:
   families that bound at its best point;
 - ``warm_start``: the neighbouring speed whose designed gait the first round also started
   from (None: none), and ``first_start`` which start it kept ("warm" or "cold");
+- ``stepping_stone``: where the kept design started from the speed halfway to that neighbour,
+  that speed and its own verdict (``validated``, ``checks_passed``);
 - ``split``: the double-support torque split of the designed gait (the profile's, or the
   paper's where the loop with the profile's did not validate and the paper's did better);
 - ``margins``: the margins the loop raised above the profile, and ``raised`` why;
@@ -33,6 +39,10 @@ anchor first, then each faster speed, then each slower one, every speed's first 
 from the designed gait of the nearest feasible speed between it and the anchor, as a
 continuation sweep does (``design_order``). A cold start at each speed on its own misses
 feasible speeds that continuation reaches, and lands neighbouring speeds on unrelated branches.
+Where a speed's design from its neighbour does not validate, the continuation step is halved
+once: the speed halfway between them (``stepping_stone``) is designed from the neighbour, and the
+speed again from that design; the better of its two designs is kept (``stepping_stone`` in its
+row). A gait's optimum moves with speed, and a 0.05 m/s step can leave the branch that walks.
 A speed left without a feasible gait then gets a second look from a feasible neighbour that was
 not its start, and a speed left feasible but not validated one from a validated neighbour that
 was not its start (``second_look`` in its row; kept only if it found a gait, or a validated
@@ -45,6 +55,7 @@ document is rewritten (atomically) after every speed, so an interrupted run keep
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import math
@@ -72,6 +83,8 @@ SCHEMA = "biped-validated-range/1"
 ENSEMBLE_SIZE = 8
 #: The planned torques are sent at this fraction in the weak-plan replay that must fail.
 WEAK_FEEDFORWARD = 0.6
+#: m/s: the shortest continuation step a stepping stone makes (half of a grid step of 0.05).
+MIN_CONTINUATION_STEP = 0.025
 #: A torque within this fraction of its limit counts as at the limit (the clamp's own rounding).
 AT_LIMIT_FRACTION = 1e-6
 
@@ -150,11 +163,12 @@ def torque_demand(trace) -> dict[str, dict]:
     return out
 
 
-def judge_speed(plan_path: Path, *, steps: int = DESIGN_STEPS, ensemble: int = ENSEMBLE_SIZE
-                ) -> dict:
-    """The validation fields of one row for the gait file at ``plan_path``."""
+def judge_speed(plan_path: Path, *, steps: int = DESIGN_STEPS, ensemble: int = ENSEMBLE_SIZE,
+                clock: str = "event") -> dict:
+    """The validation fields of one row for the gait file at ``plan_path``, its replays (the
+    nominal one, the weak plans' and the ensemble's) on the controller's ``clock``."""
     plan = load_gait_file(plan_path)
-    options = ReplayOptions(steps=steps)
+    options = ReplayOptions(steps=steps, clock=clock)
     outcome = validate_plan(plan, options, ensemble=ensemble)
     # The ensemble adds its own check row; the verdict of the nominal robot is the rest.
     nominal = [c for c in outcome.validation.checks if not c.name.startswith("robustness:")]
@@ -163,13 +177,20 @@ def judge_speed(plan_path: Path, *, steps: int = DESIGN_STEPS, ensemble: int = E
     demand = torque_demand(outcome.trace)
     weak = validate_trace(plan, replay(plan, replace(options, feedforward_scale=WEAK_FEEDFORWARD)))
     none = validate_trace(plan, replay(plan, replace(options, feedforward=False)))
+    event = (validate_trace(plan, replay(plan, replace(options, clock="event")))
+             if clock != "event" else None)
     return {
         "validated": not failed,
+        "clock": clock,
         "checks_passed": len(nominal) - len(failed),
         "checks_total": len(nominal),
         "failed": [{"check": c.name, "measured": c.measured, "tolerance": c.tolerance}
                    for c in failed],
         "strict": {"checks_passed": strict.passed_count, "checks_total": len(strict.checks)},
+        **({"event_clock": {"checks_passed": event.passed_count, "checks_total": len(event.checks),
+                            "failed": [{"check": c.name, "measured": c.measured,
+                                        "tolerance": c.tolerance} for c in event.failed()]}}
+           if event is not None else {}),
         "weak_plan_fails": (weak.status is CheckStatus.FAIL and none.status is CheckStatus.FAIL),
         "ensemble_pass_fraction": outcome.ensemble_pass_fraction,
         "torque_demand": demand,
@@ -200,6 +221,11 @@ def run_range(gaits, speeds, *, out: Path, gait_dir: Path, profile: str = DEFAUL
             result, row = _design_row(gait, speed, warm, gait_dir=gait_dir, profile=profile,
                                       max_rounds=max_rounds, ensemble=ensemble, costs=costs,
                                       log=log)
+            if warm is not None and not row["validated"]:
+                result, row = _through_stepping_stone(gait, speed, warm, (result, row),
+                                                      gait_dir=gait_dir, profile=profile,
+                                                      max_rounds=max_rounds, ensemble=ensemble,
+                                                      costs=costs, log=log)
             if result.feasible:
                 if side:
                     inner[side] = (speed, result.path)
@@ -251,7 +277,7 @@ def _design_row(gait: int, speed: float, warm: tuple[float, Path] | None, *, gai
                        "because": list(r.because)} for r in result.raises]}
     if result.feasible and result.path is not None:
         row["solution"] = _solution(result.path)
-        row.update(judge_speed(result.path, ensemble=ensemble))
+        row.update(judge_speed(result.path, ensemble=ensemble, clock=result.clock or "event"))
         paper = costs.get((gait, key))
         row["paper_cost"] = paper
         row["cost_ratio"] = (row["cost"] / paper) if paper else None
@@ -260,6 +286,56 @@ def _design_row(gait: int, speed: float, warm: tuple[float, Path] | None, *, gai
     else:
         row["optimiser"] = result.infeasible
     return result, row
+
+
+def stepping_stone(speed: float, warm_speed: float) -> float | None:
+    """The speed halfway between ``speed`` and its start ``warm_speed``, rounded to the
+    millimetre per second, or None where they are closer than ``2 * MIN_CONTINUATION_STEP``."""
+    if abs(speed - warm_speed) < 2 * MIN_CONTINUATION_STEP - 1e-9:
+        return None
+    return round((speed + warm_speed) / 2, 3)
+
+
+def _row_score(row: dict) -> tuple[bool, bool, int]:
+    """Validated first, then feasible, then checks passed."""
+    return (bool(row["validated"]), bool(row["feasible"]), int(row.get("checks_passed", -1)))
+
+
+def _through_stepping_stone(gait: int, speed: float, warm: tuple[float, Path], first, *,
+                            gait_dir: Path, profile: str, max_rounds: int, ensemble: int,
+                            costs: dict, log):
+    """``first`` = (DesignResult, row) of ``speed`` designed from ``warm``, which did not
+    validate. Design the ``stepping_stone`` speed from ``warm`` with the same loop, then
+    ``speed`` again from the stone's gait; return whichever of the two designs of ``speed``
+    scores higher (``_row_score``; the first on a tie), its row recording the stone."""
+    stone = stepping_stone(speed, warm[0])
+    if stone is None:
+        return first
+    with tempfile.TemporaryDirectory() as tmp:
+        stone_path = Path(tmp) / gait_file_name(gait, stone)
+        stone_result = design_speed(gait, stone, profile=profile, out=stone_path,
+                                    max_rounds=max_rounds, warm_start=warm[1],
+                                    log=lambda line: log(f"  gait {gait} at {stone:.3f} "
+                                                         f"(stepping stone): {line}"))
+        if not stone_result.feasible:
+            log(f"  gait {gait} at {stone:.3f} (stepping stone): no feasible gait")
+            return first
+        again_dir = Path(tmp) / "again"
+        again_dir.mkdir()
+        result, row = _design_row(gait, speed, (stone, stone_result.path), gait_dir=again_dir,
+                                  profile=profile, max_rounds=max_rounds, ensemble=ensemble,
+                                  costs=costs, log=log)
+        if _row_score(row) <= _row_score(first[1]):
+            log(f"  gait {gait} at {speed:.2f}: from the stepping stone {_row_score(row)}, "
+                f"kept the design from {warm[0]:.2f}")
+            return first
+        target = Path(gait_dir) / gait_file_name(gait, speed)
+        shutil.copyfile(result.path, target)
+    row["warm_start"] = warm[0]
+    row["stepping_stone"] = {"speed": stone, "validated": stone_result.validated,
+                             "checks_passed": (stone_result.validation.passed_count
+                                               if stone_result.validation else None)}
+    return dataclasses.replace(result, path=target), row
 
 
 def _record(doc: dict, gait: int, rows: dict, key: str, row: dict, out: Path, log) -> None:
@@ -285,6 +361,10 @@ def _summary(row: dict) -> str:
     text = (f"{'VALIDATED' if row['validated'] else 'not validated'} "
             f"{row['checks_passed']}/{row['checks_total']}, strict {row['strict']['checks_passed']}/"
             f"{row['strict']['checks_total']}, cost {row['cost']:.0f}, {row['split']} split")
+    if row.get("clock") == "plan":
+        event = row["event_clock"]
+        text += (f", on the plan clock (event clock {event['checks_passed']}/"
+                 f"{event['checks_total']})")
     if row["margins"]:
         text += f", margins raised {row['margins']}"
     if row["validated"]:
@@ -306,5 +386,6 @@ def _write(path: Path, doc: dict) -> None:
     write_json_atomic(path, doc, sort_keys=True)
 
 
-__all__ = ["AT_LIMIT_FRACTION", "ENSEMBLE_SIZE", "SCHEMA", "WEAK_FEEDFORWARD", "commanded_torque",
-           "contiguous_range", "design_order", "judge_speed", "run_range", "torque_demand"]
+__all__ = ["AT_LIMIT_FRACTION", "ENSEMBLE_SIZE", "MIN_CONTINUATION_STEP", "SCHEMA",
+           "WEAK_FEEDFORWARD", "commanded_torque", "contiguous_range", "design_order",
+           "judge_speed", "run_range", "stepping_stone", "torque_demand"]
