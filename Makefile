@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 MODEL_STAMP := $(VENV)/.installed-model
 
-.PHONY: setup demo lint test model check-model sweep study seeds golden golden-paper range split-table report bench clean
+.PHONY: setup demo lint test model check-model sweep study seeds golden golden-paper range split-table shapes report bench clean
 
 setup: $(STAMP)
 
@@ -85,8 +85,13 @@ split-table: setup
 	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --profile paper --split constrained \
 		--out reports/feasibility_constrained.json
 
+# The paper's gait shapes at 0.9 m/s beside the free optimum (reports/paper_shapes.json): each
+# gait with the paper's double support fixed, and with a slow landing. A few minutes.
+shapes: setup
+	$(BIN)/python -m optimise.shapes
+
 # The reproduction report, reports/README.md (needs reports/golden_feasibility.json; shows
-# reports/study_knee_torque.json when it is there).
+# reports/study_knee_torque.json and reports/paper_shapes.json when they are there).
 report: setup
 	$(BIN)/python -m optimise.reproduction
 
