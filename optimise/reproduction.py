@@ -217,7 +217,7 @@ def validated_range_section(doc: dict) -> list[str]:
                     n.startswith("no fall:") for n in names):
                 fails += "; " + _demand(row.get("torque_demand") or {})
             lines.append(
-                f"| {v} | {_verdict(row)} | "
+                f"| {v} | {_range_verdict(row)} | "
                 f"{_start(row)} | {row.get('split') or ''} | "
                 f"{row['checks_passed']}/{row['checks_total']} | {row['strict']['checks_passed']}/"
                 f"{row['strict']['checks_total']} | {'yes' if row['weak_plan_fails'] else 'NO'} | "
@@ -227,7 +227,7 @@ def validated_range_section(doc: dict) -> list[str]:
     return lines
 
 
-def _verdict(row: dict) -> str:
+def _range_verdict(row: dict) -> str:
     """Validated or not, and on which of the controller's clocks if not the event clock."""
     verdict = "**validated**" if row["validated"] else "not validated"
     if row.get("clock") == "plan":
@@ -257,7 +257,7 @@ def _demand(demand: dict) -> str:
                      f"{d['ss_time'] * 1e3:.0f} ms in single support)" for name, d in worst)
 
 
-def _verdict(row: dict) -> str:
+def _shape_verdict(row: dict) -> str:
     return "feasible" if row["feasible"] else row["status"].replace("_", " ")
 
 
@@ -326,7 +326,7 @@ def shapes_section(doc: dict) -> list[str]:
             cost = f"{r['cost']:.1f}"
             if free and r is not free and r["feasible"] and free["feasible"]:
                 cost += f" ({_change(r, free)})"
-            lines.append(f"| {gait} | {name} | {_verdict(r)} | {cost} | {r['t_ds']:.3f} | "
+            lines.append(f"| {gait} | {name} | {_shape_verdict(r)} | {cost} | {r['t_ds']:.3f} | "
                          f"{_velocity(r)} | {r['worst_margin']:+.5f} | "
                          f"{', '.join(r['binding']) or '-'} |")
     lines.append("")
@@ -353,7 +353,7 @@ def _shape_reading(gait: str, rows: dict, t_ds: float, limit: float, scales: dic
     fixed, fixed_slow = _case(rows, True, False), _case(rows, True, True)
     free_text = (f"the free optimum ({free['cost']:.1f}, T_DS {free['t_ds']:.3f} s)"
                  if free["feasible"] else
-                 f"the free solve, which ends {_verdict(free)} (T_DS {free['t_ds']:.3f} s)")
+                 f"the free solve, which ends {_shape_verdict(free)} (T_DS {free['t_ds']:.3f} s)")
     where = f"Gait {gait} with the paper's double support ({t_ds:.2f} s)"
     if fixed["feasible"] and free["feasible"]:
         cheaper = fixed["cost"] < free["cost"]
