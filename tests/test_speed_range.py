@@ -67,50 +67,11 @@ def test_the_commanded_torque_is_what_the_actuators_apply_below_their_limits(rob
         assert d["ds_time"] + d["ss_time"] > 0
 
 
-def test_the_range_designs_outward_and_takes_a_second_look(monkeypatch, tmp_path):
-    import json as _json
-    from pathlib import Path
-
-    from validate import speed_range
-    from validate.design import DesignResult
-
-    calls = []
-
-    def design(gait, speed, *, profile, out, max_rounds, warm_start, log):
-        calls.append((speed, None if warm_start is None else Path(warm_start).name))
-        # 0.30 (the anchor) has no gait from the seeds; from 0.25 it has one.
-        ok = not (speed == 0.3 and warm_start is None)
-        if ok:
-            Path(out).write_text(_json.dumps({"solver": {"P": [speed], "grid": [11, 31]},
-                                              "cost": 1.0}))
-        return DesignResult(gait=gait, speed=speed, profile=profile, rounds=1, feasible=ok,
-                            path=Path(out) if ok else None, validation=None,
-                            first_start="cold" if ok else None,
-                            infeasible=None if ok else {"status": "infeasible", "binding": []})
-
-    def judge(path, *, ensemble, clock="event"):
-        return {"validated": True, "checks_passed": 1, "checks_total": 1, "failed": [],
-                "strict": {"checks_passed": 1, "checks_total": 1}, "weak_plan_fails": True,
-                "ensemble_pass_fraction": 0.0, "torque_demand": {}, "cost": 1.0}
-
-    monkeypatch.setattr(speed_range, "design_speed", design)
-    monkeypatch.setattr(speed_range, "judge_speed", judge)
-    doc = speed_range.run_range([1], [0.2, 0.25, 0.3, 0.35], out=tmp_path / "range.json",
-                                gait_dir=tmp_path, log=lambda line: None)
-    # The anchor first (cold), then faster, then slower speeds; the anchor's failure leaves its
-    # neighbours to start cold; then the anchor again from its first feasible neighbour.
-    assert calls == [(0.3, None), (0.35, None), (0.25, None), (0.2, "gait1_v0.250.json"),
-                     (0.3, "gait1_v0.250.json")]
-    rows = doc["gaits"]["1"]["speeds"]
-    assert rows["0.30"]["feasible"] and rows["0.30"]["second_look"]
-    assert rows["0.30"]["warm_start"] == 0.25 and rows["0.20"]["warm_start"] == 0.25
-    assert doc["gaits"]["1"]["validated_range"] == [0.2, 0.35]
-    assert _json.loads((tmp_path / "range.json").read_text())["anchor"] == 0.3
-
-
-def test_a_feasible_speed_that_did_not_validate_gets_a_second_look_kept_only_if_it_validates(
-        monkeypatch, tmp_path):
-    import json as _json
+def _script_range(monkeypatch, *, feasible, validated):
+    """run_range with the design loop and the judge scripted: ``feasible(speed, start)`` and
+    ``validated(speed, start)`` decide, ``start`` being the warm start's file name (None: cold).
+    Returns the list of (speed, start) of every design call, in order."""
+    import json
     from pathlib import Path
 
     from validate import speed_range
@@ -121,16 +82,18 @@ def test_a_feasible_speed_that_did_not_validate_gets_a_second_look_kept_only_if_
     def design(gait, speed, *, profile, out, max_rounds, warm_start, log):
         start = None if warm_start is None else Path(warm_start).name
         calls.append((speed, start))
-        Path(out).write_text(_json.dumps({"solver": {"P": [speed], "grid": [11, 31]},
-                                          "cost": 1.0, "start": start}))
-        return DesignResult(gait=gait, speed=speed, profile=profile, rounds=1, feasible=True,
-                            path=Path(out), validation=None, first_start="cold")
+        ok = feasible(speed, start)
+        if ok:
+            Path(out).write_text(json.dumps({"solver": {"P": [speed], "grid": [11, 31]},
+                                             "cost": 1.0, "start": start}))
+        return DesignResult(gait=gait, speed=speed, profile=profile, rounds=1, feasible=ok,
+                            path=Path(out) if ok else None, validation=None,
+                            first_start="warm" if ok else None,
+                            infeasible=None if ok else {"status": "infeasible", "binding": []})
 
     def judge(path, *, ensemble, clock="event"):
-        doc = _json.loads(Path(path).read_text())
-        speed, start = doc["solver"]["P"][0], doc["start"]
-        # The anchor (0.30) validates only from 0.35's gait; 0.20 validates from nowhere.
-        ok = speed != 0.2 and (speed != 0.3 or start == "gait1_v0.350.json")
+        doc = json.loads(Path(path).read_text())
+        ok = validated(doc["solver"]["P"][0], doc["start"])
         return {"validated": ok, "checks_passed": 2 if ok else 1, "checks_total": 2,
                 "failed": [] if ok else [{"check": "x", "measured": "", "tolerance": ""}],
                 "strict": {"checks_passed": 1, "checks_total": 2}, "weak_plan_fails": True,
@@ -138,6 +101,40 @@ def test_a_feasible_speed_that_did_not_validate_gets_a_second_look_kept_only_if_
 
     monkeypatch.setattr(speed_range, "design_speed", design)
     monkeypatch.setattr(speed_range, "judge_speed", judge)
+    return calls
+
+
+def test_the_range_designs_outward_and_takes_a_second_look(monkeypatch, tmp_path):
+    import json
+
+    from validate import speed_range
+
+    # 0.30 (the anchor) has no gait from the seeds; from 0.25 it has one.
+    calls = _script_range(monkeypatch, feasible=lambda v, start: not (v == 0.3 and start is None),
+                          validated=lambda v, start: True)
+    doc = speed_range.run_range([1], [0.2, 0.25, 0.3, 0.35], out=tmp_path / "range.json",
+                                gait_dir=tmp_path, log=lambda line: None)
+    # The anchor first (cold), then faster, then slower speeds; the anchor's failure leaves its
+    # neighbours to start cold; then the anchor again from its first feasible neighbour.
+    assert calls == [(0.3, None), (0.35, None), (0.25, None), (0.2, "gait1_v0.250.json"),
+                     (0.3, "gait1_v0.250.json")]
+    rows = rows_of(doc)
+    assert rows["0.30"]["feasible"] and rows["0.30"]["second_look"]
+    assert rows["0.30"]["warm_start"] == 0.25 and rows["0.20"]["warm_start"] == 0.25
+    assert doc["gaits"]["1"]["validated_range"] == [0.2, 0.35]
+    assert json.loads((tmp_path / "range.json").read_text())["anchor"] == 0.3
+
+
+def test_a_feasible_speed_that_did_not_validate_gets_a_second_look_kept_only_if_it_validates(
+        monkeypatch, tmp_path):
+    import json
+
+    from validate import speed_range
+
+    # The anchor (0.30) validates only from 0.35's gait; 0.20 validates from nowhere.
+    calls = _script_range(monkeypatch, feasible=lambda v, start: True,
+                          validated=lambda v, start: v != 0.2 and (
+                              v != 0.3 or start == "gait1_v0.350.json"))
     doc = speed_range.run_range([1], [0.2, 0.25, 0.3, 0.35], out=tmp_path / "range.json",
                                 gait_dir=tmp_path, log=lambda line: None)
     # 0.20 started from 0.25, did not validate, and is designed again through the stepping
@@ -145,12 +142,12 @@ def test_a_feasible_speed_that_did_not_validate_gets_a_second_look_kept_only_if_
     # one from 0.25 (no gait that validates: not kept), then from 0.35 (kept).
     assert calls[4:6] == [(0.225, "gait1_v0.250.json"), (0.2, "gait1_v0.225.json")]
     assert calls[6:] == [(0.3, "gait1_v0.250.json"), (0.3, "gait1_v0.350.json")]
-    assert _json.loads((tmp_path / "gait1_v0.200.json").read_text())["start"] == "gait1_v0.250.json"
-    assert "stepping_stone" not in rows_of(doc)["0.20"]
+    assert json.loads((tmp_path / "gait1_v0.200.json").read_text())["start"] == "gait1_v0.250.json"
     rows = rows_of(doc)
+    assert "stepping_stone" not in rows["0.20"]
     assert rows["0.30"]["validated"] and rows["0.30"]["second_look"]
     assert rows["0.30"]["warm_start"] == 0.35 and "second_look" not in rows["0.20"]
-    kept = _json.loads((tmp_path / "gait1_v0.300.json").read_text())
+    kept = json.loads((tmp_path / "gait1_v0.300.json").read_text())
     assert kept["start"] == "gait1_v0.350.json"
     assert doc["gaits"]["1"]["validated_range"] == [0.25, 0.35]
 
@@ -170,36 +167,14 @@ def test_the_stepping_stone_is_halfway_and_only_for_a_full_step():
 
 def test_a_speed_that_validates_only_through_its_stepping_stone_keeps_that_design(
         monkeypatch, tmp_path):
-    import json as _json
-    from pathlib import Path
+    import json
 
     from validate import speed_range
-    from validate.design import DesignResult
 
-    calls = []
-
-    def design(gait, speed, *, profile, out, max_rounds, warm_start, log):
-        start = None if warm_start is None else Path(warm_start).name
-        calls.append((speed, start))
-        # 0.40 has no gait from 0.30's; 0.35 validates only from the stone 0.325's gait.
-        ok = not (speed == 0.4 and start == "gait1_v0.300.json")
-        if ok:
-            Path(out).write_text(_json.dumps({"solver": {"P": [speed], "grid": [11, 31]},
-                                              "cost": 1.0, "start": start}))
-        return DesignResult(gait=gait, speed=speed, profile=profile, rounds=1, feasible=ok,
-                            path=Path(out) if ok else None, validation=None,
-                            first_start="warm" if ok else None)
-
-    def judge(path, *, ensemble, clock="event"):
-        doc = _json.loads(Path(path).read_text())
-        ok = doc["solver"]["P"][0] != 0.35 or doc["start"] == "gait1_v0.325.json"
-        return {"validated": ok, "checks_passed": 2 if ok else 1, "checks_total": 2,
-                "failed": [] if ok else [{"check": "x", "measured": "", "tolerance": ""}],
-                "strict": {"checks_passed": 1, "checks_total": 2}, "weak_plan_fails": True,
-                "ensemble_pass_fraction": 0.0 if ok else None, "torque_demand": {}, "cost": 1.0}
-
-    monkeypatch.setattr(speed_range, "design_speed", design)
-    monkeypatch.setattr(speed_range, "judge_speed", judge)
+    # 0.40 has no gait from 0.30's; 0.35 validates only from the stone 0.325's gait.
+    calls = _script_range(
+        monkeypatch, feasible=lambda v, start: not (v == 0.4 and start == "gait1_v0.300.json"),
+        validated=lambda v, start: v != 0.35 or start == "gait1_v0.325.json")
     doc = speed_range.run_range([1], [0.3, 0.35, 0.4], out=tmp_path / "range.json",
                                 gait_dir=tmp_path, anchor=0.3, log=lambda line: None)
     # 0.35 from 0.30 fails, then the stone 0.325 from 0.30, then 0.35 from the stone
@@ -209,6 +184,6 @@ def test_a_speed_that_validates_only_through_its_stepping_stone_keeps_that_desig
     row = rows_of(doc)["0.35"]
     assert row["validated"] and row["warm_start"] == 0.3
     assert row["stepping_stone"] == {"speed": 0.325, "validated": False, "checks_passed": None}
-    kept = _json.loads((tmp_path / "gait1_v0.350.json").read_text())
+    kept = json.loads((tmp_path / "gait1_v0.350.json").read_text())
     assert kept["start"] == "gait1_v0.325.json"
     assert doc["gaits"]["1"]["validated_range"] == [0.3, 0.4]
