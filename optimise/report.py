@@ -98,7 +98,8 @@ def plot_cost_vs_speed(doc: dict, path: str | Path, *, walkable: dict | None = N
     ax.set_ylabel(r"sthenic cost $C_W$ (N$^2\cdot$m$\cdot$s)")
     ax.set_title("Cost against speed (paper Fig. 8)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    if ax.get_legend_handles_labels()[0]:  # an empty table draws an empty figure, no legend
+        ax.legend(fontsize=8)
     return _save(fig, path)
 
 
