@@ -173,29 +173,35 @@ def judge_speed(plan_path: Path, *, steps: int = DESIGN_STEPS, ensemble: int = E
     # The ensemble adds its own check row; the verdict of the nominal robot is the rest.
     nominal = [c for c in outcome.validation.checks if not c.name.startswith("robustness:")]
     failed = [c for c in nominal if c.status is not CheckStatus.PASS]
-    strict = validate_trace(plan, replay(plan, replace(options, clock="plan")))
+    # The same replay on the other clock: the strict mode's count, or on the plan clock the
+    # event clock's own verdict (the nominal replay is then the strict one).
+    other = validate_trace(plan, replay(plan, replace(
+        options, clock="plan" if clock == "event" else "event")))
+    strict = (len(nominal) - len(failed), len(nominal)) if clock == "plan" else (
+        other.passed_count, len(other.checks))
     demand = torque_demand(outcome.trace)
     weak = validate_trace(plan, replay(plan, replace(options, feedforward_scale=WEAK_FEEDFORWARD)))
     none = validate_trace(plan, replay(plan, replace(options, feedforward=False)))
-    event = (validate_trace(plan, replay(plan, replace(options, clock="event")))
-             if clock != "event" else None)
     return {
         "validated": not failed,
         "clock": clock,
         "checks_passed": len(nominal) - len(failed),
         "checks_total": len(nominal),
-        "failed": [{"check": c.name, "measured": c.measured, "tolerance": c.tolerance}
-                   for c in failed],
-        "strict": {"checks_passed": strict.passed_count, "checks_total": len(strict.checks)},
-        **({"event_clock": {"checks_passed": event.passed_count, "checks_total": len(event.checks),
-                            "failed": [{"check": c.name, "measured": c.measured,
-                                        "tolerance": c.tolerance} for c in event.failed()]}}
-           if event is not None else {}),
+        "failed": _failures(failed),
+        "strict": {"checks_passed": strict[0], "checks_total": strict[1]},
+        **({"event_clock": {"checks_passed": other.passed_count, "checks_total": len(other.checks),
+                            "failed": _failures(other.failed())}}
+           if clock == "plan" else {}),
         "weak_plan_fails": (weak.status is CheckStatus.FAIL and none.status is CheckStatus.FAIL),
         "ensemble_pass_fraction": outcome.ensemble_pass_fraction,
         "torque_demand": demand,
         "cost": float(json.loads(Path(plan_path).read_text()).get("cost", math.nan)),
     }
+
+
+def _failures(checks) -> list[dict]:
+    """Failed checks as a row records them: name, what was measured, the tolerance."""
+    return [{"check": c.name, "measured": c.measured, "tolerance": c.tolerance} for c in checks]
 
 
 def run_range(gaits, speeds, *, out: Path, gait_dir: Path, profile: str = DEFAULT_PROFILE,
