@@ -201,6 +201,17 @@ def simpson_weights(n: int) -> np.ndarray:
     return w / (3.0 * (n - 1))
 
 
+#: The landing contact of each gait, the point the landing limits bound: gait 1's sole lands
+#: flat, gait 2's heel first (the swing foot is foot 2 in the step's labels).
+LANDING_POINT = {1: "sole2", 2: "heel2"}
+
+
+def landing_velocity(robot: RobotParameters, gait: int, q, dq_minus) -> np.ndarray:
+    """(..., 2) m/s: (v_x, v_y) of ``gait``'s landing contact (``LANDING_POINT``) at the landing
+    configuration ``q`` (..., 9) with the pre-impact rates ``dq_minus`` (..., 9)."""
+    return np.einsum("...ij,...j->...i", point_jacobian(robot, q, LANDING_POINT[gait]), dq_minus)
+
+
 def _pm(value, limit):
     """Two-sided bound |value| <= limit as [1 - v/l, 1 + v/l] flattened over samples."""
     ratio = value / limit
@@ -454,9 +465,7 @@ def _clearance(st: _Step) -> Blocks:
     landing_limit = opts.landing_limit(gait)
     descent = min(opts.min_landing_descent, landing_limit)
     if math.isfinite(landing_limit) or descent > 0:
-        point = "sole2" if gait == 1 else "heel2"
-        v = np.einsum("...ij,...j->...i", point_jacobian(robot, traj.landing_q, point),
-                      traj.landing_dq_minus)
+        v = landing_velocity(robot, gait, traj.landing_q, traj.landing_dq_minus)
         if math.isfinite(landing_limit):
             blocks.append(_pm(v, landing_limit))
         if descent > 0:

@@ -20,9 +20,8 @@ import numpy as np
 from gaitspec.atomic import write_text_atomic
 from .feasibility import read_feasibility
 from .gaitfile import gait_document, write_gait_file
-from .kinematics import point_jacobian
 from .parameters import DEFAULT_ROBOT
-from .problem import GaitProblem, ProblemOptions
+from .problem import LANDING_POINT, GaitProblem, ProblemOptions, landing_velocity
 from .report import plot_cost_vs_speed, plot_foot_orientations, plot_stick_diagram, plot_torques
 from .solver import FEASIBILITY_TOL
 from .study import UNITS
@@ -60,8 +59,8 @@ def _landing_foot_velocity(gdoc) -> str:
     land = gdoc["impacts"][-1]
     q = np.asarray(gdoc["samples"]["q"][-1])
     dq = np.asarray(land["dq_minus"])
-    point = "sole2" if gdoc["gait"] == 1 else "heel2"
-    vx, vy = point_jacobian(DEFAULT_ROBOT, q, point) @ dq
+    point = LANDING_POINT[gdoc["gait"]]
+    vx, vy = landing_velocity(DEFAULT_ROBOT, gdoc["gait"], q, dq)
     return (f"gait {gdoc['gait']} at {gdoc['speed']:.2f} m/s: {point[:-1]} ({vx:+.2f}, {vy:+.2f}) m/s, "
             f"sole spinning {dq[1]:+.1f} rad/s")
 

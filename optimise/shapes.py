@@ -58,14 +58,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 
 from gaitspec.atomic import write_json_atomic
 
-from .kinematics import point_jacobian
 from .multistart import SpeedSolution, solve_speed
 from .parameters import DEFAULT_ROBOT, RobotParameters
-from .problem import FAMILY_REGISTRY, PAPER, GaitProblem, ProblemOptions
+from .problem import FAMILY_REGISTRY, PAPER, GaitProblem, ProblemOptions, landing_velocity
 
 SPEED = 0.9   # m/s: the speed of the paper's Figs. 9-14
 GAITS = (1, 2)
@@ -112,13 +110,6 @@ CASES = (
 Progress = Callable[[int, int, int, str, SpeedSolution], None]
 
 
-def landing_velocity(robot: RobotParameters, gait: int, trajectory) -> np.ndarray:
-    """m/s: [v_x, v_y] of the landing contact point (gait 1's sole, gait 2's heel) just before
-    the landing impact, the velocity the landing limit bounds component by component."""
-    point = "sole2" if gait == 1 else "heel2"
-    return point_jacobian(robot, trajectory.landing_q, point) @ trajectory.landing_dq_minus
-
-
 def _rounded(margin: float) -> float:
     """A margin to 1e-5, a rounded -1e-7 written as 0.0 rather than -0.0."""
     return round(float(margin), 5) + 0.0
@@ -139,7 +130,8 @@ def shape_row(robot: RobotParameters, gait: int, speed: float, case: Case,
             "options": _changed_options(case.options(gait)),
             "status": r.status.value, "feasible": bool(r.feasible), "cost": round(float(r.cost), 1),
             "t_ds": round(float(traj.t_ds), 4),
-            "landing_velocity": [round(float(v), 3) for v in landing_velocity(robot, gait, traj)],
+            "landing_velocity": [round(float(v), 3) for v in
+                                 landing_velocity(robot, gait, traj.landing_q, traj.landing_dq_minus)],
             "binding": list(r.binding), "worst_margin": _rounded(r.margins[worst_family]),
             "worst_family": worst_family, "solve_worst_margin": _rounded(min(r.solve_margins.values())),
             "start": sol.start, "starts_tried": sol.starts_tried}

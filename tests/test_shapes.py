@@ -15,7 +15,7 @@ import optimise.shapes as shapes
 from optimise.layout import GaitLayout
 from optimise.multistart import SpeedSolution
 from optimise.parameters import DEFAULT_ROBOT
-from optimise.problem import FAMILIES, PAPER, GaitProblem
+from optimise.problem import FAMILIES, PAPER, GaitProblem, landing_velocity
 from optimise.seeds import load_seeds
 from optimise.solver import SolveResult, SolveStatus
 
@@ -123,7 +123,7 @@ def test_the_document_is_complete_and_its_rows_read_the_solves(fake):
         free = rows["free"]
         assert free["options"] == {}
         assert free["t_ds"] == pytest.approx(float(traj.t_ds), abs=1e-4)
-        expected = shapes.landing_velocity(DEFAULT_ROBOT, int(gait), traj)
+        expected = landing_velocity(DEFAULT_ROBOT, int(gait), traj.landing_q, traj.landing_dq_minus)
         assert free["landing_velocity"] == pytest.approx(list(expected), abs=1e-3)
     t_ds = doc["paper_t_ds"]["2"]
     assert doc["gaits"]["2"][f"T_DS = {t_ds:.2f} s, slow landing"]["options"] == {
