@@ -1,7 +1,8 @@
 """The gait file (docs/conventions.md, "The gait file"): the optimiser's output, the validator's input.
 
 ``gait_document`` turns a solved problem into the JSON document; ``write_gait_file`` writes it.
-Samples are taken on a grid at most ``MAX_SAMPLE_SPACING`` apart, both ends of each phase
+Samples are taken on a grid at most ``optimise.problem.MAX_SAMPLE_SPACING`` apart
+(``GaitProblem.on_written_grid``), both ends of each phase
 included (so the DS/SS boundary appears twice: as the last DS sample and the first SS sample).
 
 Per-sample ground reactions ``grf1``, ``grf2`` are ``[r_x, r_y, M]``: the ground's force on the
@@ -13,7 +14,6 @@ at ``t = step_time``, whose landing foot is foot 2.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from pathlib import Path
 
@@ -26,24 +26,6 @@ from .impact import point_force_moment
 from .problem import FAMILIES, GaitProblem
 from .solver import SolveResult
 
-MAX_SAMPLE_SPACING = 0.004   # s: below the 5 ms that docs/conventions.md requires for replay
-
-
-def _odd_at_least(n: float) -> int:
-    n = max(3, int(math.ceil(n)))
-    return n if n % 2 else n + 1
-
-
-def file_problem(problem: GaitProblem, params) -> GaitProblem:
-    """The problem on the gait file's sample grid (spacing <= MAX_SAMPLE_SPACING)."""
-    ev = problem.evaluate(params)
-    t_ds, t_ss = float(ev.trajectory.t_ds), float(ev.trajectory.t_ss)
-    grid = dataclasses.replace(problem.options,
-                               n_ds_samples=_odd_at_least(t_ds / MAX_SAMPLE_SPACING + 1),
-                               n_ss_samples=_odd_at_least(t_ss / MAX_SAMPLE_SPACING + 1))
-    return problem.with_options(grid)
-
-
 def _wrench(robot, q, force, foot, point):
     """[r_x, r_y, M about the sole point] of a point force at a heel or toe, (..., 3)."""
     return np.concatenate([force, point_force_moment(robot, q, foot, point, force)[..., None]], -1)
@@ -52,7 +34,7 @@ def _wrench(robot, q, force, foot, point):
 def gait_document(problem: GaitProblem, result: SolveResult) -> dict:
     """The gait file's JSON document for a solved problem."""
     robot, gait = problem.robot, problem.gait
-    fine = file_problem(problem, result.params)
+    fine = problem.on_written_grid(result.params)
     ev = fine.evaluate(result.params)
     tr = ev.trajectory
     ds, ss = tr.ds, tr.ss
@@ -124,6 +106,8 @@ def gait_document(problem: GaitProblem, result: SolveResult) -> dict:
             "wall_time": result.wall_time,
             "binding": list(result.binding),
             "margins": result.margins,
+            "written_margins": result.written_margins,
+            "backoff": result.backoff,
             "split": problem.options.split,
             "design_margins": problem.options.margins(),
             "grid": [result.options.n_ds_samples, result.options.n_ss_samples],

@@ -54,6 +54,8 @@ def solution_to_json(sol) -> dict:
                        "message": r.message,
                        "margins": {k: float(v) for k, v in r.margins.items()},
                        "solve_margins": {k: float(v) for k, v in r.solve_margins.items()},
+                       "written_margins": {k: float(v) for k, v in r.written_margins.items()},
+                       "backoff": {k: float(v) for k, v in r.backoff.items()},
                        "binding": list(r.binding), "options": dataclasses.asdict(r.options)}}
 
 
@@ -70,7 +72,8 @@ def solution_from_json(data: dict):
                          cost=r["cost"], iterations=r["iterations"], evaluations=r["evaluations"],
                          wall_time=r["wall_time"], message=r["message"], margins=r["margins"],
                          solve_margins=r["solve_margins"], binding=tuple(r["binding"]),
-                         options=ProblemOptions(**r["options"]))
+                         options=ProblemOptions(**r["options"]),
+                         written_margins=r["written_margins"], backoff=r["backoff"])
     return SpeedSolution(gait=data["gait"], speed=data["speed"], result=result,
                          start=data["start"], wall_time=data["wall_time"],
                          starts_tried=data["starts_tried"])

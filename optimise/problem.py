@@ -18,7 +18,7 @@ family     scaled by
 unilateral W; impulses m x 0.1 m/s
 friction   W; impulses m x 0.1 m/s
 zmp        0.1 m x W; impulses 0.1 m x m x 0.1 m/s
-clearance  1 cm; foot speeds and the landing descent 0.1 m/s; landing speed its limit
+clearance  1 cm; foot speeds 0.1 m/s; the toe's rise 1 m/s^2; landing speed its limit
 knee       0.1 rad; reach 1 cm
 torque     its limit
 velocity   its limit
@@ -40,7 +40,9 @@ zmp        the flat foot's centre of pressure on its sole, ``-l_f r_y <= M <= (L
            in single support, in gait 1's double support, and for each flat-foot impulse (Eq. 31)
 clearance  swing heel and toe heights ``>= 0`` inside single support (Eq. 32); the raised heel
            of a foot on its toe and the raised toe of a foot on its heel ``>= 0`` in double
-           support; after each impact, the foot that leaves the ground moves up; with design
+           support; after each impact, the foot that leaves the ground moves up; in gait 1 the
+           rear toe, leaving at rest, accelerates up, and at the flat landing the landing
+           foot's heel and toe do not move up; with design
            margins the swing heights ``>= swing_clearance sin(pi s)``, each landing velocity
            component within ``landing_limit``, the landing downward speed
            ``>= min(min_landing_descent, landing_limit)``
@@ -66,14 +68,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
 from gaitspec import landing_limit_field
 
-from .kinematics import joint_angles, joint_rates, point_jacobian, point_position
+from .kinematics import joint_angles, joint_rates, point_jacobian, point_jdot_qdot, point_position
 from .layout import GaitLayout
 from .parameters import RobotParameters
 from .torques import SPLITS, double_support, single_support
@@ -84,9 +86,11 @@ IMPULSE_SCALE_SPEED = 0.1   # m/s: impulses are scaled by m times this
 MOMENT_ARM_SCALE = 0.1      # m: moments are scaled by this times the weight
 HEIGHT_SCALE = 0.01         # m
 FOOT_SPEED_SCALE = 0.1      # m/s
+FOOT_ACCELERATION_SCALE = 1.0  # m/s^2
 ANGLE_SCALE = 0.1           # rad
 TIME_SCALE = 0.1            # s
 COST_SCALE = 1000.0         # N^2*m*s: typical cost, so the solver sees O(1)
+MAX_SAMPLE_SPACING = 0.004  # s: the gait file's grid, below the 5 ms docs/conventions.md requires
 NON_FINITE_PENALTY = -1e3   # constraint value standing in for a non-finite one
 #: N*s: impulses smaller than this are "zero" for Eqs. (29)-(30). It changes the 44.8 kg robot's
 #: velocity by 2e-5 m/s. Needed because the rear toe's impulse at a landing passes almost exactly
@@ -162,6 +166,12 @@ class ProblemOptions:
         """The design-margin fields and their values (for gait files and reports)."""
         return {k: getattr(self, k) for k in MARGIN_FIELDS}
 
+    def without_margins(self) -> "ProblemOptions":
+        """The same grid, split and limits with every design margin off: the paper's
+        constraints, the ones a gait must hold on every written sample (a margin is a reserve
+        inside them, held on the solve grid)."""
+        return dataclasses.replace(self, **{k: getattr(_NO_MARGINS, k) for k in MARGIN_FIELDS})
+
     def landing_limit(self, gait: int) -> float:
         """m/s: the bound on each velocity component of ``gait``'s landing contact."""
         return getattr(self, landing_limit_field(gait, self.margins()))
@@ -213,13 +223,14 @@ def landing_velocity(robot: RobotParameters, gait: int, q, dq_minus) -> np.ndarr
 
 
 def _pm(value, limit):
-    """Two-sided bound |value| <= limit as [1 - v/l, 1 + v/l] flattened over samples."""
+    """Two-sided bound |value| <= limit as [1 - v/l, 1 + v/l] along the last axis."""
     ratio = value / limit
     return np.concatenate([1.0 - ratio, 1.0 + ratio], -1)
 
 
 #: The paper's problem, nothing added.
 PAPER = ProblemOptions()
+_NO_MARGINS = PAPER
 #: Design margins fitted by replaying gait 1 at 0.5 m/s and gait 2 at 0.6 m/s in the validator:
 #: a double support of at least 30 ms, 1 cm of swing clearance at mid-swing, the landing contact
 #: under 0.2 m/s in each direction (gait 2's heel: 0.4 m/s), 15 % friction and 15 % torque
@@ -260,7 +271,11 @@ class GaitProblem:
     """Cost and constraints of one gait at one speed."""
 
     def __init__(self, robot: RobotParameters, gait: int, speed: float, *,
-                 layout: GaitLayout | None = None, options: ProblemOptions = ProblemOptions()):
+                 layout: GaitLayout | None = None, options: ProblemOptions = ProblemOptions(),
+                 backoff: Mapping[tuple[str, str], np.ndarray] | None = None):
+        """backoff: {(family, key): (n, c)} subtracted from that per-sample block (``Sampled``)
+        on this problem's grid, so that the solver holds it ``>= backoff`` there (a tightening,
+        ``optimise.solver``); the evaluation reports the tightened values."""
         if not (np.isfinite(speed) and speed > 0):
             raise ValueError(f"speed must be a positive number of m/s, got {speed!r}")
         self.robot, self.gait, self.speed = robot, gait, float(speed)
@@ -271,9 +286,15 @@ class GaitProblem:
         self.s_ds = np.linspace(0.0, 1.0, options.n_ds_samples)
         self.s_ss = np.linspace(0.0, 1.0, options.n_ss_samples)
         self.w_ds, self.w_ss = simpson_weights(len(self.s_ds)), simpson_weights(len(self.s_ss))
+        self.backoff = {k: np.asarray(v, float) for k, v in (backoff or {}).items()}
 
     def with_options(self, options: ProblemOptions) -> "GaitProblem":
+        """The same gait with other options, and no back-off (it belongs to one grid)."""
         return GaitProblem(self.robot, self.gait, self.speed, layout=self.layout, options=options)
+
+    def with_backoff(self, backoff: Mapping[tuple[str, str], np.ndarray] | None) -> "GaitProblem":
+        return GaitProblem(self.robot, self.gait, self.speed, layout=self.layout,
+                           options=self.options, backoff=backoff)
 
     def cost_gradient(self, batch: Evaluation, step: float) -> np.ndarray:
         """Forward-difference gradient of the cost through its torques, shape (n,).
@@ -324,13 +345,19 @@ class GaitProblem:
             parts.append((weight[..., None] * tau).reshape(lead + (-1,)))
         return np.concatenate(parts, -1)
 
-    def evaluate(self, params) -> Evaluation:
+    def _step(self, params) -> "_Step":
         robot, gait = self.robot, self.gait
         traj = build_trajectory(robot, self.layout, params, self.speed, self.s_ds, self.s_ss)
         ds, ss = traj.ds, traj.ss
         tau_ds, r1_ds, r2_ds = double_support(robot, ds.q, ds.dq, ds.ddq, gait=gait,
                                               split=self.options.split)
         tau_ss, r1_ss = single_support(robot, ss.q, ss.dq, ss.ddq)
+        return _Step(problem=self, trajectory=traj, torques_ds=tau_ds, torques_ss=tau_ss,
+                     grf1_ds=r1_ds, grf2_ds=r2_ds, grf1_ss=r1_ss)
+
+    def evaluate(self, params) -> Evaluation:
+        step = self._step(params)
+        traj, tau_ds, tau_ss = step.trajectory, step.torques_ds, step.torques_ss
 
         # Cost, Eq. (8).
         w_ds, w_ss = self.w_ds, self.w_ss
@@ -338,18 +365,54 @@ class GaitProblem:
                   + traj.t_ss * np.einsum("n,...n->...", w_ss, np.sum(tau_ss**2, -1)))
         cost = effort / traj.step_length
 
-        step = _Step(problem=self, trajectory=traj, torques_ds=tau_ds, torques_ss=tau_ss,
-                     grf1_ds=r1_ds, grf2_ds=r2_ds, grf1_ss=r1_ss)
         lead = cost.ndim
-        constraints = {family.name: np.concatenate([np.reshape(a, a.shape[:lead] + (-1,))
-                                                    for a in family.blocks(step)], -1)
-                       for family in FAMILY_REGISTRY}
+        constraints = {}
+        for family in FAMILY_REGISTRY:
+            values = []
+            for block in family.blocks(step):
+                if isinstance(block, Sampled):
+                    block = block.values - self._backoff_of(family.name, block)
+                values.append(np.reshape(block, block.shape[:lead] + (-1,)))
+            constraints[family.name] = np.concatenate(values, -1)
         # SLSQP needs finite numbers everywhere inside the bounds.
         for f, v in constraints.items():
             constraints[f] = np.where(np.isfinite(v), v, NON_FINITE_PENALTY)
         cost = np.where(np.isfinite(cost), cost, 1e6 * COST_SCALE)
         return Evaluation(trajectory=traj, cost=cost, constraints=constraints, torques_ds=tau_ds,
-                          torques_ss=tau_ss, grf1_ds=r1_ds, grf2_ds=r2_ds, grf1_ss=r1_ss)
+                          torques_ss=tau_ss, grf1_ds=step.grf1_ds, grf2_ds=step.grf2_ds,
+                          grf1_ss=step.grf1_ss)
+
+    def _backoff_of(self, family: str, block: "Sampled"):
+        offset = self.backoff.get((family, block.key))
+        if offset is None:
+            return 0.0
+        if offset.shape != block.values.shape[-2:]:
+            raise ValueError(f"back-off of {family} {block.key} has shape {offset.shape}, its "
+                             f"block {block.values.shape[-2:]} on this grid")
+        return offset
+
+    def sampled(self, params) -> dict[tuple[str, str], "Sampled"]:
+        """Every per-sample constraint block at one P (n_params,), by (family, key), before any
+        back-off: what "holds on every sample" is judged on (``optimise.solver``)."""
+        step = self._step(np.asarray(params, float))
+        return {(family.name, block.key): block for family in FAMILY_REGISTRY
+                for block in family.blocks(step) if isinstance(block, Sampled)}
+
+    def on_written_grid(self, params) -> "GaitProblem":
+        """This problem on the gait file's sample grid for P: each phase sampled uniformly at most
+        ``MAX_SAMPLE_SPACING`` apart, both ends included (an odd count, for Simpson's rule)."""
+        traj = build_trajectory(self.robot, self.layout, np.asarray(params, float), self.speed,
+                                self.s_ds[[0, -1]], self.s_ss[[0, -1]])
+        grid = dataclasses.replace(
+            self.options,
+            n_ds_samples=_odd_at_least(float(traj.t_ds) / MAX_SAMPLE_SPACING + 1),
+            n_ss_samples=_odd_at_least(float(traj.t_ss) / MAX_SAMPLE_SPACING + 1))
+        return self.with_options(grid)
+
+
+def _odd_at_least(n: float) -> int:
+    n = max(3, int(math.ceil(n)))
+    return n if n % 2 else n + 1
 
 
 @dataclass(frozen=True)
@@ -376,10 +439,16 @@ class _Step:
     def mu(self) -> float:
         return self.problem.robot.friction * (1.0 - self.problem.options.friction_margin)
 
-    def forces(self) -> tuple[np.ndarray, ...]:
-        """Each contact force, (..., N, 2 or 3: r_x, r_y and a flat foot's moment): both feet in
-        double support, then the stance foot."""
-        return (self.grf1_ds, self.grf2_ds, self.grf1_ss)
+    def forces(self) -> tuple[tuple[str, str, np.ndarray], ...]:
+        """(key, phase, force) of each contact force, (..., N, 2 or 3: r_x, r_y and a flat foot's
+        moment): both feet in double support, then the stance foot."""
+        return (("foot1_ds", "ds", self.grf1_ds), ("foot2_ds", "ds", self.grf2_ds),
+                ("foot1_ss", "ss", self.grf1_ss))
+
+    def at_samples(self, key: str, phase: str, values, part: slice = slice(None)) -> Sampled:
+        """values (..., n, c) on the samples ``part`` of the phase's grid."""
+        grid = self.problem.s_ds if phase == "ds" else self.problem.s_ss
+        return Sampled(key=key, phase=phase, s=grid[part], values=values)
 
     def impulses(self) -> list[np.ndarray]:
         """Each impact impulse, (..., 1, 2 or 3)."""
@@ -390,15 +459,27 @@ class _Step:
         return out
 
 
-#: A family's constraints: blocks of values (..., k), concatenated in order.
-Blocks = list[np.ndarray]
+@dataclass(frozen=True)
+class Sampled:
+    """A block of per-sample constraints: values (..., n, c) at the normalised times s (n,) of one
+    phase ("ds" or "ss"), flattened sample by sample into its family. key names the block within
+    its family, the same with or without design margins."""
+
+    key: str
+    phase: str
+    s: np.ndarray
+    values: np.ndarray
+
+
+#: A family's constraints: blocks of values (..., k), or per-sample blocks, concatenated in order.
+Blocks = list["np.ndarray | Sampled"]
 
 
 def _unilateral(st: _Step) -> Blocks:
     opts, weight = st.problem.options, st.weight
     floor = max(opts.min_normal_load, NORMAL_FORCE_FLOOR)
     blocks = []
-    for f in st.forces():
+    for key, phase, f in st.forces():
         load = f[..., 1] / weight - floor
         if f is st.grf2_ds:
             # The rear foot's last double-support sample is its planned lift-off, where its
@@ -406,7 +487,7 @@ def _unilateral(st: _Step) -> Blocks:
             load[..., -1] = f[..., -1, 1] / weight - NORMAL_FORCE_FLOOR
             if math.isfinite(opts.max_liftoff_load):
                 blocks.append(opts.max_liftoff_load - f[..., -1:, 1] / weight)
-        blocks.append(load)
+        blocks.append(st.at_samples(key, phase, load[..., None]))
     for i in st.impulses():
         blocks.append((i[..., 1] + IMPULSE_TOLERANCE) / st.impulse_scale)
     return blocks
@@ -415,9 +496,10 @@ def _unilateral(st: _Step) -> Blocks:
 def _friction(st: _Step) -> Blocks:
     opts, weight, mu = st.problem.options, st.weight, st.mu
     blocks = []
-    for f in st.forces():
+    for key, phase, f in st.forces():
         held = f[..., 1] - opts.friction_load_reserve * weight
-        blocks.append(np.concatenate([mu * held - f[..., 0], mu * held + f[..., 0]], -1) / weight)
+        blocks += [st.at_samples(key + "-", phase, ((mu * held - f[..., 0]) / weight)[..., None]),
+                   st.at_samples(key + "+", phase, ((mu * held + f[..., 0]) / weight)[..., None])]
     for i in st.impulses():
         blocks.append((np.concatenate([mu * i[..., 1] - i[..., 0], mu * i[..., 1] + i[..., 0]], -1)
                        + IMPULSE_TOLERANCE) / st.impulse_scale)
@@ -428,16 +510,25 @@ def _zmp(st: _Step) -> Blocks:
     """The centre of pressure of each flat foot, and of each flat-foot impulse, on its sole."""
     robot, traj, weight = st.problem.robot, st.trajectory, st.weight
     impulse_moment = MOMENT_ARM_SCALE * st.impulse_scale
-    wrenches = [(st.grf1_ss, MOMENT_ARM_SCALE * weight)]
-    if st.problem.gait == 1:
-        wrenches += [(st.grf1_ds, MOMENT_ARM_SCALE * weight),
-                     (traj.landing.impulse1[..., None, :], impulse_moment)]
-    else:
-        wrenches += [(traj.forefoot.impulse1[..., None, :], impulse_moment)]
+    force_moment = MOMENT_ARM_SCALE * weight
     d = st.problem.options.zmp_margin
     heel, toe = robot.heel_behind_ankle, robot.toe_ahead_of_ankle
-    return [np.concatenate([w[..., 2] + (heel - d) * w[..., 1], (toe - d) * w[..., 1] - w[..., 2]], -1)
-            / scale for w, scale in wrenches]
+
+    def sides(w, scale):  # (heel side, toe side), each (..., n)
+        return ((w[..., 2] + (heel - d) * w[..., 1]) / scale,
+                ((toe - d) * w[..., 1] - w[..., 2]) / scale)
+
+    flat = [("foot1_ss", "ss", st.grf1_ss)]
+    if st.problem.gait == 1:
+        flat.append(("foot1_ds", "ds", st.grf1_ds))
+    blocks = []
+    for key, phase, w in flat:
+        behind, ahead = sides(w, force_moment)
+        blocks += [st.at_samples(key + " heel", phase, behind[..., None]),
+                   st.at_samples(key + " toe", phase, ahead[..., None])]
+    impulse = traj.landing.impulse1 if st.problem.gait == 1 else traj.forefoot.impulse1
+    blocks.append(np.concatenate(sides(impulse[..., None, :], impulse_moment), -1))
+    return blocks
 
 
 def _clearance(st: _Step) -> Blocks:
@@ -448,12 +539,19 @@ def _clearance(st: _Step) -> Blocks:
     inner = slice(1, -1)
     profile = opts.swing_clearance * np.sin(np.pi * problem.s_ss[inner])
     blocks = []
+
+    def height(q, point, above=0.0):  # (..., n, 1) above ``above``, in units of HEIGHT_SCALE
+        return ((point_position(robot, q, point)[..., 1] - above) / HEIGHT_SCALE)[..., None]
+
     for point in ("heel2", "toe2"):
-        height = point_position(robot, ss.q[..., inner, :], point)[..., 1]
-        blocks.append((height - profile) / HEIGHT_SCALE)
-    blocks.append(point_position(robot, ds.q[..., 1:, :], "heel2")[..., 1] / HEIGHT_SCALE)
+        blocks.append(st.at_samples(point + "_ss", "ss", height(ss.q[..., inner, :], point, profile),
+                                    inner))
+    after_landing, before_forefoot = slice(1, None), slice(None, -1)
+    blocks.append(st.at_samples("heel2_ds", "ds", height(ds.q[..., after_landing, :], "heel2"),
+                                after_landing))
     if gait == 2:
-        blocks.append(point_position(robot, ds.q[..., :-1, :], "toe1")[..., 1] / HEIGHT_SCALE)
+        blocks.append(st.at_samples("toe1_ds", "ds", height(ds.q[..., before_forefoot, :], "toe1"),
+                                    before_forefoot))
 
     def up(q, dq, point):  # vertical speed of a point
         return np.einsum("...j,...j->...", point_jacobian(robot, q, point)[..., 1, :], dq)
@@ -462,6 +560,18 @@ def _clearance(st: _Step) -> Blocks:
     if gait == 2:
         lifts.append(up(ss.q[..., 0, :], ss.dq[..., 0, :], "toe2"))  # rear toe after forefoot
     blocks += [v[..., None] / FOOT_SPEED_SCALE for v in lifts]
+    if gait == 1:
+        # Eq. (32) held between samples at both ends of the swing, where a height is zero: the
+        # rear toe leaves the floor at rest (pinned in double support), so it must accelerate
+        # up; the flat landing's heel and toe arrive from above (a point rising onto the floor
+        # was under it). The paper's optima lift off and land at almost no vertical speed, so
+        # both bind; gait 2's toe leaves and its heel lands moving.
+        rise = (np.einsum("...j,...j->...", point_jacobian(robot, ss.q[..., 0, :], "toe2")[..., 1, :],
+                          ss.ddq[..., 0, :])
+                + point_jdot_qdot(robot, ss.q[..., 0, :], ss.dq[..., 0, :], "toe2")[..., 1])
+        blocks.append(rise[..., None] / FOOT_ACCELERATION_SCALE)
+        blocks += [-up(traj.landing_q, traj.landing_dq_minus, point)[..., None] / FOOT_SPEED_SCALE
+                   for point in ("heel2", "toe2")]
     landing_limit = opts.landing_limit(gait)
     descent = min(opts.min_landing_descent, landing_limit)
     if math.isfinite(landing_limit) or descent > 0:
@@ -479,10 +589,10 @@ def _knee(st: _Step) -> Blocks:
     problem, traj = st.problem, st.trajectory
     min_reach = problem.options.min_reach_margin
     blocks = []
-    for q in (traj.ds.q, traj.ss.q):
-        knees = joint_angles(q)[..., [1, 4]]
-        blocks.append(-knees.reshape(knees.shape[:-2] + (-1,)) / ANGLE_SCALE)
-    blocks.append((traj.ds.reach_margin - min_reach) / HEIGHT_SCALE)
+    for phase, q in (("ds", traj.ds.q), ("ss", traj.ss.q)):
+        blocks.append(st.at_samples("knees_" + phase, phase, -joint_angles(q)[..., [1, 4]] / ANGLE_SCALE))
+    blocks.append(st.at_samples("reach_ds", "ds",
+                                ((traj.ds.reach_margin - min_reach) / HEIGHT_SCALE)[..., None]))
     blocks.append((traj.landing_reach - min_reach) / HEIGHT_SCALE)
     return blocks
 
@@ -497,16 +607,15 @@ def _actuator(quantity: str) -> Callable[[_Step], Blocks]:
         lim, opts = problem.robot.limits, problem.options
         torque_limit = lim.torque * (1.0 - opts.torque_margin)
         out = []
-        for tau, dq, extra in ((st.torques_ds, traj.ds.dq, opts.ds_torque_margin),
-                               (st.torques_ss, traj.ss.dq, 0.0)):
+        for phase, tau, dq, extra in (("ds", st.torques_ds, traj.ds.dq, opts.ds_torque_margin),
+                                      ("ss", st.torques_ss, traj.ss.dq, 0.0)):
             if quantity == "torque":
                 value, limit = tau, torque_limit - extra * lim.torque
             elif quantity == "velocity":
                 value, limit = joint_rates(dq), lim.velocity
             else:
                 value, limit = tau * joint_rates(dq), lim.power
-            bound = _pm(value, limit)
-            out.append(bound.reshape(bound.shape[:-2] + (-1,)))
+            out.append(st.at_samples(phase, phase, _pm(value, limit)))   # (..., N, 12)
         return out
 
     return blocks
@@ -536,7 +645,7 @@ FAMILY_REGISTRY = (
     Family("unilateral", "W; impulses m x 0.1 m/s", _unilateral),
     Family("friction", "W; impulses m x 0.1 m/s", _friction),
     Family("zmp", "0.1 m x W; impulses 0.1 m x m x 0.1 m/s", _zmp),
-    Family("clearance", "1 cm; foot speeds and the landing descent 0.1 m/s; landing speed its limit",
+    Family("clearance", "1 cm; foot speeds 0.1 m/s; the toe's rise 1 m/s^2; landing speed its limit",
            _clearance),
     Family("knee", "0.1 rad; reach 1 cm", _knee),
     Family("torque", "its limit", _actuator("torque")),

@@ -22,8 +22,19 @@ Strategy (feasibility first, then the cost):
    variables (z, s): minimise s subject to ``g(z) + s >= 0``, ``s >= 0``), which ends on a point
    that meets every constraint exactly when one exists nearby;
 2. optimality: SLSQP on the sthenic cost subject to every constraint, from that point;
-3. verdict: converged, and every constraint re-checked on a grid ``RECHECK_FACTOR`` times finer
-   holds within ``FEASIBILITY_TOL``; otherwise "infeasible", naming the families that bind.
+3. verdict: converged; every constraint holds on the solve grid within ``FEASIBILITY_TOL``; the
+   paper's constraints (design margins off) hold within ``WRITTEN_SAMPLE_TOL`` on every sample
+   the gait file will contain and on the grid ``RECHECK_FACTOR`` times finer; the design margins
+   hold there within ``RECHECK_TOL``. Otherwise "infeasible", "not converged" or "recheck
+   failed", naming the families that bind.
+
+Between solve samples a spline can take a limit past its bound (a torque by up to 1 %). Once the
+design margins hold on the fine grid (refining the solve grid where they do not), wherever the
+written or fine samples fall short the per-sample constraints at the solve samples on both sides
+are tightened by the shortfall (a back-off, ``GaitProblem(backoff=...)``) and the solve repeated
+from its point, up to ``MAX_BACKOFF_ROUNDS`` times. A design margin is a reserve inside a limit,
+for the replay's feedback, and is held on the solve grid: held between samples as well, the swing
+clearance profile leaves no walkable gait (docs/decisions.md).
 """
 
 from __future__ import annotations
@@ -44,7 +55,10 @@ FD_STEP_FORWARD = 1e-8    # truncation h g''/2 and rounding eps g/h balance here
                           # smaller steps both give larger errors)
 FEASIBILITY_TOL = 1e-4    # scaled constraint units: what "holds" means (e.g. 0.01 % of a limit)
 RECHECK_FACTOR = 4        # re-check on a grid four times finer than the solve grid
-RECHECK_TOL = 1e-2        # scaled: between solve samples a limit may be exceeded by at most 1 %
+RECHECK_TOL = 1e-2        # scaled: between solve samples a design margin may be eaten by 1 %
+WRITTEN_SAMPLE_TOL = 1e-6  # scaled: the paper's constraints on written samples (1e-6 of a limit)
+BACKOFF_BUFFER = 1e-5     # scaled: added to each shortfall, so that the next solve clears it
+MAX_BACKOFF_ROUNDS = 4    # tightened solves tried on one grid before it is refined
 MAX_ITER = 400
 FEASIBILITY_MAX_ITER = 150  # a start this far from feasible after 150 SQP steps is abandoned
 FTOL = 1e-6               # on the scaled cost (~1): 1e-6 of a typical 1000 N^2*m*s is 0.001
@@ -64,7 +78,7 @@ GAUSS_NEWTON_REGULARISATION = 1e-6  # of the Gauss-Newton Hessian's mean eigenva
 
 
 class SolveStatus(str, enum.Enum):
-    FEASIBLE = "feasible"              # converged, and the fine re-check holds
+    FEASIBLE = "feasible"              # converged, and holds on the written and fine samples
     INFEASIBLE = "infeasible"          # no point satisfying every constraint was found
     NOT_CONVERGED = "not_converged"    # feasible point, but SLSQP did not report convergence
     RECHECK_FAILED = "recheck_failed"  # converged on the solve grid, violated between samples
@@ -73,8 +87,10 @@ class SolveStatus(str, enum.Enum):
 @dataclass(frozen=True)
 class SolveResult:
     """Outcome of ``solve``. params: P (n,); cost: C_W (N^2*m*s); margins: smallest scaled
-    margin per constraint family on the fine re-check grid (negative: violated); binding: the
-    families violated or within ``FEASIBILITY_TOL`` of their bound."""
+    margin per constraint family on the fine re-check grid (negative: violated); written_margins:
+    the same for the paper's per-sample constraints on the written and fine samples
+    (``written_margins``); binding: the families violated or within ``FEASIBILITY_TOL`` of their
+    bound; backoff: the largest tightening per family the solve used (scaled)."""
 
     status: SolveStatus
     params: np.ndarray
@@ -87,6 +103,8 @@ class SolveResult:
     solve_margins: dict[str, float]
     binding: tuple[str, ...]
     options: ProblemOptions
+    written_margins: dict[str, float] = dataclasses.field(default_factory=dict)
+    backoff: dict[str, float] = dataclasses.field(default_factory=dict)
 
     @property
     def feasible(self) -> bool:
@@ -331,39 +349,129 @@ def margins_on(problem: GaitProblem, params) -> dict[str, float]:
 
 
 def solve(problem: GaitProblem, start_params, *, max_iter: int = MAX_ITER,
-          skip_feasibility: bool = False, precondition: bool = True) -> SolveResult:
+          skip_feasibility: bool = False, precondition: bool = True,
+          backoff_rounds: int = MAX_BACKOFF_ROUNDS) -> SolveResult:
     """Minimise the cost of ``problem`` from ``start_params`` (P, not scaled).
 
-    If the solution holds on the solve grid but not on the grid RECHECK_FACTOR times finer, the
-    solve is repeated from it on a grid twice as fine, up to MAX_REFINEMENTS times
-    (the solve grid is tightened only where the fine check fails). The grid that
-    was finally used is in ``SolveResult.options``.
+    If the solution holds on the solve grid but its design margins do not hold on the grid
+    RECHECK_FACTOR times finer, the solve is repeated from it on a grid twice as fine, up to
+    MAX_REFINEMENTS times. If then the paper's constraints fall short on the written or fine
+    samples, they are tightened at the solve samples around each shortfall and the solve repeated
+    from the point, up to ``backoff_rounds`` times (module docstring); a tightening that loses
+    the solve leaves the point before it. The grid that was finally used is in
+    ``SolveResult.options``.
     """
     t0 = time.perf_counter()
     iterations = evaluations = 0
-    for _ in range(MAX_REFINEMENTS + 1):
+    for refinement in range(MAX_REFINEMENTS + 1):
         result = _solve_on_grid(problem, start_params, max_iter=max_iter,
                                 skip_feasibility=skip_feasibility, precondition=precondition)
         iterations += result.iterations
         evaluations += result.evaluations
-        if result.status is not SolveStatus.RECHECK_FAILED:
+        if result.status is not SolveStatus.RECHECK_FAILED or _margins_hold(result) \
+                or refinement == MAX_REFINEMENTS:
             break
         problem = problem.with_options(problem.options.refined(2))
         start_params, skip_feasibility = result.params, True
+    # Tightening last, on the grid the margins settled: tightened on coarser grids, the path
+    # through the refinements reaches other local optima (gait 2 at 0.6 m/s, robust: 18 % dearer).
+    backoff, used = {}, {}
+    for _ in range(backoff_rounds if _margins_hold(result) else 0):
+        more = tightening(problem, result.params) \
+            if result.status is SolveStatus.RECHECK_FAILED else {}
+        if not more:
+            break
+        backoff = _add_backoff(backoff, more)
+        # From the point, which misses the tightening by its shortfalls; if the cost phase
+        # cannot recover from that, the feasibility phase first.
+        for skip in (True, False):
+            attempt = _solve_on_grid(problem, result.params, max_iter=max_iter, backoff=backoff,
+                                     skip_feasibility=skip, precondition=precondition)
+            iterations += attempt.iterations
+            evaluations += attempt.evaluations
+            kept = attempt.status in (SolveStatus.FEASIBLE, SolveStatus.RECHECK_FAILED)
+            if kept:
+                break
+        if not kept:
+            break
+        result, used = attempt, backoff
+    summary = {f: max(float(np.max(o)) for (g, _), o in used.items() if g == f)
+               for f in FAMILIES if any(g == f for g, _ in used)}
     return dataclasses.replace(result, iterations=iterations, evaluations=evaluations,
-                               wall_time=time.perf_counter() - t0)
+                               wall_time=time.perf_counter() - t0, backoff=summary)
+
+
+def _margins_hold(result: SolveResult) -> bool:
+    """Whether every constraint, design margins included, holds on the fine grid within
+    RECHECK_TOL (what a refinement of the solve grid is for)."""
+    return all(v >= -RECHECK_TOL for v in result.margins.values())
+
+
+def _limits(problem: GaitProblem) -> GaitProblem:
+    return problem.with_options(problem.options.without_margins())
+
+
+def _checked_grids(problem: GaitProblem, params) -> tuple[GaitProblem, GaitProblem]:
+    """The paper's constraints on the gait file's samples and on the grid RECHECK_FACTOR times
+    finer than the solve grid."""
+    limits = _limits(problem)
+    return (limits.on_written_grid(params),
+            limits.with_options(limits.options.refined(RECHECK_FACTOR)))
+
+
+def written_margins(problem: GaitProblem, params) -> dict[str, float]:
+    """Smallest scaled margin per family of the paper's per-sample constraints on the written
+    and fine samples (``inf`` for a family without per-sample constraints)."""
+    worst = dict.fromkeys(FAMILIES, float("inf"))
+    for checked in _checked_grids(problem, params):
+        for (family, _), block in checked.sampled(params).items():
+            worst[family] = min(worst[family], float(np.min(block.values)))
+    return worst
+
+
+def tightening(problem: GaitProblem, params) -> dict[tuple[str, str], np.ndarray]:
+    """Back-off (``GaitProblem(backoff=...)``) that would clear each shortfall of the paper's
+    per-sample constraints on the written and fine samples at P: each short sample's shortfall
+    plus BACKOFF_BUFFER, on the same component of the solve samples on both sides of it (on the
+    solve sample itself where they coincide). Empty when nothing falls short."""
+    solve_blocks = problem.sampled(params)
+    out: dict[tuple[str, str], np.ndarray] = {}
+    for checked in _checked_grids(problem, params):
+        for key, block in checked.sampled(params).items():
+            target = solve_blocks.get(key)
+            short = -block.values
+            if target is None or not np.any(short > WRITTEN_SAMPLE_TOL):
+                continue
+            amount = np.where(short > WRITTEN_SAMPLE_TOL, short + BACKOFF_BUFFER, 0.0)
+            grid, last = target.s, len(target.s) - 1
+            before = np.clip(np.searchsorted(grid, block.s, side="right") - 1, 0, last)
+            after = np.minimum(before + 1, last)
+            on_sample = np.isclose(block.s, grid[before], rtol=0.0, atol=1e-12) | (block.s < grid[0])
+            after = np.where(on_sample, before, after)
+            offset = out.setdefault(key, np.zeros(target.values.shape[-2:]))
+            np.maximum.at(offset, before, amount)
+            np.maximum.at(offset, after, amount)
+    return out
+
+
+def _add_backoff(backoff, more):
+    keys = set(backoff) | set(more)
+    return {k: backoff.get(k, 0.0) + more.get(k, 0.0) for k in keys}
 
 
 def _solve_on_grid(problem: GaitProblem, start_params, *, max_iter: int,
-                   skip_feasibility: bool, precondition: bool) -> SolveResult:
+                   skip_feasibility: bool, precondition: bool,
+                   backoff: dict | None = None) -> SolveResult:
+    """One solve on ``problem``'s grid, tightened by ``backoff``, judged on ``problem`` itself."""
     t0 = time.perf_counter()
     layout = problem.layout
+    solving = problem.with_backoff(backoff) if backoff else problem
     x = np.clip(np.asarray(start_params, float), layout.lower, layout.upper) / layout.scale
     iterations = evaluations = 0
     if not skip_feasibility:
-        worst = float(np.min(problem.evaluate(x * layout.scale).stacked()))
+        worst = float(np.min(solving.evaluate(x * layout.scale).stacked()))
         if worst < 0.0:
-            res, cached = _run(problem, x, "feasibility", min(max_iter, FEASIBILITY_MAX_ITER))
+            res, cached = _run(solving, x, "feasibility", min(max_iter, FEASIBILITY_MAX_ITER))
             x, iterations, evaluations = res.x, iterations + res.nit, evaluations + cached.evaluations
             if float(np.min(cached.all_constraints(res.x))) < -FEASIBILITY_TOL:
                 # No feasible point near this start: the minimax point is the answer, and the
@@ -375,7 +483,7 @@ def _solve_on_grid(problem: GaitProblem, start_params, *, max_iter: int,
     # which is the answer if no run converges.
     best_z, best_f, converged = None, np.inf, False
     for attempt in range(MAX_RESTARTS + 1):
-        res, cached = _run(problem, x, "cost", max_iter, precondition=precondition)
+        res, cached = _run(solving, x, "cost", max_iter, precondition=precondition)
         iterations, evaluations = iterations + res.nit, evaluations + cached.evaluations
         converged = bool(res.success) and float(np.min(cached.all_constraints(res.x))) >= -FEASIBILITY_TOL
         improved = cached.best_f < best_f - RESTART_MIN_GAIN * abs(cached.best_f)
@@ -398,8 +506,10 @@ def _verdict(problem: GaitProblem, z, *, converged: bool, message: str, iteratio
     solve_margins = solve_ev.worst()
     fine = problem.with_options(problem.options.refined(RECHECK_FACTOR)).evaluate(params)
     margins = fine.worst()
+    written = written_margins(problem, params)
     solve_ok = all(v >= -FEASIBILITY_TOL for v in solve_margins.values())
-    fine_ok = all(v >= -RECHECK_TOL for v in margins.values())
+    fine_ok = all(v >= -RECHECK_TOL for v in margins.values()) \
+        and all(v >= -WRITTEN_SAMPLE_TOL for v in written.values())
     if not solve_ok:
         status = SolveStatus.INFEASIBLE
     elif not converged:
@@ -410,10 +520,11 @@ def _verdict(problem: GaitProblem, z, *, converged: bool, message: str, iteratio
         status = SolveStatus.FEASIBLE
     # Most violated (or tightest) first.
     binding = tuple(sorted((f for f in FAMILIES
-                            if solve_margins[f] < FEASIBILITY_TOL or margins[f] < -RECHECK_TOL),
-                           key=lambda f: min(solve_margins[f], margins[f])))
+                            if solve_margins[f] < FEASIBILITY_TOL or margins[f] < -RECHECK_TOL
+                            or written[f] < -WRITTEN_SAMPLE_TOL),
+                           key=lambda f: min(solve_margins[f], margins[f], written[f])))
     return SolveResult(status=status, params=params, cost=float(solve_ev.cost),
                        iterations=int(iterations), evaluations=int(evaluations),
                        wall_time=time.perf_counter() - t0, message=message,
                        margins=margins, solve_margins=solve_margins, binding=binding,
-                       options=problem.options)
+                       options=problem.options, written_margins=written)

@@ -35,7 +35,9 @@ def _solution(speed, feasible=True, cost=1.0, gait=2):
     result = SolveResult(status=status, params=rng.normal(size=5) / 3, cost=cost + np.pi,
                          iterations=3, evaluations=7, wall_time=0.1, message="scripted",
                          margins={"torque": 1 / 3}, solve_margins={"torque": -1 / 7},
-                         binding=("torque",), options=PAPER)
+                         binding=("torque",), options=PAPER,
+                         written_margins={"torque": -1 / 9, "timing": float("inf")},
+                         backoff={"torque": 1 / 11})
     return SpeedSolution(gait=gait, speed=speed, result=result, start="scripted", wall_time=0.2,
                          starts_tried=2)
 
@@ -47,6 +49,8 @@ def test_a_journaled_solution_reads_back_bit_for_bit():
     assert back.result.cost == sol.result.cost and back.result.options == sol.result.options
     assert back.result.status is SolveStatus.FEASIBLE
     assert dict(back.result.margins) == dict(sol.result.margins)
+    assert back.result.written_margins == sol.result.written_margins
+    assert back.result.backoff == sol.result.backoff
     assert (back.speed, back.start, back.starts_tried) == (sol.speed, sol.start, sol.starts_tried)
 
 

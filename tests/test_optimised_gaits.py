@@ -1,6 +1,6 @@
 """The optimised gaits, checked against physics with expressions independent of the optimiser.
 
-Gait 1 at 0.5 m/s and gait 2 at 0.8 m/s (the test speeds, tests/conftest.py), solved once per session from the
+Both gaits at 0.5 and 0.8 m/s, with the paper's constraints, solved once per module from the
 shipped seeds, then written to gait files; every check reads the gait file.
 """
 
@@ -10,24 +10,26 @@ import numpy as np
 import pytest
 
 from optimise import dynamics, kinematics
-from optimise.gaitfile import MAX_SAMPLE_SPACING, gait_document
+from optimise.gaitfile import gait_document
 from optimise.layout import GaitLayout
 from optimise.parameters import DEFAULT_ROBOT
-from optimise.problem import GaitProblem
+from optimise.problem import MAX_SAMPLE_SPACING, GaitProblem
 from optimise.seeds import load_seeds
-from optimise.solver import solve
+from optimise.solver import FEASIBILITY_TOL, WRITTEN_SAMPLE_TOL, solve
 from optimise.sweep import solve_speed
 
 ROBOT = DEFAULT_ROBOT
-CASES = {1: 0.5, 2: 0.8}
+CASES = [(1, 0.5), (1, 0.8), (2, 0.5), (2, 0.8)]
 EQ1_TOL = 1e-6          # N or N*m: Eq. (1) holds to rounding on the file's own samples
-LIMIT_SLACK = 1.01      # the file's grid is finer than the solve grid: 1 % between solve samples
+#: Every limit holds on every written sample to this fraction of its scale (a limit, the
+#: weight, 0.1 m x the weight, 0.1 rad, 1 cm), between the solve samples as on them.
+WRITTEN_REL = 1e-6
 g = 9.81
 
 
-@pytest.fixture(scope="module", params=sorted(CASES))
+@pytest.fixture(scope="module", params=CASES, ids=[f"gait{g}-{v}" for g, v in CASES])
 def solved(request, tmp_path_factory):
-    gait, speed = request.param, CASES[request.param]
+    gait, speed = request.param
     sol = solve_speed(ROBOT, gait, speed, options=GaitProblem(ROBOT, gait, speed).options)
     assert sol.result.feasible, (sol.result.status, sol.result.binding)
     problem = GaitProblem(ROBOT, gait, speed, options=sol.result.options)
@@ -50,7 +52,13 @@ def test_file_is_feasible_and_dense(solved):
     assert np.max(np.diff(t)) <= MAX_SAMPLE_SPACING + 1e-12
     assert t[0] == 0.0 and doc["impacts"][-1]["t"] == pytest.approx(doc["step_time"])
     assert doc["t_ds"] + doc["t_ss"] == pytest.approx(doc["step_time"])
-    assert all(v == 0.0 for v in doc["constraints"].values()) or max(doc["constraints"].values()) < 0.01
+    assert max(doc["constraints"].values()) <= FEASIBILITY_TOL
+    # The solver's own account of the written samples (None: a family without per-sample
+    # constraints), and of the tightening it used.
+    written = doc["solver"]["written_margins"]
+    assert set(written) == set(doc["constraints"])
+    assert all(v is None or v >= -WRITTEN_SAMPLE_TOL for v in written.values())
+    assert all(v > 0 for v in doc["solver"]["backoff"].values())
 
 
 def test_equation_of_motion_holds_on_the_samples(solved):
@@ -122,27 +130,30 @@ def test_every_constraint_holds_when_re_evaluated(solved):
     qf1, qf2, q1, q2, q3, q4, q5, x, y = q.T
     rel_rate = np.stack([dq[:, 0] - dq[:, 2], dq[:, 2] - dq[:, 3], dq[:, 3] - dq[:, 6],
                          dq[:, 4] - dq[:, 6], dq[:, 5] - dq[:, 4], dq[:, 1] - dq[:, 5]], 1)
-    assert np.all(np.abs(tau) <= tmax * LIMIT_SLACK)
-    assert np.all(np.abs(rel_rate) <= wmax * LIMIT_SLACK)
-    assert np.all(np.abs(tau * rel_rate) <= pmax * LIMIT_SLACK)
+    slack = 1.0 + WRITTEN_REL
+    assert np.max(np.abs(tau) / tmax) <= slack
+    assert np.max(np.abs(rel_rate) / wmax) <= slack
+    assert np.max(np.abs(tau * rel_rate) / pmax) <= slack
     # No knee counterflexion: shin - thigh <= 0 on both legs.
-    assert np.all(q1 - q2 <= 1e-3) and np.all(q4 - q3 <= 1e-3)
+    assert np.max(q1 - q2) <= WRITTEN_REL * 0.1 and np.max(q4 - q3) <= WRITTEN_REL * 0.1
     mu, lf, lt = doc["robot"]["friction"], 0.07, 0.14
     weight = ROBOT.total_mass * g
     for grf, contact in ((s["grf1"], s["contact1"]), (s["grf2"], s["contact2"])):
         on = contact != "none"
         rx, ry, mom = grf[on].T
-        assert np.all(ry > -1e-3 * weight)
-        assert np.all(np.abs(rx) <= mu * ry + 0.01 * weight)
+        assert np.min(ry) >= 0.0
+        assert np.max(np.abs(rx) - mu * ry) <= WRITTEN_REL * weight
         flat = contact[on] == "flat"
-        zmp = mom[flat] / ry[flat]
-        assert np.all(zmp >= -lf - 1e-3) and np.all(zmp <= lt + 1e-3)
+        if flat.any():
+            # The centre of pressure mom / ry on the sole, -lf <= mom / ry <= lt, times ry >= 0.
+            assert np.min(mom[flat] + lf * ry[flat]) >= -WRITTEN_REL * 0.1 * weight
+            assert np.min(lt * ry[flat] - mom[flat]) >= -WRITTEN_REL * 0.1 * weight
     # Eq. (32): the swing foot's toe and heel stay above the ground in single support.
     ss = s["phase"] == "ss"
     l1, l2, hf = 0.4, 0.4, 0.07
     toe2 = y - l2 * np.cos(q3) - l1 * np.cos(q4) + lt * np.sin(qf2) - hf * np.cos(qf2)
     heel2 = y - l2 * np.cos(q3) - l1 * np.cos(q4) - lf * np.sin(qf2) - hf * np.cos(qf2)
-    assert np.all(toe2[ss] >= -1e-4) and np.all(heel2[ss] >= -1e-4)
+    assert np.min(toe2[ss]) >= -WRITTEN_REL * 0.01 and np.min(heel2[ss]) >= -WRITTEN_REL * 0.01
     # Impulses: normal components non-negative within the stated tolerance, inside the cone.
     for imp in doc["impacts"]:
         for key in ("impulse1", "impulse2"):

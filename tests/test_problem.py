@@ -285,3 +285,81 @@ def test_the_docstring_tables_are_the_family_registry():
     constraints = [line.split()[0] for line in doc[rules[4] + 1:rules[5]] if line[:1].strip()]
     assert constraints == list(FAMILIES)
     assert tuple(registry) == FAMILIES
+
+
+def test_gait_1s_swing_leaves_the_floor_upwards_and_lands_from_above():
+    problem = GaitProblem(ROBOT, 1, SPEED, options=PAPER)
+    params = _seed(1)
+    clearance = problem.evaluate(params).constraints["clearance"]
+    # The rear toe leaves at rest: its vertical acceleration from a second difference of its
+    # heights over the first fine samples of single support (the family's third-last entry,
+    # over FOOT_ACCELERATION_SCALE).
+    fine = _with(problem, n_ss_samples=2001).evaluate(params).trajectory
+    h = float(fine.times_ss[1] - fine.times_ss[0])
+    y = point_position(ROBOT, fine.ss.q[:3], "toe2")[:, 1]
+    rise = (y[2] - 2 * y[1] + y[0]) / h**2
+    assert clearance[-3] == pytest.approx(rise / problem_module.FOOT_ACCELERATION_SCALE, abs=0.05)
+    assert abs(rise) > 0.5  # not a check of two zeros
+    # Each point's vertical speed at the landing from its heights over the last samples of a
+    # fine single support (a backward difference, not the code's Jacobian): without design
+    # margins the clearance family ends with -v_y / FOOT_SPEED_SCALE of each.
+    fine = _with(problem, n_ss_samples=401).evaluate(params).trajectory
+    t = np.asarray(fine.times_ss)[-3:]
+    h = t[-1] - t[-2]
+    expected = []
+    for point in ("heel2", "toe2"):
+        y = point_position(ROBOT, fine.ss.q[-3:], point)[:, 1]
+        expected.append(-(3 * y[-1] - 4 * y[-2] + y[-3]) / (2 * h) / problem_module.FOOT_SPEED_SCALE)
+    np.testing.assert_allclose(clearance[-2:], expected, rtol=0, atol=0.02)
+    assert min(expected) > 0.1  # this seed comes down: the check is not of two zeros
+
+
+def test_sampled_blocks_are_the_family_entries_they_name(plan):
+    """Each per-sample block lies on its phase's grid, and a back-off of it lowers exactly its
+    own entries of its family, by exactly the back-off."""
+    problem, params, ev = plan
+    problem = _with(problem, swing_clearance=0.01, min_normal_load=0.02, max_liftoff_load=0.05,
+                    torque_margin=0.1, ds_torque_margin=0.05, friction_margin=0.1, zmp_margin=0.01)
+    base = problem.evaluate(params).constraints
+    blocks = problem.sampled(params)
+    assert {family for family, _ in blocks} == set(FAMILIES) - {"timing"}
+    for (family, key), block in blocks.items():
+        grid = problem.s_ds if block.phase == "ds" else problem.s_ss
+        assert block.values.ndim == 2 and block.values.shape[0] == len(block.s)
+        assert np.all(np.isin(block.s, grid)), (family, key)
+        offset = np.arange(1, block.values.size + 1, dtype=float).reshape(block.values.shape)
+        lowered = problem.with_backoff({(family, key): offset}).evaluate(params).constraints
+        for f in FAMILIES:
+            change = base[f] - lowered[f]
+            if f != family:
+                assert not np.any(change), (family, key, f)
+            else:
+                moved = change[change != 0]
+                np.testing.assert_allclose(moved, offset.ravel(), rtol=0, atol=1e-9)
+
+
+def test_a_back_off_must_fit_its_block(plan):
+    problem, params, _ = plan
+    key = next(iter(problem.sampled(params)))
+    with pytest.raises(ValueError, match=r"back-off of .* has shape \(2, 2\), its block"):
+        problem.with_backoff({key: np.zeros((2, 2))}).evaluate(params)
+
+
+def test_the_written_grid_is_at_most_the_sample_spacing_apart(plan):
+    problem, params, ev = plan
+    written = problem.on_written_grid(params)
+    tr = written.evaluate(params).trajectory
+    assert (float(tr.t_ds), float(tr.t_ss)) == pytest.approx((float(ev.trajectory.t_ds),
+                                                             float(ev.trajectory.t_ss)))
+    for times in (tr.times_ds, tr.times_ss):
+        spacing = np.diff(np.asarray(times))
+        assert np.max(spacing) <= problem_module.MAX_SAMPLE_SPACING + 1e-12
+        assert len(times) % 2 == 1 and np.max(spacing) > problem_module.MAX_SAMPLE_SPACING / 2
+
+
+def test_without_margins_keeps_the_grid_and_the_split():
+    from optimise.problem import MARGIN_FIELDS, WALKABLE
+
+    bare = dataclasses.replace(WALKABLE, n_ss_samples=41).without_margins()
+    assert all(getattr(bare, k) == getattr(PAPER, k) for k in MARGIN_FIELDS)
+    assert (bare.n_ss_samples, bare.split) == (41, WALKABLE.split)

@@ -16,7 +16,8 @@ from optimise.layout import GaitLayout
 from optimise.parameters import DEFAULT_ROBOT
 from optimise.problem import COST_SCALE, GaitProblem
 from optimise.seeds import load_seeds, rescale_to_speed
-from optimise.solver import GAUSS_NEWTON_REGULARISATION, gauss_newton_map, solve
+from optimise.solver import (FEASIBILITY_TOL, GAUSS_NEWTON_REGULARISATION, gauss_newton_map,
+                             solve)
 
 REFERENCE_STEP = 1e-4  # scaled variables: Richardson truncation and rounding both ~1e-12
 #: The Hessian the map encodes, M^-T M^-1, against the reference, relative to its largest entry:
@@ -79,8 +80,8 @@ def test_a_non_finite_residual_falls_back_to_the_plain_variables(monkeypatch):
     # and the solve runs in the scaled variables as without preconditioning.
     problem, params = _seeded(1, 0.5)
     z = params / problem.layout.scale
-    real = problem.cost_residuals
-    monkeypatch.setattr(problem, "cost_residuals", lambda ev: real(ev) * np.nan)
+    real = GaitProblem.cost_residuals  # on the class: the solve's tightened problems are others
+    monkeypatch.setattr(GaitProblem, "cost_residuals", lambda self, ev: real(self, ev) * np.nan)
     assert gauss_newton_map(problem, z) is None
     fallback = solve(problem, params)
     monkeypatch.undo()
@@ -96,9 +97,12 @@ def test_preconditioned_continuation_step_reaches_the_same_optimum_in_fewer_iter
     assert base.feasible
     step = GaitProblem(DEFAULT_ROBOT, 2, 0.54, layout=problem.layout, options=base.options)
     start = rescale_to_speed(step.layout, base.params, 0.52, 0.54)
-    plain = solve(step, start, precondition=False)
-    mapped = solve(step, start, precondition=True)
-    assert plain.feasible and mapped.feasible
+    # Without the written-sample tightening, whose amounts follow each path's own shortfalls.
+    plain = solve(step, start, precondition=False, backoff_rounds=0)
+    mapped = solve(step, start, precondition=True, backoff_rounds=0)
+    assert plain.status is mapped.status and plain.options == mapped.options
+    assert min(mapped.solve_margins.values()) >= -FEASIBILITY_TOL
+    assert min(plain.solve_margins.values()) >= -FEASIBILITY_TOL
     assert mapped.cost == pytest.approx(plain.cost, rel=SAME_COST_RTOL)
     assert mapped.iterations < plain.iterations
 
