@@ -12,7 +12,7 @@ For one gait and speed, starting from a profile's margins (``optimise --profile`
    raised margin's optimum near the round before may not walk where the one near the neighbour
    does;
 2. the validator replays it over ``DESIGN_STEPS`` steps on the event clock, and where that
-   fails, on the plan clock (``_verdict``): a gait that passes every check on either walks, and
+   fails, on the plan clock (``walking_verdict``): a gait that passes every check on either walks, and
    the gait file records the clock;
 3. if a check fails, the margin of the first ``MARGIN_FOR_CHECK`` row that matches a failed
    check (the table is in order of priority) is raised once (``raise_margin``), and the loop goes
@@ -163,7 +163,7 @@ class DesignResult:
     #: Where no gait was feasible: the optimiser's verdict and the constraint families that
     #: bound at its best point (from the gait file it writes marked infeasible), if it wrote one.
     infeasible: dict | None = None
-    #: The replay controller's clock of ``validation`` (``_verdict``), None if none was feasible.
+    #: The replay controller's clock of ``validation`` (``walking_verdict``), None if none was feasible.
     clock: str | None = None
 
     @property
@@ -270,7 +270,7 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
                     # The optimiser tries the shipped seeds after a failed warm start itself.
                     seeds_tried = True
                     continue
-                validation, clock = _verdict(plan, options)
+                validation, clock = walking_verdict(plan, options)
                 entries.append((_score(validation), path, validation, begin, clock))
                 if validation.status is CheckStatus.PASS:
                     break  # no start can do better
@@ -352,7 +352,7 @@ def _infeasible_verdict(attempt: Path, overrides: dict) -> dict | None:
         return None
 
 
-def _verdict(plan, options: ReplayOptions) -> tuple[Validation, str]:
+def walking_verdict(plan, options: ReplayOptions) -> tuple[Validation, str]:
     """The replay's verdict and the controller's clock it was reached on: ``options``' clock,
     or, where the event clock's replay fails, the plan clock's if that replay passes. The plan
     clock (the strict mode) runs every step on the plan's own timing, so its errors accumulate
@@ -385,4 +385,5 @@ def _finite(value):
 
 
 __all__ = ["DESIGN_STEPS", "FALLBACK_SPLITS", "LANDING_DESCENT", "DesignResult", "MARGIN_FOR_CHECK",
-           "MAX_ROUNDS", "Raise", "acting_margin", "design_speed", "margin_for", "raise_margin"]
+           "MAX_ROUNDS", "Raise", "acting_margin", "design_speed", "margin_for", "raise_margin",
+           "walking_verdict"]

@@ -10,7 +10,7 @@ margins where checks fail. Each row records:
   the cause of a feasible speed that does not validate);
 - ``clock``: the replay controller's clock of the verdict: the event clock, or the plan clock
   where the design loop's event-clock replay failed and the plan clock's passed
-  (``design._verdict``); then ``event_clock`` gives the event clock's checks passed and
+  (``design.walking_verdict``); then ``event_clock`` gives the event clock's checks passed and
   failures;
 - ``strict``: checks passed on the plan's clock (the strict mode);
 - ``weak_plan_fails``: the replays with the planned torques at 60 % and with none both fail;
