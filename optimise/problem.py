@@ -170,7 +170,7 @@ class ProblemOptions:
         """The same grid, split and limits with every design margin off: the paper's
         constraints, the ones a gait must hold on every written sample (a margin is a reserve
         inside them, held on the solve grid)."""
-        return dataclasses.replace(self, **{k: getattr(_NO_MARGINS, k) for k in MARGIN_FIELDS})
+        return dataclasses.replace(self, **{k: getattr(PAPER, k) for k in MARGIN_FIELDS})
 
     def landing_limit(self, gait: int) -> float:
         """m/s: the bound on each velocity component of ``gait``'s landing contact."""
@@ -230,7 +230,6 @@ def _pm(value, limit):
 
 #: The paper's problem, nothing added.
 PAPER = ProblemOptions()
-_NO_MARGINS = PAPER
 #: Design margins fitted by replaying gait 1 at 0.5 m/s and gait 2 at 0.6 m/s in the validator:
 #: a double support of at least 30 ms, 1 cm of swing clearance at mid-swing, the landing contact
 #: under 0.2 m/s in each direction (gait 2's heel: 0.4 m/s), 15 % friction and 15 % torque
@@ -566,8 +565,7 @@ def _clearance(st: _Step) -> Blocks:
         # up; the flat landing's heel and toe arrive from above (a point rising onto the floor
         # was under it). The paper's optima lift off and land at almost no vertical speed, so
         # both bind; gait 2's toe leaves and its heel lands moving.
-        rise = (np.einsum("...j,...j->...", point_jacobian(robot, ss.q[..., 0, :], "toe2")[..., 1, :],
-                          ss.ddq[..., 0, :])
+        rise = (up(ss.q[..., 0, :], ss.ddq[..., 0, :], "toe2")   # J_y ddq + (Jdot dq)_y
                 + point_jdot_qdot(robot, ss.q[..., 0, :], ss.dq[..., 0, :], "toe2")[..., 1])
         blocks.append(rise[..., None] / FOOT_ACCELERATION_SCALE)
         blocks += [-up(traj.landing_q, traj.landing_dq_minus, point)[..., None] / FOOT_SPEED_SCALE

@@ -395,8 +395,10 @@ def solve(problem: GaitProblem, start_params, *, max_iter: int = MAX_ITER,
         if not kept:
             break
         result, used = attempt, backoff
-    summary = {f: max(float(np.max(o)) for (g, _), o in used.items() if g == f)
-               for f in FAMILIES if any(g == f for g, _ in used)}
+    summary: dict[str, float] = {}
+    for (family, _), offset in used.items():
+        summary[family] = max(summary.get(family, 0.0), float(np.max(offset)))
+    summary = {f: summary[f] for f in FAMILIES if f in summary}
     return dataclasses.replace(result, iterations=iterations, evaluations=evaluations,
                                wall_time=time.perf_counter() - t0, backoff=summary)
 
@@ -407,14 +409,10 @@ def _margins_hold(result: SolveResult) -> bool:
     return all(v >= -RECHECK_TOL for v in result.margins.values())
 
 
-def _limits(problem: GaitProblem) -> GaitProblem:
-    return problem.with_options(problem.options.without_margins())
-
-
 def _checked_grids(problem: GaitProblem, params) -> tuple[GaitProblem, GaitProblem]:
     """The paper's constraints on the gait file's samples and on the grid RECHECK_FACTOR times
     finer than the solve grid."""
-    limits = _limits(problem)
+    limits = problem.with_options(problem.options.without_margins())
     return (limits.on_written_grid(params),
             limits.with_options(limits.options.refined(RECHECK_FACTOR)))
 

@@ -64,8 +64,8 @@ def test_the_tightening_covers_each_shortfall_on_the_solve_samples_around_it(pro
                 # The solve samples on both sides of the short sample (or on it).
                 left = s_solve[s_solve <= s + 1e-12]
                 right = s_solve[s_solve >= s - 1e-12]
-                sides = [i for i in (np.argmax(s_solve == left[-1]) if left.size else 0,
-                                     np.argmax(s_solve == right[0]) if right.size else len(s_solve) - 1)]
+                sides = (np.argmax(s_solve == left[-1]) if left.size else 0,
+                         np.argmax(s_solve == right[0]) if right.size else len(s_solve) - 1)
                 need = -block.values[row, col] + BACKOFF_BUFFER
                 covered = np.append(covered, all(offset[i, col] >= need - 1e-15 for i in sides))
     assert covered.size and covered.all()
