@@ -179,7 +179,8 @@ def validated_range_section(doc: dict) -> list[str]:
         "round's gait came from the neighbouring speed's (warm) or from the shipped seeds (cold); "
         "*via*: through the stepping stone at that speed, halfway to the neighbour. "
         "*Split*: the double-support torque split of the designed gait (the profile's, or the "
-        "paper's where that walked better). "
+        "paper's where that walked better). *Margins set*: those the design loop raised for "
+        "failed checks, or lowered (marked) where the profile's left no feasible gait. "
         "*Validated*: every check passes, on the event clock unless the verdict names the plan "
         "clock (where the event clock's replay failed and the plan clock's passed, the design "
         "loop keeps the controller on the plan clock). *Strict*: checks passed on the plan's "
@@ -195,7 +196,7 @@ def validated_range_section(doc: dict) -> list[str]:
         lines += [f"Gait {g}: feasible {_fmt_range(entry['feasible_range'])}, validated "
                   f"{_fmt_range(entry['validated_range'])} (contiguous).", "",
                   "| speed | verdict | start | split | checks | strict | weak plan fails | "
-                  "ensemble | margins raised | cost (x paper) | what fails |",
+                  "ensemble | margins set | cost (x paper) | what fails |",
                   "|---|---|---|---|---|---|---|---|---|---|---|"]
         for v, row in sorted(entry["speeds"].items(), key=lambda kv: float(kv[0])):
             if not row["feasible"]:
@@ -203,7 +204,7 @@ def validated_range_section(doc: dict) -> list[str]:
                 why = (f"optimiser: {verdict['status'].replace('_', ' ')}, binding "
                        f"{', '.join(verdict['binding'])}" if verdict else "")
                 lines.append(f"| {v} | not feasible | | | | | | | "
-                             f"{_margins(row['margins'])} | | {why} |")
+                             f"{_margins(row['margins'], row.get('lowered', ()))} | | {why} |")
                 continue
             ratio = f" ({row['cost_ratio']:.2f}x)" if row.get("cost_ratio") else ""
             ens = row.get("ensemble_pass_fraction")
@@ -220,7 +221,8 @@ def validated_range_section(doc: dict) -> list[str]:
                 f"{_start(row)} | {row.get('split') or ''} | "
                 f"{row['checks_passed']}/{row['checks_total']} | {row['strict']['checks_passed']}/"
                 f"{row['strict']['checks_total']} | {'yes' if row['weak_plan_fails'] else 'NO'} | "
-                f"{'' if ens is None else f'{ens:.2f}'} | {_margins(row['margins'])} | "
+                f"{'' if ens is None else f'{ens:.2f}'} | "
+                f"{_margins(row['margins'], row.get('lowered', ()))} | "
                 f"{row['cost']:.0f}{ratio} | {fails} |")
         lines.append("")
     return lines
@@ -389,8 +391,11 @@ def _shape_reading(gait: str, rows: dict, t_ds: float, limit: float, scales: dic
     return text
 
 
-def _margins(margins: dict) -> str:
-    return ", ".join(f"{k} {v:g}" for k, v in sorted(margins.items())) or "-"
+def _margins(margins: dict, lowered=()) -> str:
+    """The margins a design set apart from its profile's, those it lowered marked."""
+    down = {change["margin"] for change in lowered}
+    return ", ".join(f"{k} {v:g}" + (" (lowered)" if k in down else "")
+                     for k, v in sorted(margins.items())) or "-"
 
 
 def write_unless_only_timing_changed(path: Path, document: dict) -> bool:

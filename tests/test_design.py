@@ -293,3 +293,77 @@ def test_a_raise_that_leaves_no_feasible_gait_is_undone_too(monkeypatch, tmp_pat
     result = design_speed(1, 0.5, profile="walkable", out=tmp_path / "out.json", max_rounds=4)
     assert [c[0] for c in calls] == [None, "infeasible", "round1.json"]
     assert result.validated and result.margins == {"swing_clearance": pytest.approx(0.015)}
+
+
+def test_every_relief_row_lowers_an_optimiser_margin_to_a_floor_below_the_walkable_profile():
+    from optimise.problem import MARGIN_FIELDS as OPTIMISER_FIELDS
+    from optimise.problem import WALKABLE
+    from validate.design import MARGIN_RELIEF
+
+    for margin, floor in MARGIN_RELIEF:
+        assert margin in OPTIMISER_FIELDS, margin
+        assert 0 <= floor < getattr(WALKABLE, margin), margin
+
+
+def _infeasible_below(monkeypatch, robust_gait1_path, calls, feasible):
+    """Make the faked optimiser write an infeasible gait file (as the real one does, with its
+    design margins) and fail, unless ``feasible(margins)``."""
+    import json
+
+    from optimise.problem import WALKABLE
+    from validate import design
+    from validate.gait_source import GaitSourceError
+
+    copying = design.run_optimiser
+
+    def optimiser(gait, speed, out, *, margins, **kwargs):
+        if feasible(margins):
+            return copying(gait, speed, out, margins=margins, **kwargs)
+        calls.append(("infeasible", dict(margins), None))
+        doc = json.loads(Path(robust_gait1_path).read_text())
+        doc["solver"].update(status="infeasible", binding=["torque", "clearance"],
+                             design_margins={**WALKABLE.margins(), **margins})
+        Path(out).write_text(json.dumps(doc))
+        raise GaitSourceError("no feasible gait")
+
+    monkeypatch.setattr(design, "run_optimiser", optimiser)
+
+
+def test_where_no_gait_is_feasible_the_relief_margin_is_lowered_and_recorded(
+        monkeypatch, tmp_path, robust_gait1_path):
+    import json
+
+    from optimise.problem import WALKABLE
+    from validate.design import MARGIN_RELIEF, design_speed
+
+    margin, floor = MARGIN_RELIEF[0]
+    calls = _fake_loop(monkeypatch, robust_gait1_path, lambda start, margins, split: set())
+    _infeasible_below(monkeypatch, robust_gait1_path, calls,
+                      lambda margins: margins.get(margin) == floor)
+    result = design_speed(1, 0.8, profile="walkable", out=tmp_path / "out.json")
+    assert [c[:2] for c in calls] == [("infeasible", {}), (None, {margin: floor})]
+    assert result.validated and result.rounds == 2 and result.margins == {margin: floor}
+    assert result.raises == () and result.first_start == "cold"
+    (lowered,) = result.lowered
+    assert (lowered.round, lowered.margin, lowered.before, lowered.after) == \
+        (1, margin, getattr(WALKABLE, margin), floor)
+    assert lowered.because == ("no feasible gait (infeasible; binding torque, clearance)",)
+    design_entry = json.loads((tmp_path / "out.json").read_text())["design"]
+    assert design_entry["lowered"] == [{"round": 1, "margin": margin, "from": getattr(WALKABLE, margin),
+                                        "to": floor, "because": list(lowered.because)}]
+    assert design_entry["raised"] == []
+
+
+def test_a_relief_that_leaves_no_feasible_gait_either_ends_the_loop(monkeypatch, tmp_path,
+                                                                    robust_gait1_path):
+    from validate.design import MARGIN_RELIEF, design_speed
+
+    margin, floor = MARGIN_RELIEF[0]
+    calls = _fake_loop(monkeypatch, robust_gait1_path, lambda start, margins, split: set())
+    _infeasible_below(monkeypatch, robust_gait1_path, calls, lambda margins: False)
+    result = design_speed(1, 0.9, profile="walkable", out=tmp_path / "out.json")
+    # Each split: the profile's margins, then the relief; then nothing is left to lower.
+    assert [c[1] for c in calls] == [{}, {margin: floor}] * 2
+    assert not result.feasible and result.path is None
+    assert [(r.margin, r.after) for r in result.lowered] == [(margin, floor)]
+    assert result.infeasible["status"] == "infeasible"

@@ -106,6 +106,12 @@ def test_the_validated_range_section_gives_the_cause_of_each_failure():
     row = next(line for line in validated_range_section(doc) if line.startswith("| 0.60 |"))
     assert ("| **validated** on the plan clock (event clock 23/24: impact: landing impulse "
             "4.16 N*s (step 0)) | warm via 0.575 |") in row
+    # Margins the loop lowered, where the profile's left no gait, are marked; raised ones not.
+    torque_row.update(margins={"torque_margin": 0.05, "ds_torque_margin": 0.05},
+                      lowered=[{"round": 1, "margin": "torque_margin", "from": 0.1, "to": 0.05,
+                                "because": ["no feasible gait"]}])
+    row = next(line for line in validated_range_section(doc) if line.startswith("| 0.60 |"))
+    assert "| ds_torque_margin 0.05, torque_margin 0.05 (lowered) |" in row
 
 
 def test_a_regenerated_report_keeps_a_gait_file_whose_only_change_is_the_wall_time(tmp_path):

@@ -67,29 +67,38 @@ def test_the_commanded_torque_is_what_the_actuators_apply_below_their_limits(rob
         assert d["ds_time"] + d["ss_time"] > 0
 
 
-def _script_range(monkeypatch, *, feasible, validated):
+def _script_range(monkeypatch, *, feasible, validated, relieved=lambda v, start: False):
     """run_range with the design loop and the judge scripted: ``feasible(speed, start)`` and
-    ``validated(speed, start)`` decide, ``start`` being the warm start's file name (None: cold).
-    Returns the list of (speed, start) of every design call, in order."""
+    ``validated(speed, start)`` decide, ``start`` being the warm start's file name (None: cold);
+    with the relief margins allowed, ``relieved(speed, start)`` also makes a gait, with the
+    first ``MARGIN_RELIEF`` margin lowered. Returns the list of (speed, start) of every design
+    call, in order, (speed, start, "relief") for those that allowed the relief."""
     import json
     from pathlib import Path
 
     from validate import speed_range
-    from validate.design import DesignResult
+    from validate.design import MARGIN_RELIEF, DesignResult, Raise
 
     calls = []
 
-    def design(gait, speed, *, profile, out, max_rounds, warm_start, log):
+    def design(gait, speed, *, profile, out, max_rounds, warm_start, relief, log):
         start = None if warm_start is None else Path(warm_start).name
-        calls.append((speed, start))
+        calls.append((speed, start, "relief") if relief else (speed, start))
         ok = feasible(speed, start)
+        lowered = ()
+        if not ok and relief and relieved(speed, start):
+            ok, (margin, floor) = True, MARGIN_RELIEF[0]
+            lowered = (Raise(round=1, margin=margin, before=0.1, after=floor,
+                             because=("no feasible gait",)),)
         if ok:
             Path(out).write_text(json.dumps({"solver": {"P": [speed], "grid": [11, 31]},
                                              "cost": 1.0, "start": start}))
         return DesignResult(gait=gait, speed=speed, profile=profile, rounds=1, feasible=ok,
                             path=Path(out) if ok else None, validation=None,
                             first_start="warm" if ok else None,
-                            infeasible=None if ok else {"status": "infeasible", "binding": []})
+                            infeasible=None if ok else {"status": "infeasible", "binding": []},
+                            lowered=lowered,
+                            margins={r.margin: r.after for r in lowered})
 
     def judge(path, *, ensemble, clock="event"):
         doc = json.loads(Path(path).read_text())
@@ -116,8 +125,10 @@ def test_the_range_designs_outward_and_takes_a_second_look(monkeypatch, tmp_path
                                 gait_dir=tmp_path, log=lambda line: None)
     # The anchor first (cold), then faster, then slower speeds; the anchor's failure leaves its
     # neighbours to start cold; then the anchor again from its first feasible neighbour.
-    assert calls == [(0.3, None), (0.35, None), (0.25, None), (0.2, "gait1_v0.250.json"),
-                     (0.3, "gait1_v0.250.json")]
+    # Each design without a gait is tried again with the relief margins, and so is its second
+    # look.
+    assert calls == [(0.3, None), (0.3, None, "relief"), (0.35, None), (0.25, None),
+                     (0.2, "gait1_v0.250.json"), (0.3, "gait1_v0.250.json", "relief")]
     rows = rows_of(doc)
     assert rows["0.30"]["feasible"] and rows["0.30"]["second_look"]
     assert rows["0.30"]["warm_start"] == 0.25 and rows["0.20"]["warm_start"] == 0.25
@@ -186,4 +197,24 @@ def test_a_speed_that_validates_only_through_its_stepping_stone_keeps_that_desig
     assert row["stepping_stone"] == {"speed": 0.325, "validated": False, "checks_passed": None}
     kept = json.loads((tmp_path / "gait1_v0.350.json").read_text())
     assert kept["start"] == "gait1_v0.325.json"
+    assert doc["gaits"]["1"]["validated_range"] == [0.3, 0.4]
+
+
+def test_lowered_margins_are_the_last_resort_after_the_stepping_stone(monkeypatch, tmp_path):
+    from validate import speed_range
+    from validate.design import MARGIN_RELIEF
+
+    # 0.40 has no gait from any start with the profile's margins; with the relief it has one.
+    calls = _script_range(monkeypatch, feasible=lambda v, start: v != 0.4,
+                          validated=lambda v, start: True, relieved=lambda v, start: True)
+    doc = speed_range.run_range([1], [0.3, 0.35, 0.4], out=tmp_path / "range.json",
+                                gait_dir=tmp_path, anchor=0.3, log=lambda line: None)
+    assert calls[2:] == [(0.4, "gait1_v0.350.json"), (0.375, "gait1_v0.350.json"),
+                         (0.4, "gait1_v0.375.json"), (0.4, "gait1_v0.350.json", "relief")]
+    row = rows_of(doc)["0.40"]
+    margin, floor = MARGIN_RELIEF[0]
+    assert row["validated"] and row["margins"] == {margin: floor}
+    assert row["lowered"] == [{"round": 1, "margin": margin, "from": 0.1, "to": floor,
+                               "because": ["no feasible gait"]}]
+    assert rows_of(doc)["0.35"]["lowered"] == [] and "lowered" not in rows_of(doc)["0.35"]["margins"]
     assert doc["gaits"]["1"]["validated_range"] == [0.3, 0.4]

@@ -20,15 +20,20 @@ For one gait and speed, starting from a profile's margins (``optimise --profile`
    to help or not; a raise that made the replay worse, or left no feasible gait, is undone and
    the next row's margin is raised instead; the round that passed, or else passed the most
    checks, is the result;
-4. if no round validated, steps 1-3 run again with the paper's double-support split
+4. where the margins in force leave no feasible gait at all (a gait's top speeds), the next
+   ``MARGIN_RELIEF`` margin is lowered to its floor instead, one a round, and the loop goes on
+   from there (unless ``relief`` is off: ``validate range`` first tries other starts); the
+   judge then decides whether the leaner gait walks, on the same terms as any other;
+5. if no round validated, steps 1-4 run again with the paper's double-support split
    (``FALLBACK_SPLITS``), and the better of the two results is kept.
 
 The loop moves only the designer's margins. The judge - the model, its contact settings and every
 check's tolerance - is never touched: a plan passes on the same terms as any other.
 
 The result's gait file gets a ``design`` entry: the profile, every raise (round, margin, old and
-new value, the failed checks that caused it), the round it comes from, its verdict and the
-controller's clock it was reached on.
+new value, the failed checks that caused it), every margin lowered (the same, with the
+optimiser's verdict that caused it), the round it comes from, its verdict and the controller's
+clock it was reached on.
 """
 
 from __future__ import annotations
@@ -104,6 +109,16 @@ MARGIN_FOR_CHECK = (
 )
 
 
+#: Where the margins in force leave no feasible gait, the margins the loop lowers, in order, one a
+#: round, each to a floor with a physical reason: (margin, floor).
+MARGIN_RELIEF = (
+    # The torque reserve down to the knees' feedback RMS at the low end of what the validator's
+    # replays measure (5 % of their limit; the walkable profile's 10 % covers the high end). The
+    # feedback check and the time-at-limit check judge whether that is enough.
+    ("torque_margin", 0.05),
+)
+
+
 def margin_for(check_name: str):
     """The ``MARGIN_FOR_CHECK`` row for a check name, or None."""
     for row in MARGIN_FOR_CHECK:
@@ -133,6 +148,9 @@ def raise_margin(value: float | None, how: str, amount: float, bound: float) -> 
 
 @dataclass(frozen=True)
 class Raise:
+    """One change of one margin before ``round``: raised for failed checks, or lowered
+    (``MARGIN_RELIEF``) for an optimiser that found no feasible gait; ``because`` says which."""
+
     round: int
     margin: str
     before: float | None
@@ -155,8 +173,9 @@ class DesignResult:
     validation: Validation | None
     raises: tuple[Raise, ...] = ()
     margins: dict = field(default_factory=dict)
-    #: Where round 1 started: "warm" (from ``warm_start``) or "cold" (the shipped seeds), None if
-    #: no round had a feasible gait.
+    #: Where the first round with a feasible gait started (round 1, or the first after a lowered
+    #: margin): "warm" (from ``warm_start``) or "cold" (the shipped seeds), None if no round had
+    #: a feasible gait.
     first_start: str | None = None
     #: The double-support split of the final gait (its gait file's), None if none was feasible.
     split: str | None = None
@@ -165,6 +184,8 @@ class DesignResult:
     infeasible: dict | None = None
     #: The replay controller's clock of ``validation`` (``walking_verdict``), None if none was feasible.
     clock: str | None = None
+    #: Every margin lowered because no gait was feasible (``MARGIN_RELIEF``), in order.
+    lowered: tuple[Raise, ...] = ()
 
     @property
     def validated(self) -> bool:
@@ -174,9 +195,11 @@ class DesignResult:
 def design_speed(gait: int, speed: float, *, profile: str, out: Path,
                  max_rounds: int = MAX_ROUNDS, steps: int = DESIGN_STEPS,
                  options: ReplayOptions | None = None, warm_start: Path | None = None,
-                 log=lambda line: None) -> DesignResult:
+                 relief: bool = True, log=lambda line: None) -> DesignResult:
     """Run the loop for one gait and speed; the final gait file is written to ``out``.
     ``warm_start``: a feasible gait file of the same gait the first round starts from.
+    ``relief``: where no gait is feasible, lower the ``MARGIN_RELIEF`` margins (False: stop
+    there, as ``validate range`` does before it tries a shorter continuation step).
 
     The loop runs with the profile's double-support split; if that does not validate, it runs
     again with each ``FALLBACK_SPLITS`` split the profile does not already use, and the better
@@ -191,7 +214,7 @@ def design_speed(gait: int, speed: float, *, profile: str, out: Path,
             attempt = Path(tmp) / f"{split or 'profile'}.json"
             result = _design_loop(gait, speed, profile=profile, out=attempt, split=split,
                                   max_rounds=max_rounds, options=options, warm_start=warm_start,
-                                  log=lambda line, s=split: log(line if s is None
+                                  relief=relief, log=lambda line, s=split: log(line if s is None
                                                                 else f"{s} split: {line}"))
             if best is None or _score(result.validation) > _score(best.validation):
                 best = result
@@ -228,7 +251,7 @@ class _Round:
 
 def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str | None,
                  max_rounds: int, options: ReplayOptions, warm_start: Path | None,
-                 log) -> DesignResult:
+                 relief: bool, log) -> DesignResult:
     """The loop with one double-support ``split`` (None: the profile's).
 
     Each round's raise builds on the base: the latest round that did at least as well as every
@@ -240,8 +263,10 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
     best: _Round | None = None
     base: _Round | None = None
     tried: set[tuple[str, float]] = set()   # raises tried from the current base
+    lowered: tuple[Raise, ...] = ()
     rounds = 0
     infeasible = None
+    in_force: dict = {}    # the design margins of the last infeasible attempt's gait file
     first_start = None
     with tempfile.TemporaryDirectory() as tmp:
         for round_ in range(1, max_rounds + 1):
@@ -267,6 +292,7 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
                     log(f"round {round_}: no feasible gait from "
                         f"{'the seeds' if begin is None else begin.name} ({exc})")
                     infeasible = _infeasible_verdict(path, overrides) or infeasible
+                    in_force = _design_margins(path) or in_force
                     # The optimiser tries the shipped seeds after a failed warm start itself.
                     seeds_tried = True
                     continue
@@ -278,7 +304,7 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
             if entries:
                 _, chosen_path, validation, begin, clock = max(entries, key=lambda entry: entry[0])
                 chosen_path.replace(attempt)
-                if round_ == 1:
+                if base is None:
                     first_start = "cold" if begin is None else "warm"
                 doc = json.loads(attempt.read_text())
                 solver = doc.get("solver", {})
@@ -290,13 +316,18 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
                     + (f", from {_start_name(begin, warm_start)}" if len(starts) > 1 else ""))
                 if best is None or this.score > best.score:
                     best = this
-                    _write(out, doc, profile, list(chain), round_, validation, clock)
+                    _write(out, doc, profile, list(chain), lowered, round_, validation, clock)
                 if base is None or this.score >= base.score:
                     base, tried = this, set()
                 if this.score[0]:
                     break
-            elif base is None:
-                break  # no gait at all from the profile's margins
+            elif base is None:  # no gait at all from these margins: lower one
+                lower = _next_relief(in_force, round_, infeasible) if relief else None
+                if lower is None or round_ == max_rounds:
+                    break
+                lowered += (lower,)
+                overrides = {**overrides, lower.margin: lower.after}
+                continue
             if round_ == max_rounds:
                 break
             chosen = _next_raise(gait, base, tried, round_)
@@ -308,11 +339,12 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
     if best is None:
         return DesignResult(gait=gait, speed=speed, profile=profile, rounds=rounds,
                             feasible=False, path=None, validation=None, raises=chain,
-                            margins=dict(overrides), infeasible=infeasible, split=split)
+                            margins=dict(overrides), infeasible=infeasible, split=split,
+                            lowered=lowered)
     return DesignResult(gait=gait, speed=speed, profile=profile, rounds=rounds, feasible=True,
                         path=out, validation=best.validation, raises=best.raises,
                         margins=best.margins, first_start=first_start, split=best.split,
-                        clock=best.clock)
+                        clock=best.clock, lowered=lowered)
 
 
 def _start_name(begin: Path | None, warm_start: Path | None) -> str:
@@ -342,6 +374,27 @@ def _next_raise(gait: int, base: _Round, tried: set, round_: int) -> Raise | Non
     return None
 
 
+def _next_relief(in_force: dict, round_: int, infeasible: dict | None) -> Raise | None:
+    """The first ``MARGIN_RELIEF`` margin above its floor in the design margins ``in_force``
+    (those of the infeasible attempt's gait file), lowered to the floor; None if there is none."""
+    because = ("no feasible gait" + (f" ({infeasible['status']}; binding "
+                                      f"{', '.join(infeasible['binding'])})" if infeasible else ""),)
+    for margin, floor in MARGIN_RELIEF:
+        before = in_force.get(margin)
+        if before is not None and before > floor:
+            return Raise(round=round_, margin=margin, before=before, after=floor, because=because)
+    return None
+
+
+def _design_margins(attempt: Path) -> dict | None:
+    """The design margins an (infeasible) attempt's gait file was solved with, or None."""
+    try:
+        margins = json.loads(Path(attempt).read_text())["solver"]["design_margins"]
+        return {str(k): v for k, v in margins.items()}
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return None
+
+
 def _infeasible_verdict(attempt: Path, overrides: dict) -> dict | None:
     """The optimiser's status and binding families from an infeasible gait file, or None."""
     try:
@@ -367,17 +420,23 @@ def walking_verdict(plan, options: ReplayOptions) -> tuple[Validation, str]:
     return validation, options.clock
 
 
-def _write(out: Path, doc: dict, profile: str, raises: list[Raise], round_: int,
+def _write(out: Path, doc: dict, profile: str, raises: list[Raise], lowered, round_: int,
            validation: Validation, clock: str) -> None:
     doc["design"] = {
         "profile": profile,
         "round": round_,
         "verdict": validation.status.value,
         "clock": clock,
-        "raised": [{"round": r.round, "margin": r.margin, "from": _finite(r.before),
-                    "to": r.after, "because": list(r.because)} for r in raises],
+        "raised": changes_document(raises),
+        "lowered": changes_document(lowered),
     }
     write_json_atomic(out, doc)
+
+
+def changes_document(changes) -> list[dict]:
+    """Margin changes (``Raise``) as gait files and reports record them."""
+    return [{"round": r.round, "margin": r.margin, "from": _finite(r.before), "to": r.after,
+             "because": list(r.because)} for r in changes]
 
 
 def _finite(value):
@@ -385,5 +444,6 @@ def _finite(value):
 
 
 __all__ = ["DESIGN_STEPS", "FALLBACK_SPLITS", "LANDING_DESCENT", "DesignResult", "MARGIN_FOR_CHECK",
-           "MAX_ROUNDS", "Raise", "acting_margin", "design_speed", "margin_for", "raise_margin",
+           "MARGIN_RELIEF", "MAX_ROUNDS", "Raise", "acting_margin", "changes_document",
+           "design_speed", "margin_for", "raise_margin",
            "walking_verdict"]

@@ -30,7 +30,9 @@ margins where checks fail. Each row records:
   that speed and its own verdict (``validated``, ``checks_passed``);
 - ``split``: the double-support torque split of the designed gait (the profile's, or the
   paper's where the loop with the profile's did not validate and the paper's did better);
-- ``margins``: the margins the loop raised above the profile, and ``raised`` why;
+- ``margins``: the margins the loop set apart from the profile's; ``raised`` those it raised for
+  failed checks, and ``lowered`` those it lowered where the profile left no feasible gait
+  (``design.MARGIN_RELIEF``), each with why;
 - ``cost``, and ``paper_cost`` / ``cost_ratio`` against the paper profile's optimum at that speed
   (from the golden feasibility table): what the margins cost.
 
@@ -43,6 +45,9 @@ Where a speed's design from its neighbour does not validate, the continuation st
 once: the speed halfway between them (``stepping_stone``) is designed from the neighbour, and the
 speed again from that design; the better of its two designs is kept (``stepping_stone`` in its
 row). A gait's optimum moves with speed, and a 0.05 m/s step can leave the branch that walks.
+Where neither start reaches a feasible gait, the speed is designed once more from its neighbour
+with the ``design.MARGIN_RELIEF`` margins lowered where the profile's leave no gait (``lowered``
+in its row): lowered margins are the last resort, after every start.
 A speed left without a feasible gait then gets a second look from a feasible neighbour that was
 not its start, and a speed left feasible but not validated one from a validated neighbour that
 was not its start (``second_look`` in its row; kept only if it found a gait, or a validated
@@ -72,7 +77,7 @@ from gaitspec.atomic import write_json_atomic
 from .checks import CheckStatus, validate_trace
 from .coordinates import ACTUATED_JOINTS
 from .reference import ACTUATOR_QPOS
-from .design import DESIGN_STEPS, MAX_ROUNDS, design_speed
+from .design import DESIGN_STEPS, MAX_ROUNDS, changes_document, design_speed
 from .gait_source import DEFAULT_PROFILE
 from .gaitfile import load_gait_file
 from .pipeline import validate_plan
@@ -232,6 +237,12 @@ def run_range(gaits, speeds, *, out: Path, gait_dir: Path, profile: str = DEFAUL
                                                       gait_dir=gait_dir, profile=profile,
                                                       max_rounds=max_rounds, ensemble=ensemble,
                                                       costs=costs, log=log)
+            if not result.feasible:
+                # Lowered margins are the last resort, where no start reaches a gait with the
+                # profile's: the same design, the MARGIN_RELIEF margins lowered.
+                result, row = _design_row(gait, speed, warm, gait_dir=gait_dir, profile=profile,
+                                          max_rounds=max_rounds, ensemble=ensemble, costs=costs,
+                                          relief=True, log=log)
             if result.feasible:
                 if side:
                     inner[side] = (speed, result.path)
@@ -256,7 +267,8 @@ def run_range(gaits, speeds, *, out: Path, gait_dir: Path, profile: str = DEFAUL
                 with tempfile.TemporaryDirectory() as tmp:
                     result, row = _design_row(gait, speed, neighbour, gait_dir=Path(tmp),
                                               profile=profile, max_rounds=max_rounds,
-                                              ensemble=ensemble, costs=costs, log=log)
+                                              ensemble=ensemble, costs=costs, log=log,
+                                              relief=not current["feasible"])
                     if not (row["validated"] if current["feasible"] else result.feasible):
                         continue
                     shutil.copyfile(result.path, Path(gait_dir) / gait_file_name(gait, speed))
@@ -267,20 +279,22 @@ def run_range(gaits, speeds, *, out: Path, gait_dir: Path, profile: str = DEFAUL
 
 
 def _design_row(gait: int, speed: float, warm: tuple[float, Path] | None, *, gait_dir: Path,
-                profile: str, max_rounds: int, ensemble: int, costs: dict, log):
-    """The design loop at one speed (first round also from ``warm`` = (speed, gait file)) and
+                profile: str, max_rounds: int, ensemble: int, costs: dict, log,
+                relief: bool = False):
+    """The design loop at one speed (first round also from ``warm`` = (speed, gait file)), with
+    the ``design.MARGIN_RELIEF`` margins lowered where no gait is feasible if ``relief``, and
     its row; returns (DesignResult, row)."""
     key = f"{speed:.2f}"
     path = Path(gait_dir) / gait_file_name(gait, speed)
     result = design_speed(gait, speed, profile=profile, out=path, max_rounds=max_rounds,
-                          warm_start=warm[1] if warm else None,
+                          warm_start=warm[1] if warm else None, relief=relief,
                           log=lambda line: log(f"  gait {gait} at {key}: {line}"))
     row = {"feasible": result.feasible, "validated": False, "rounds": result.rounds,
            "warm_start": warm[0] if warm else None, "first_start": result.first_start,
            "split": result.split,
            "margins": result.margins,
-           "raised": [{"round": r.round, "margin": r.margin, "to": r.after,
-                       "because": list(r.because)} for r in result.raises]}
+           "raised": changes_document(result.raises),
+           "lowered": changes_document(result.lowered)}
     if result.feasible and result.path is not None:
         row["solution"] = _solution(result.path)
         row.update(judge_speed(result.path, ensemble=ensemble, clock=result.clock or "event"))
@@ -320,7 +334,7 @@ def _through_stepping_stone(gait: int, speed: float, warm: tuple[float, Path], f
     with tempfile.TemporaryDirectory() as tmp:
         stone_path = Path(tmp) / gait_file_name(gait, stone)
         stone_result = design_speed(gait, stone, profile=profile, out=stone_path,
-                                    max_rounds=max_rounds, warm_start=warm[1],
+                                    max_rounds=max_rounds, warm_start=warm[1], relief=False,
                                     log=lambda line: log(f"  gait {gait} at {stone:.3f} "
                                                          f"(stepping stone): {line}"))
         if not stone_result.feasible:
@@ -372,7 +386,9 @@ def _summary(row: dict) -> str:
         text += (f", on the plan clock (event clock {event['checks_passed']}/"
                  f"{event['checks_total']})")
     if row["margins"]:
-        text += f", margins raised {row['margins']}"
+        text += f", margins {row['margins']}"
+        if row.get("lowered"):
+            text += " (lowered: " + ", ".join(r["margin"] for r in row["lowered"]) + ")"
     if row["validated"]:
         text += f", ensemble {row['ensemble_pass_fraction']:.2f}"
     else:
