@@ -350,13 +350,16 @@ def _run_table(argv) -> int:
 
 def _run_range(argv) -> int:
     from .gait_source import DEFAULT_PROFILE, PROFILES
-    from .design import MAX_ROUNDS
+    from .design import MARGIN_RELIEF, MAX_ROUNDS
     from .speed_range import ENSEMBLE_SIZE, run_range
 
     parser = _Parser(prog="validate range", description="The validated speed range: at every "
                      "grid speed, optimise with the profile, replay over 10 steps, raise the "
                      f"margin a failed check maps to and try again (at most {MAX_ROUNDS} rounds by "
-                     "default; a raise that made things worse is undone); record "
+                     "default; a raise that made things worse is undone; where no start has a "
+                     "feasible gait, lower "
+                     + ", ".join(f"{margin} to {floor:g}" for margin, floor in MARGIN_RELIEF)
+                     + "); record "
                      "the verdicts, the strict-clock verdict, the weak-plan replays, the "
                      "model-error ensemble and the cost against the paper's optimum.")
     parser.add_argument("--gait", type=int, nargs="+", choices=(1, 2), default=[1, 2])
