@@ -291,8 +291,8 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
                 except (GaitSourceError, GaitFileError) as exc:
                     log(f"round {round_}: no feasible gait from "
                         f"{'the seeds' if begin is None else begin.name} ({exc})")
-                    infeasible = _infeasible_verdict(path, overrides) or infeasible
-                    in_force = _design_margins(path) or in_force
+                    verdict, margins = _infeasible_attempt(path, overrides)
+                    infeasible, in_force = verdict or infeasible, margins or in_force
                     # The optimiser tries the shipped seeds after a failed warm start itself.
                     seeds_tried = True
                     continue
@@ -386,23 +386,24 @@ def _next_relief(in_force: dict, round_: int, infeasible: dict | None) -> Raise 
     return None
 
 
-def _design_margins(attempt: Path) -> dict | None:
-    """The design margins an (infeasible) attempt's gait file was solved with, or None."""
-    try:
-        margins = json.loads(Path(attempt).read_text())["solver"]["design_margins"]
-        return {str(k): v for k, v in margins.items()}
-    except (OSError, ValueError, KeyError, TypeError, AttributeError):
-        return None
-
-
-def _infeasible_verdict(attempt: Path, overrides: dict) -> dict | None:
-    """The optimiser's status and binding families from an infeasible gait file, or None."""
+def _infeasible_attempt(attempt: Path, overrides: dict) -> tuple[dict | None, dict | None]:
+    """From an infeasible attempt's gait file, read once: the optimiser's status and binding
+    families (with the ``overrides`` tried), and the design margins it was solved with; None for
+    what the file does not hold."""
     try:
         solver = json.loads(Path(attempt).read_text())["solver"]
-        return {"status": str(solver["status"]), "binding": [str(b) for b in solver["binding"]],
-                "margins": dict(overrides)}
     except (OSError, ValueError, KeyError, TypeError):
-        return None
+        return None, None
+    try:
+        verdict = {"status": str(solver["status"]), "binding": [str(b) for b in solver["binding"]],
+                   "margins": dict(overrides)}
+    except (KeyError, TypeError):
+        verdict = None
+    try:
+        margins = {str(k): v for k, v in solver["design_margins"].items()}
+    except (KeyError, TypeError, AttributeError):
+        margins = None
+    return verdict, margins
 
 
 def walking_verdict(plan, options: ReplayOptions) -> tuple[Validation, str]:
