@@ -186,7 +186,8 @@ def validated_range_section(doc: dict) -> list[str]:
         "loop keeps the controller on the plan clock). *Strict*: checks passed on the plan's "
         "clock. *Weak plan fails*: the replays "
         "with the planned torques at 60 % and at 0 both fail. *Ensemble*: the fraction of "
-        f"{doc['ensemble_size']} robots with model errors that pass every check. *Cost*: against "
+        f"{doc['ensemble_size']} robots with model errors that pass every check, and in brackets "
+        "the fraction that stay up. *Cost*: against "
         "the paper profile's optimum at that speed.",
         "",
         f"![validated range]({VALIDATED_RANGE_FIGURE})",
@@ -221,11 +222,18 @@ def validated_range_section(doc: dict) -> list[str]:
                 f"{_start(row)} | {row.get('split') or ''} | "
                 f"{row['checks_passed']}/{row['checks_total']} | {row['strict']['checks_passed']}/"
                 f"{row['strict']['checks_total']} | {'yes' if row['weak_plan_fails'] else 'NO'} | "
-                f"{'' if ens is None else f'{ens:.2f}'} | "
+                f"{_ensemble(ens, row.get('ensemble_stay_up_fraction'))} | "
                 f"{_margins(row['margins'], row.get('lowered', ()))} | "
                 f"{row['cost']:.0f}{ratio} | {fails} |")
         lines.append("")
     return lines
+
+
+def _ensemble(passed: float | None, up: float | None) -> str:
+    """The ensemble cell: the fraction passing every check, and (if recorded) staying up."""
+    if passed is None:
+        return ""
+    return f"{passed:.2f}" + ("" if up is None else f" (up {up:.2f})")
 
 
 def _range_verdict(row: dict) -> str:

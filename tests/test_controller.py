@@ -5,12 +5,16 @@ import numpy as np
 import pytest
 
 from validate.controller import (EVENT_BLEND, IMPACT_WINDOW, LEG_JOINTS, REAR_COMPLIANCE,
-                                 check_clock, event_correction, phase_gains)
+                                 SWING_ANKLE_GAINS, check_clock, event_correction, phase_gains)
 from validate.mujoco_model import CONTACT_GEOMS
 from validate.reference import ACTUATOR_QPOS
 from validate.gaitfile import load_gait_file
 from validate.replay import ReplayOptions, replay
-from validate.servo import DEFAULT_KD, DEFAULT_KP
+from validate.checks import stays_up, validate_trace
+from validate.model_errors import DELAY_RANGE, ModelError
+from validate.replay import load_replay_model
+from validate.servo import (DEFAULT_KD, DEFAULT_KP, DELAY_BUDGET, FOOT_PITCH_INERTIA,
+                            SWING_ANKLE_DAMPING_RATIO, SWING_ANKLE_KD, SWING_ANKLE_KP)
 
 
 def test_phase_gains_soften_only_the_rear_knee_and_hip_in_double_support():
@@ -29,6 +33,57 @@ def test_phase_gains_soften_only_the_rear_knee_and_hip_in_double_support():
     # The default leaves every phase at the base gains.
     p, d = phase_gains(kp, kd, double_support=True, stance_leg=1)
     assert REAR_COMPLIANCE == 1.0 and np.array_equal(p, kp) and np.array_equal(d, kd)
+    assert SWING_ANKLE_GAINS is False and ReplayOptions().swing_ankle is False
+
+
+def test_single_support_gives_only_the_swing_ankle_its_own_gains():
+    kp, kd = np.array(DEFAULT_KP), np.array(DEFAULT_KD)
+    for stance, swing_ankle in ((1, 5), (2, 0)):  # actuator order [ankle1, ..., ankle2]
+        p, d = phase_gains(kp, kd, double_support=False, stance_leg=stance, swing_ankle=True)
+        assert (p[swing_ankle], d[swing_ankle]) == (SWING_ANKLE_KP, SWING_ANKLE_KD)
+        rest = [j for j in range(6) if j != swing_ankle]
+        assert np.array_equal(p[rest], kp[rest]) and np.array_equal(d[rest], kd[rest])
+        # Double support keeps both ankles at the base gains.
+        p, d = phase_gains(kp, kd, double_support=True, stance_leg=stance, swing_ankle=True)
+        assert np.array_equal(p, kp) and np.array_equal(d, kd)
+
+
+def test_swing_ankle_gains_keep_half_their_damping_through_the_delay_budget():
+    # A servo I s^2 + Kd s + Kp of natural frequency w and damping ratio zeta, written out.
+    w = np.sqrt(SWING_ANKLE_KP / FOOT_PITCH_INERTIA)
+    zeta = SWING_ANKLE_KD / (2 * np.sqrt(SWING_ANKLE_KP * FOOT_PITCH_INERTIA))
+    assert zeta == pytest.approx(SWING_ANKLE_DAMPING_RATIO)
+    assert w * DELAY_BUDGET == pytest.approx(SWING_ANKLE_DAMPING_RATIO)
+    # The delay's first-order damping loss Kp d (model_errors) is half the damping.
+    assert SWING_ANKLE_KP * DELAY_BUDGET == pytest.approx(SWING_ANKLE_KD / 2)
+    # Hips and knees meet the same budget at their base gains; the base ankle servo does not.
+    kp, kd = np.array(DEFAULT_KP), np.array(DEFAULT_KD)
+    assert np.all(kp[1:5] * DELAY_BUDGET <= kd[1:5] / 2)
+    assert kp[0] * DELAY_BUDGET > kd[0]
+    # The budget covers the delays the robustness ensemble draws.
+    assert DELAY_BUDGET >= DELAY_RANGE[1]
+
+
+def test_foot_pitch_inertia_is_the_model_foot_about_its_ankle():
+    model = load_replay_model()
+    for foot in ("foot1", "foot2"):
+        body = model.body(foot).id
+        joint = [j for j in range(model.njnt) if model.jnt_bodyid[j] == body][0]
+        r = model.body_ipos[body] - model.jnt_pos[joint]
+        # Pitch is about y: parallel-axis theorem over the x-z offset.
+        inertia = model.body_inertia[body][1] + model.body_mass[body] * (r[0] ** 2 + r[2] ** 2)
+        assert inertia == pytest.approx(FOOT_PITCH_INERTIA, rel=0.02)
+
+
+def test_swing_ankle_gains_keep_a_delayed_robot_up(walkable_gait1_path):
+    # The ensemble's longest delay, 3 ms, on the nominal robot: with the base gains at the swing
+    # ankle its servo loses its damping and the robot falls; with the swing ankle's it stays up.
+    plan = load_gait_file(walkable_gait1_path)
+    delayed = ModelError(delay=DELAY_RANGE[1])
+    up = validate_trace(plan, replay(plan, ReplayOptions(steps=6, swing_ankle=True),
+                                     error=delayed))
+    base = validate_trace(plan, replay(plan, ReplayOptions(steps=6), error=delayed))
+    assert stays_up(up) and not stays_up(base)
 
 
 def test_unknown_clock_is_refused():
@@ -142,13 +197,20 @@ def _impact_samples(trace, gait, n_window):
 @pytest.mark.parametrize("clock", ["event", "plan"])
 def test_no_velocity_feedback_in_the_impact_window_and_damping_everywhere_else(
         walkable_gait1_path, robust_gait2_path, clock):
-    kp, kd = ReplayOptions().gains()
+    base_kp, base_kd = ReplayOptions().gains()
     n_window = int(round(IMPACT_WINDOW / 0.001))
     assert n_window >= 1
     for path in (walkable_gait1_path, robust_gait2_path):
         plan = load_gait_file(path)
-        trace = replay(plan, ReplayOptions(steps=3, clock=clock))
+        trace = replay(plan, ReplayOptions(steps=3, clock=clock, swing_ankle=True))
         assert trace.timestep == 0.001
+        # Per sample: the base gains, but the swing ankle's in single support (the option on).
+        swing = np.zeros(trace.kp.shape, dtype=bool)
+        swing[:, [0, 5]] = ~trace.ref.ds[:, None]
+        swing[:, [0, 5]] &= trace.kp[:, [0, 5]] == SWING_ANKLE_KP
+        assert np.all(swing[~trace.ref.ds].sum(axis=1) == 1)  # one ankle of every SS sample
+        kp = np.where(swing, SWING_ANKLE_KP, base_kp)
+        kd = np.where(swing, SWING_ANKLE_KD, base_kd)
         damped, undamped = _torque_law(trace, kp, kd)
         window = _impact_samples(trace, plan.gait, n_window)
         assert window.sum() == n_window * (3 if plan.gait == 1 else 6)

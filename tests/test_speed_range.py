@@ -106,7 +106,8 @@ def _script_range(monkeypatch, *, feasible, validated, relieved=lambda v, start:
         return {"validated": ok, "checks_passed": 2 if ok else 1, "checks_total": 2,
                 "failed": [] if ok else [{"check": "x", "measured": "", "tolerance": ""}],
                 "strict": {"checks_passed": 1, "checks_total": 2}, "weak_plan_fails": True,
-                "ensemble_pass_fraction": 0.0 if ok else None, "torque_demand": {}, "cost": 1.0}
+                "ensemble_pass_fraction": 0.0 if ok else None,
+                "ensemble_stay_up_fraction": 0.5 if ok else None, "torque_demand": {}, "cost": 1.0}
 
     monkeypatch.setattr(speed_range, "design_speed", design)
     monkeypatch.setattr(speed_range, "judge_speed", judge)

@@ -154,6 +154,19 @@ def test_a_designed_gait_replays_on_its_design_clock_unless_told(capsys, tmp_pat
     assert json.loads(report.read_text())["controller"]["clock"] == "event"
 
 
+def test_swing_ankle_option_reaches_the_replay_and_its_report(capsys, tmp_path, monkeypatch,
+                                                             gait1_file):
+    monkeypatch.chdir(tmp_path)
+    report = tmp_path / "reports" / "validation" / "gait1_v0.50.json"
+    _, out, _ = _main(capsys, "--gait-file", str(gait1_file), "--steps", "1")
+    assert "swing ankle" not in out.splitlines()[1]
+    assert json.loads(report.read_text())["controller"]["swing_ankle"] is None
+    _, out, _ = _main(capsys, "--gait-file", str(gait1_file), "--steps", "1", "--swing-ankle")
+    assert "(swing ankle Kp 147, Kd 0.88 in single support)" in out.splitlines()[1]
+    gains = json.loads(report.read_text())["controller"]["swing_ankle"]
+    assert gains == pytest.approx([147.0, 0.882])
+
+
 def test_cached_gait_is_used(capsys, tmp_path, monkeypatch, gait1_file):
     monkeypatch.chdir(tmp_path)
     cache = tmp_path / ".cache" / "gaits"

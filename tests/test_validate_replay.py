@@ -146,3 +146,8 @@ def test_robustness_ensemble_is_reproducible_and_thread_independent(gait1):
     row = outcome.validation.checks[-1]
     assert row.name == "robustness: model-error replays stay up" and row.target == 3.0
     assert len(outcome.ensemble) == 3 and 0.0 <= outcome.ensemble_pass_fraction <= 1.0
+    # Staying up is what the check counts: its measured "k/3 stay up" is the fraction's k.
+    up = sum(not any(c.name.startswith("no fall:") and c.name != "no fall: mean speed"
+                     and not c.passed for c in v.checks) for _, v in outcome.ensemble)
+    assert outcome.ensemble_stay_up_fraction == up / 3 and row.value == up
+    assert outcome.ensemble_stay_up_fraction >= outcome.ensemble_pass_fraction

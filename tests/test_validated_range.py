@@ -51,6 +51,7 @@ def test_the_document_is_complete():
             if row["validated"]:
                 assert row["weak_plan_fails"], f"gait {gait} at {speed}: a weak plan walked"
                 assert row["ensemble_pass_fraction"] is not None
+                assert row["ensemble_stay_up_fraction"] >= row["ensemble_pass_fraction"]
             elif row["feasible"]:
                 assert row["failed"], f"gait {gait} at {speed}: not validated, no cause given"
 

@@ -487,6 +487,19 @@ def pass_fraction(validations) -> float | None:
     return sum(v.status is CheckStatus.PASS for v in validations) / len(validations)
 
 
+def stays_up(validation: Validation) -> bool:
+    """Whether a replay passes every fall check (``FALL_CHECKS``)."""
+    return not any(c.name in FALL_CHECKS and not c.passed for c in validation.checks)
+
+
+def stay_up_fraction(validations) -> float | None:
+    """Fraction of ``validations`` that stay up (None if there are none)."""
+    validations = list(validations)
+    if not validations:
+        return None
+    return sum(stays_up(v) for v in validations) / len(validations)
+
+
 def robustness_check(members) -> CheckResult:
     """Whether the plan's replays on robots with model errors stay up (no fall check fails).
 
@@ -495,9 +508,9 @@ def robustness_check(members) -> CheckResult:
     """
     fell = []
     for i, (_, validation) in enumerate(members):
-        rows = [c for c in validation.checks if c.name in FALL_CHECKS and not c.passed]
-        if rows:
-            fell.append(f"#{i}: {rows[0].name} {rows[0].measured}")
+        if not stays_up(validation):
+            first = next(c for c in validation.checks if c.name in FALL_CHECKS and not c.passed)
+            fell.append(f"#{i}: {first.name} {first.measured}")
     n = len(members)
     up = n - len(fell)
     passed = sum(v.status is CheckStatus.PASS for _, v in members)
@@ -540,4 +553,5 @@ def validate_trace(plan: GaitPlan, trace: SimTrace) -> Validation:
     return Validation(checks=tuple(checks), events=events, signals=sig, dropouts=dropouts)
 
 
-__all__ = ["CheckResult", "CheckStatus", "Validation", "validate_trace"]
+__all__ = ["CheckResult", "CheckStatus", "FALL_CHECKS", "Validation", "pass_fraction",
+           "robustness_check", "stay_up_fraction", "stays_up", "validate_trace"]

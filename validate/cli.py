@@ -113,7 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .mujoco_model import DEFAULT_MODEL_PATH
     from .controller import CLOCKS
     from .replay import CONTACT_VARIANT_NAMES, DEFAULT_STEPS
-    from .servo import DEFAULT_KD, DEFAULT_KP
+    from .servo import DEFAULT_KD, DEFAULT_KP, SWING_ANKLE_KD, SWING_ANKLE_KP
 
     p = _Parser(prog="validate", formatter_class=argparse.RawDescriptionHelpFormatter,
                 usage="validate [run] --gait {1,2} --speed V [--profile P] [--gait-file FILE] [--steps N] "
@@ -148,6 +148,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--kd", type=_gains, default=DEFAULT_KD, metavar="KD",
                    help="derivative gains, N*m*s/rad: one value or six; default %s"
                    % ",".join(f"{v:g}" for v in DEFAULT_KD))
+    p.add_argument("--swing-ankle", action="store_true",
+                   help="give the swing leg's ankle delay-tolerant gains in single support "
+                   "(Kp %.0f, Kd %.2f) instead of the base gains" % (SWING_ANKLE_KP, SWING_ANKLE_KD))
     p.add_argument("--ensemble", type=_whole_number("ensemble", 0, 64), default=0, metavar="N",
                    help="also replay N robots with model errors (masses and inertias, friction, "
                    "joint offsets, torque gain and delay, drawn with a fixed seed: "
@@ -245,6 +248,7 @@ def _run_replay(argv) -> int:
     from .mujoco_model import ModelFileError
     from .pipeline import validate_plan
     from .replay import ReplayOptions
+    from .servo import SWING_ANKLE_KD, SWING_ANKLE_KP
     from .report import dropout_summary, report_document, report_path, table, write_report
 
     try:
@@ -257,12 +261,15 @@ def _run_replay(argv) -> int:
                             feedforward=not args.no_feedforward,
                             feedforward_scale=args.feedforward_scale, friction=args.friction,
                             model_path=str(args.model), contact=args.contact,
-                            clock=args.clock or plan.controller_clock or "event")
+                            clock=args.clock or plan.controller_clock or "event",
+                            swing_ankle=args.swing_ankle)
     print(f"gait {plan.gait} at {plan.speed:.3f} m/s from {source.path} ({source.kind}): step "
           f"{plan.step_length:.4f} m in {plan.step_time:.4f} s, T_DS {plan.t_ds:.4f} s")
     print(f"replay: {args.steps} steps in {args.model}, torque = tau_ff"
           f"{'' if options.feedforward else ' (zeroed)'} + Kp (q_ref - q) + Kd (qd_ref - qd), "
           f"Kp {','.join(f'{v:g}' for v in args.kp)}, Kd {','.join(f'{v:g}' for v in args.kd)}"
+          + (f" (swing ankle Kp {SWING_ANKLE_KP:.0f}, Kd {SWING_ANKLE_KD:.2f} in single support)"
+             if options.swing_ankle else "")
           + (f", friction {args.friction:g}" if args.friction else "")
           + (f", contact variant {args.contact}" if args.contact != "model" else "")
           + f", on the {options.clock} clock"

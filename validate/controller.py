@@ -65,18 +65,30 @@ knee and hip gains can be scaled by a compliance factor (``ReplayOptions.rear_co
 every other joint keeps its gains in every phase. On the event clock a compliant rear leg did
 not help: measured over the walkable plans (docs/decisions.md), 0.3 and 0.6 lost more checks
 than they gained, so ``REAR_COMPLIANCE`` is 1 (no scaling) and the factor stays a designer's
-option. The base gains are ``servo.DEFAULT_KP`` / ``DEFAULT_KD`` (their reasons are there).
+option. In single support the swing leg's ankle, which moves only its foot, can get the swing
+ankle's gains (``servo.SWING_ANKLE_KP`` / ``SWING_ANKLE_KD``: sized so that a measurement delay
+within the servos' budget cannot take away their damping; ``ReplayOptions.swing_ankle``). They
+keep robots with a delay up on gait 1, but over the walkable plans they lost more validated
+speeds than they gained (docs/decisions.md), so ``SWING_ANKLE_GAINS`` is off and they stay a
+designer's option. The base gains are ``servo.DEFAULT_KP`` / ``DEFAULT_KD`` (their reasons are
+there).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from .servo import SWING_ANKLE_KD, SWING_ANKLE_KP
+
 #: The reference's clock: restarted at sensed events, or the plan's.
 CLOCKS = ("event", "plan")
 #: The rear leg's knee and hip gains in double support, as a fraction of their base gains (1: as
 #: in every other phase; see the module docstring for why).
 REAR_COMPLIANCE = 1.0
+
+#: Whether the swing ankle gets its delay-tolerant gains in single support (see the module
+#: docstring for why not by default).
+SWING_ANKLE_GAINS = False
 
 #: The controller senses a touchdown when the swing sole carries this fraction of the weight
 #: (22 N): a foot switch's threshold, five times the judge's 1 % load threshold so that a
@@ -131,16 +143,21 @@ def event_correction(tau: np.ndarray, tau_event: float, error: np.ndarray, *,
 
 
 def phase_gains(kp: np.ndarray, kd: np.ndarray, *, double_support: bool, stance_leg: int,
-                rear_compliance: float = REAR_COMPLIANCE) -> tuple[np.ndarray, np.ndarray]:
+                rear_compliance: float = REAR_COMPLIANCE, swing_ankle: bool = SWING_ANKLE_GAINS
+                ) -> tuple[np.ndarray, np.ndarray]:
     """Kp, Kd (6,) of one phase: the base gains, with the rear leg's knee and hip scaled by
-    ``rear_compliance`` in double support. ``stance_leg``: MuJoCo leg (1 or 2) that is the
-    stance / front leg."""
+    ``rear_compliance`` in double support, and with ``swing_ankle`` the swing leg's ankle in
+    single support at ``servo.SWING_ANKLE_KP`` / ``SWING_ANKLE_KD``.
+    ``stance_leg``: MuJoCo leg (1 or 2) that is the stance / front leg."""
     kp, kd = np.array(kp, dtype=float), np.array(kd, dtype=float)
+    other = 3 - int(stance_leg)
     if double_support:
-        rear = 3 - int(stance_leg)
-        _, knee, hip = LEG_JOINTS[rear]
+        _, knee, hip = LEG_JOINTS[other]
         kp[[knee, hip]] *= rear_compliance
         kd[[knee, hip]] *= rear_compliance
+    elif swing_ankle:
+        ankle = LEG_JOINTS[other][0]
+        kp[ankle], kd[ankle] = SWING_ANKLE_KP, SWING_ANKLE_KD
     return kp, kd
 
 

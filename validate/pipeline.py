@@ -18,7 +18,8 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from .checks import Validation, pass_fraction, robustness_check, validate_trace
+from .checks import (Validation, pass_fraction, robustness_check, stay_up_fraction,
+                     validate_trace)
 from .gaitfile import GaitPlan
 from .model_errors import ModelError, sample_model_errors
 from .replay import CONTACT_VARIANTS, ReplayOptions, SimTrace, replay, replay_batch
@@ -43,6 +44,11 @@ class Outcome:
     def ensemble_pass_fraction(self) -> float | None:
         """Fraction of the ensemble's robots whose replay passes every check (None: no ensemble)."""
         return pass_fraction(v for _, v in self.ensemble)
+
+    @property
+    def ensemble_stay_up_fraction(self) -> float | None:
+        """Fraction of the ensemble's robots that stay up (None: no ensemble)."""
+        return stay_up_fraction(v for _, v in self.ensemble)
 
     @property
     def wall_time(self) -> float:

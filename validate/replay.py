@@ -44,7 +44,8 @@ from .coordinates import ACTUATED_JOINTS, MUJOCO_JOINTS, absolute_to_mujoco
 from .gaitfile import GaitPlan
 from .mujoco_model import CONTACT_GEOMS, DEFAULT_MODEL_PATH, ModelFileError, check_model, robot_weight
 from .controller import (EVENT_BLEND, EVENT_GUARD_FRACTION, FOREFOOT_TOE_HEIGHT, IMPACT_WINDOW,
-                         LATE_LIMIT, REACTION_SAMPLES, REAR_COMPLIANCE, TOUCHDOWN_LOAD_FRACTION,
+                         LATE_LIMIT, REACTION_SAMPLES, REAR_COMPLIANCE, SWING_ANKLE_GAINS,
+                         TOUCHDOWN_LOAD_FRACTION,
                          check_clock, event_correction, phase_gains)
 from .model_errors import NOMINAL, ModelError, perturbed_model
 from .reference import ACTUATOR_QPOS, Reference, reference, stance_leg
@@ -151,6 +152,9 @@ class ReplayOptions:
     contact: str = "model"            # a CONTACT_VARIANTS name
     clock: str = "event"              # a controller.CLOCKS name
     rear_compliance: float = REAR_COMPLIANCE
+    #: The swing ankle at ``servo.SWING_ANKLE_KP`` / ``SWING_ANKLE_KD`` in single support
+    #: (``controller.phase_gains``); False: at the base gains in every phase.
+    swing_ankle: bool = SWING_ANKLE_GAINS
     #: s of plan time over which the event clock's reference returns from the measured angles
     #: to the plan after an event (``controller.event_correction``); 0: it jumps to the plan.
     event_blend: float = EVENT_BLEND
@@ -396,7 +400,8 @@ class _Replayer:
         for ds in (True, False):
             for leg in (1, 2):
                 p, d = phase_gains(kp, kd, double_support=ds, stance_leg=leg,
-                                   rear_compliance=options.rear_compliance)
+                                   rear_compliance=options.rear_compliance,
+                                   swing_ankle=options.swing_ankle)
                 # The measurement delay's first-order effect: Kp * delay less damping.
                 d_eff = d - p * error.delay
                 self.gains[(ds, leg)] = (p, d_eff)

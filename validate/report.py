@@ -18,6 +18,7 @@ from gaitspec.atomic import write_json_atomic
 from .gait_source import DEFAULT_PROFILE, profile_suffix
 from .gaitfile import GaitPlan
 from .replay import ReplayOptions
+from .servo import SWING_ANKLE_KD, SWING_ANKLE_KP
 
 REPORT_SCHEMA = "biped-validation/1"
 DEFAULT_REPORT_DIR = Path("reports") / "validation"
@@ -122,6 +123,8 @@ def report_document(plan: GaitPlan, validation: Validation, options: ReplayOptio
         "controller": {"kp": kp, "kd": kd, "feedforward": options.feedforward,
                        "feedforward_scale": options.feedforward_scale, "clock": options.clock,
                        "rear_compliance": options.rear_compliance,
+                       "swing_ankle": ([SWING_ANKLE_KP, SWING_ANKLE_KD] if options.swing_ankle
+                                       else None),
                        "friction_override": options.friction,
                        "joints": ["ankle1", "knee1", "hip1", "hip2", "knee2", "ankle2"]},
         "model": str(options.model_path),

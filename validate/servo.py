@@ -19,6 +19,21 @@ Base gains (``DEFAULT_KP``, ``DEFAULT_KD``, per joint in the actuator order
 - Kd = 0.25 N*m*s/rad at the ankles: the derivative term acts straight on the foot, whose
   inertia about the ankle is only 0.0027 kg*m^2; larger values make the swing foot's toe catch
   the floor early in the swing of the walkable plans (docs/decisions.md).
+
+The swing ankle (``SWING_ANKLE_KP``, ``SWING_ANKLE_KD``; ``controller.phase_gains`` gives them to
+the swing leg's ankle in single support). A loaded foot moves the whole robot, whose inertia
+keeps the ankle's servo slow; a foot in the air has only its own, ``FOOT_PITCH_INERTIA``, and
+with the base gains its servo rings at sqrt(400 / 0.0027) = 385 rad/s. A measurement delay d
+takes Kp d of a servo's damping (``model_errors``): at the base gains 1 ms already takes more
+than the ankle's 0.25. So the swing ankle's gains come from a delay budget ``DELAY_BUDGET`` and a
+damping ratio ``SWING_ANKLE_DAMPING_RATIO`` zeta, by one rule: the servo of the free foot, of
+inertia I, has the bandwidth w = zeta / d at which the budget's delay takes half its damping,
+
+    Kp = I w^2,  Kd = 2 zeta I w,  so that Kp d = Kd / 2,
+
+with zeta = 0.7 (the usual well-damped servo): w = 233 rad/s, Kp = 147 N*m/rad,
+Kd = 0.88 N*m*s/rad. Hips and knees already satisfy Kp d <= Kd / 2 (400 x 0.003 = 1.2 against
+8); the loaded ankles keep the base gains.
 """
 
 from __future__ import annotations
@@ -32,6 +47,20 @@ import numpy as np
 DEFAULT_KP = (400.0, 400.0, 400.0, 400.0, 400.0, 400.0)
 #: Derivative gains, N*m*s/rad, same order (small at the ankles: see above).
 DEFAULT_KD = (0.25, 8.0, 8.0, 8.0, 8.0, 0.25)
+
+#: Pitch inertia of a foot about its ankle, kg*m^2: the model's foot (0.7 kg, centre 3.2 cm from
+#: the ankle, 0.002 about its centre), as the controller knows the robot.
+FOOT_PITCH_INERTIA = 0.0027
+#: The measurement delay the servos are designed to tolerate: a bus cycle plus filtering on a
+#: hobby-grade joint (the robustness ensemble draws delays up to this).
+DELAY_BUDGET = 0.003  # s
+#: Damping ratio of the swing ankle's servo about the free foot: a well-damped servo.
+SWING_ANKLE_DAMPING_RATIO = 0.7
+#: Bandwidth of the swing ankle's servo: the delay budget then takes half its damping.
+SWING_ANKLE_BANDWIDTH = SWING_ANKLE_DAMPING_RATIO / DELAY_BUDGET  # rad/s
+#: The swing ankle's gains, N*m/rad and N*m*s/rad (see the module docstring).
+SWING_ANKLE_KP = FOOT_PITCH_INERTIA * SWING_ANKLE_BANDWIDTH**2
+SWING_ANKLE_KD = 2 * SWING_ANKLE_DAMPING_RATIO * FOOT_PITCH_INERTIA * SWING_ANKLE_BANDWIDTH
 
 
 def with_pd(model: mujoco.MjModel, kp, kd, *, torque_gain=1.0) -> mujoco.MjModel:
@@ -51,4 +80,5 @@ def with_pd(model: mujoco.MjModel, kp, kd, *, torque_gain=1.0) -> mujoco.MjModel
     return servo
 
 
-__all__ = ["DEFAULT_KD", "DEFAULT_KP", "with_pd"]
+__all__ = ["DEFAULT_KD", "DEFAULT_KP", "DELAY_BUDGET", "FOOT_PITCH_INERTIA", "SWING_ANKLE_BANDWIDTH",
+           "SWING_ANKLE_DAMPING_RATIO", "SWING_ANKLE_KD", "SWING_ANKLE_KP", "with_pd"]

@@ -19,7 +19,8 @@ margins where checks fail. Each row records:
   (``torque_demand``): the cause behind a failed time-at-a-limit check, such as "knee1 11.2 N*m
   (median while clamped) against 10";
 - ``ensemble_pass_fraction``: of ``ENSEMBLE_SIZE`` robots with model errors, the fraction whose
-  replay passes every check (validated speeds only);
+  replay passes every check, and ``ensemble_stay_up_fraction`` the fraction that stay up (every
+  fall check passes: what the robustness check asks of them all); validated speeds only;
 - ``solution``: the designed gait's decision vector ``P`` and its solve ``grid``, from which
   the regression test optimises it again;
 - ``optimiser``: where no gait is feasible, the optimiser's verdict and the constraint
@@ -199,6 +200,7 @@ def judge_speed(plan_path: Path, *, steps: int = DESIGN_STEPS, ensemble: int = E
            if clock == "plan" else {}),
         "weak_plan_fails": (weak.status is CheckStatus.FAIL and none.status is CheckStatus.FAIL),
         "ensemble_pass_fraction": outcome.ensemble_pass_fraction,
+        "ensemble_stay_up_fraction": outcome.ensemble_stay_up_fraction,
         "torque_demand": demand,
         "cost": float(json.loads(Path(plan_path).read_text()).get("cost", math.nan)),
     }
@@ -302,7 +304,7 @@ def _design_row(gait: int, speed: float, warm: tuple[float, Path] | None, *, gai
         row["paper_cost"] = paper
         row["cost_ratio"] = (row["cost"] / paper) if paper else None
         if not row["validated"]:
-            row["ensemble_pass_fraction"] = None
+            row["ensemble_pass_fraction"] = row["ensemble_stay_up_fraction"] = None
     else:
         row["optimiser"] = result.infeasible
     return result, row
@@ -390,7 +392,9 @@ def _summary(row: dict) -> str:
         if row.get("lowered"):
             text += " (lowered: " + ", ".join(r["margin"] for r in row["lowered"]) + ")"
     if row["validated"]:
-        text += f", ensemble {row['ensemble_pass_fraction']:.2f}"
+        if row.get("ensemble_pass_fraction") is not None:
+            text += (f", ensemble: {row['ensemble_pass_fraction']:.2f} pass, "
+                     f"{row['ensemble_stay_up_fraction']:.2f} stay up")
     else:
         text += "; failed: " + "; ".join(f"{f['check']} {f['measured']}" for f in row["failed"])
         names = [f["check"] for f in row["failed"]]
