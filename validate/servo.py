@@ -20,8 +20,9 @@ Base gains (``DEFAULT_KP``, ``DEFAULT_KD``, per joint in the actuator order
   inertia about the ankle is only 0.0027 kg*m^2; larger values make the swing foot's toe catch
   the floor early in the swing of the walkable plans (docs/decisions.md).
 
-The swing ankle (``SWING_ANKLE_KP``, ``SWING_ANKLE_KD``; ``controller.phase_gains`` gives them to
-the swing leg's ankle in single support). A loaded foot moves the whole robot, whose inertia
+The swing ankle (``SWING_ANKLE_KP``, ``SWING_ANKLE_KD``: a replay with ``ReplayOptions.swing_ankle``
+gives them to the swing leg's ankle in single support, ``controller.phase_gains``; off by default,
+for the reason given there). A loaded foot moves the whole robot, whose inertia
 keeps the ankle's servo slow; a foot in the air has only its own, ``FOOT_PITCH_INERTIA``, and
 with the base gains its servo rings at sqrt(400 / 0.0027) = 385 rad/s. A measurement delay d
 takes Kp d of a servo's damping (``model_errors``): at the base gains 1 ms already takes more
