@@ -11,7 +11,8 @@ from validate.reference import ACTUATOR_QPOS
 from validate.gaitfile import load_gait_file
 from validate.replay import ReplayOptions, replay
 from validate.checks import stays_up, validate_trace
-from validate.model_errors import DELAY_RANGE, ModelError
+from validate.model_errors import DELAY_RANGE, ERROR_FAMILIES, ModelError
+from validate.pipeline import ensemble_by_family
 from validate.replay import load_replay_model
 from validate.servo import (DEFAULT_KD, DEFAULT_KP, DELAY_BUDGET, FOOT_PITCH_INERTIA,
                             SWING_ANKLE_DAMPING_RATIO, SWING_ANKLE_KD, SWING_ANKLE_KP)
@@ -238,3 +239,17 @@ def test_an_impact_window_of_zero_damps_throughout(walkable_gait1_path):
 def test_a_negative_impact_window_is_refused():
     with pytest.raises(ValueError, match="impact window must be a non-negative time, got -0.001"):
         ReplayOptions(impact_window=-0.001)
+
+
+def test_by_family_names_the_delay_and_the_swing_ankle_gains_answer_it(walkable_gait1_path):
+    # The ensemble's first four robots have delays of 1.1-2.9 ms: with the base gains the delay
+    # family alone makes some of them fall, friction alone none; the swing ankle's gains keep
+    # every delayed robot up.
+    plan = load_gait_file(walkable_gait1_path)
+    rows = {r.family: r for r in ensemble_by_family(plan, ReplayOptions(steps=6), ensemble=4)}
+    assert list(rows) == list(ERROR_FAMILIES)
+    assert rows["delay"].stay_up_fraction < 1.0 and rows["friction"].stay_up_fraction == 1.0
+    tolerant = ensemble_by_family(plan, ReplayOptions(steps=6, swing_ankle=True), ensemble=4)
+    assert {r.family: r for r in tolerant}["delay"].stay_up_fraction == 1.0
+    with pytest.raises(ValueError, match="ensemble size must be positive, got 0"):
+        ensemble_by_family(plan, ensemble=0)

@@ -5,9 +5,11 @@ contact geom)."""
 import numpy as np
 import pytest
 
-from validate.model_errors import (DELAY_RANGE, FRICTION_RANGE, JOINT_OFFSET, MASS_SPREAD,
-                                   NOMINAL, ROBOT_BODIES, TORQUE_GAIN_SPREAD, ModelError,
-                                   perturbed_model, sample_model_errors)
+import dataclasses
+
+from validate.model_errors import (DELAY_RANGE, ERROR_FAMILIES, FRICTION_RANGE, JOINT_OFFSET,
+                                   MASS_SPREAD, NOMINAL, ROBOT_BODIES, TORQUE_GAIN_SPREAD,
+                                   ModelError, one_family, perturbed_model, sample_model_errors)
 from validate.mujoco_model import CONTACT_GEOMS
 from validate.replay import load_replay_model
 
@@ -44,3 +46,18 @@ def test_perturbed_model_scales_each_body_and_sets_friction():
     assert model.geom_friction[model.geom("floor").id, 0] != pytest.approx(0.55)
     same = perturbed_model(model, NOMINAL, contact_geoms=CONTACT_GEOMS)
     assert np.array_equal(same.body_mass, model.body_mass)
+
+
+def test_one_family_keeps_only_that_familys_errors():
+    # The families cover every field of a robot, each once.
+    fields = [f for names in ERROR_FAMILIES.values() for f in names]
+    assert sorted(fields) == sorted(f.name for f in dataclasses.fields(ModelError))
+    robot = sample_model_errors(1)[0]
+    for family, names in ERROR_FAMILIES.items():
+        alone = one_family(robot, family)
+        for field in dataclasses.fields(ModelError):
+            expected = robot if field.name in names else NOMINAL
+            assert getattr(alone, field.name) == getattr(expected, field.name), (family, field)
+    with pytest.raises(ValueError, match="unknown model-error family 'wind': one of masses, "
+                                         "friction, offsets, torque gains, delay"):
+        one_family(robot, "wind")

@@ -14,6 +14,7 @@ from validate import cli
 from validate import gait_source
 from validate.gait_source import (cache_is_current, cache_path, digest_path, optimiser_command,
                                   optimiser_digest, resolve_gait, write_cache_digest)
+from validate.model_errors import ERROR_FAMILIES
 from validate.variants import mark_infeasible
 
 
@@ -52,6 +53,8 @@ def test_usage_errors(capsys, tmp_path, monkeypatch):
     _bad(capsys, "validate: error: argument --steps: steps must be between 1 and 200, got 0 "
          "(see --help)", "--gait", "1", "--speed", "0.5", "--steps", "0")
     _bad(capsys, "validate: error: give --gait and --speed (or --gait-file FILE)", "--gait", "1")
+    _bad(capsys, "validate: error: --by-family replays the robustness ensemble by family: give "
+         "--ensemble N", "--gait", "1", "--speed", "0.5", "--by-family")
     _bad(capsys, "validate range: error: --anchor 0.33 is not one of the --speeds grid speeds "
          "(see --help)", "range", "--speeds", "0.3:0.4:0.05", "--anchor", "0.33")
 
@@ -165,6 +168,22 @@ def test_swing_ankle_option_reaches_the_replay_and_its_report(capsys, tmp_path, 
     assert "(swing ankle Kp 147, Kd 0.88 in single support)" in out.splitlines()[1]
     gains = json.loads(report.read_text())["controller"]["swing_ankle"]
     assert gains == pytest.approx([147.0, 0.882])
+
+
+def test_by_family_prints_one_line_per_family_and_reports_it(capsys, tmp_path, monkeypatch,
+                                                            gait1_file):
+    monkeypatch.chdir(tmp_path)
+    _, out, _ = _main(capsys, "--gait-file", str(gait1_file), "--steps", "1", "--ensemble", "2",
+                      "--by-family")
+    lines = out.splitlines()
+    head = lines.index("ensemble by model-error family (the same 2 robots, one family's errors "
+                       "at a time):")
+    for line, family in zip(lines[head + 1:], ERROR_FAMILIES):
+        assert line.split("  ")[1].strip() == family and line.endswith("pass every check")
+    doc = json.loads((tmp_path / "reports" / "validation" / "gait1_v0.50.json").read_text())
+    rows = doc["ensemble"]["by_family"]
+    assert [r["family"] for r in rows] == list(ERROR_FAMILIES)
+    assert all(0 <= r["pass_fraction"] <= r["stay_up_fraction"] <= 1 for r in rows)
 
 
 def test_cached_gait_is_used(capsys, tmp_path, monkeypatch, gait1_file):

@@ -156,6 +156,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "joint offsets, torque gain and delay, drawn with a fixed seed: "
                    "validate.model_errors), check that every one stays up and report the fraction "
                    "that passes every check (default 0: off)")
+    p.add_argument("--by-family", action="store_true",
+                   help="with --ensemble N: also replay the same N robots with one family of model "
+                   "errors at a time and report which family makes them fall")
     p.add_argument("--report", type=Path, metavar="FILE",
                    help="JSON report path (default reports/validation/gait{G}_v{V:.2f}.json)")
     p.add_argument("--model", type=Path, default=DEFAULT_MODEL_PATH,
@@ -243,6 +246,8 @@ def _bad(message: str) -> int:
 
 def _run_replay(argv) -> int:
     args = build_parser().parse_args(argv)
+    if args.by_family and args.ensemble == 0:
+        return _bad("--by-family replays the robustness ensemble by family: give --ensemble N")
     from .checks import CheckStatus
     from .gait_source import DEFAULT_PROFILE, GaitSourceError, resolve_gait
     from .mujoco_model import ModelFileError
@@ -307,6 +312,13 @@ def _run_replay(argv) -> int:
           f"{len(other_validation.checks)} checks pass"
           + (f"; failed: {', '.join(c.name for c in other_validation.failed())}"
              if other_validation.failed() else "") + ")")
+    families = ()
+    if args.by_family:
+        from .pipeline import ensemble_by_family
+        from .report import family_table
+
+        families = ensemble_by_family(plan, options, ensemble=args.ensemble)
+        print(family_table(families, args.ensemble))
     sensitivity = ()
     if args.contact_sensitivity:
         from .pipeline import contact_sensitivity
@@ -320,7 +332,7 @@ def _run_replay(argv) -> int:
     write_report(path, report_document(plan, validation, options, source=str(source.path),
                                        wall_time=outcome.wall_time, sensitivity=sensitivity,
                                        other_clock=(other, other_validation),
-                                       ensemble=outcome.ensemble))
+                                       ensemble=outcome.ensemble, families=families))
     print(f"wrote {path}")
     # The last line is the verdict again, with where to look at the replay.
     print(f"{validation.status.value.upper()}: gait {plan.gait} at {plan.speed:.3f} m/s, "

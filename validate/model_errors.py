@@ -21,6 +21,7 @@ larger ensemble are those of the smaller one.
 from __future__ import annotations
 
 import copy
+import dataclasses
 from dataclasses import dataclass
 
 import mujoco
@@ -79,6 +80,21 @@ def sample_model_errors(count: int, *, seed: int = ENSEMBLE_SEED) -> tuple[Model
                             delay=float(delay[i])) for i in range(count))
 
 
+#: The families of model error, each with the ``ModelError`` fields it sets, in the order the
+#: ensemble draws them.
+ERROR_FAMILIES = {"masses": ("mass_scale",), "friction": ("friction",),
+                  "offsets": ("joint_offset",), "torque gains": ("torque_gain",),
+                  "delay": ("delay",)}
+
+
+def one_family(error: ModelError, family: str) -> ModelError:
+    """The robot with only ``family``'s errors of ``error``, nominal in every other family."""
+    if family not in ERROR_FAMILIES:
+        raise ValueError(f"unknown model-error family {family!r}: one of "
+                         f"{', '.join(ERROR_FAMILIES)}")
+    return dataclasses.replace(NOMINAL, **{f: getattr(error, f) for f in ERROR_FAMILIES[family]})
+
+
 def perturbed_model(model: mujoco.MjModel, error: ModelError, *,
                     contact_geoms: tuple[str, ...]) -> mujoco.MjModel:
     """A copy of ``model`` with the error's masses, inertias and friction (on ``contact_geoms``,
@@ -95,6 +111,6 @@ def perturbed_model(model: mujoco.MjModel, error: ModelError, *,
     return out
 
 
-__all__ = ["DELAY_RANGE", "ENSEMBLE_SEED", "FRICTION_RANGE", "JOINT_OFFSET", "MASS_SPREAD",
-           "ModelError", "NOMINAL", "ROBOT_BODIES", "TORQUE_GAIN_SPREAD", "perturbed_model",
-           "sample_model_errors"]
+__all__ = ["DELAY_RANGE", "ENSEMBLE_SEED", "ERROR_FAMILIES", "FRICTION_RANGE", "JOINT_OFFSET",
+           "MASS_SPREAD", "ModelError", "NOMINAL", "ROBOT_BODIES", "TORQUE_GAIN_SPREAD",
+           "one_family", "perturbed_model", "sample_model_errors"]

@@ -9,6 +9,7 @@
     outcome.validation.checks        # tuple of CheckResult
     validate_plan(plan, ensemble=8)  # + robustness: 8 robots with model errors
     outcome.ensemble                 # their Validations (pass fraction: ensemble_pass_fraction)
+    ensemble_by_family(plan, ensemble=8)  # the same robots, one family of errors at a time
     contact_sensitivity(plan)        # the verdict under each of replay.CONTACT_VARIANTS
 """
 
@@ -21,7 +22,7 @@ from pathlib import Path
 from .checks import (Validation, pass_fraction, robustness_check, stay_up_fraction,
                      validate_trace)
 from .gaitfile import GaitPlan
-from .model_errors import ModelError, sample_model_errors
+from .model_errors import ERROR_FAMILIES, ModelError, one_family, sample_model_errors
 from .replay import CONTACT_VARIANTS, ReplayOptions, SimTrace, replay, replay_batch
 
 #: Threads for the robustness ensemble: the machine's two cores.
@@ -82,6 +83,34 @@ def validate_plan(plan: GaitPlan, options: ReplayOptions = ReplayOptions(), *,
     t3 = time.perf_counter()
     return Outcome(trace=trace, validation=validation, replay_time=t1 - t0, check_time=t2 - t1,
                    record_time=t3 - t2, ensemble=members)
+
+
+@dataclass(frozen=True)
+class FamilyRow:
+    """The ensemble's robots with the errors of one ``family`` alone (``model_errors.one_family``):
+    the fraction that stays up and the fraction that passes every check."""
+
+    family: str
+    stay_up_fraction: float
+    pass_fraction: float
+
+
+def ensemble_by_family(plan: GaitPlan, options: ReplayOptions = ReplayOptions(), *,
+                       ensemble: int) -> tuple[FamilyRow, ...]:
+    """Which model errors the plan is sensitive to: the ``ensemble`` robots of
+    ``validate_plan``'s robustness ensemble (same seed), replayed once per error family with that
+    family's errors alone. One row per ``model_errors.ERROR_FAMILIES`` entry, in its order."""
+    if ensemble <= 0:
+        raise ValueError(f"ensemble size must be positive, got {ensemble}")
+    errors = sample_model_errors(ensemble)
+    rows = []
+    for family in ERROR_FAMILIES:
+        robots = [one_family(e, family) for e in errors]
+        validations = [validate_trace(plan, tr) for tr in
+                       replay_batch(plan, options, robots, threads=ENSEMBLE_THREADS)]
+        rows.append(FamilyRow(family=family, stay_up_fraction=stay_up_fraction(validations),
+                              pass_fraction=pass_fraction(validations)))
+    return tuple(rows)
 
 
 @dataclass(frozen=True)

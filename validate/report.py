@@ -107,10 +107,11 @@ def _clean(obj):
 
 def report_document(plan: GaitPlan, validation: Validation, options: ReplayOptions, *,
                     source: str, wall_time: float | None = None, sensitivity=(),
-                    other_clock=None, ensemble=()) -> dict:
+                    other_clock=None, ensemble=(), families=()) -> dict:
     """The JSON report; ``sensitivity``: ``pipeline.contact_sensitivity`` rows, if it ran;
     ``other_clock``: (clock name, Validation) of the same replay on the other clock;
-    ``ensemble``: (ModelError, Validation) per robot of the robustness ensemble."""
+    ``ensemble``: (ModelError, Validation) per robot of the robustness ensemble;
+    ``families``: ``pipeline.ensemble_by_family`` rows, if it ran."""
     kp, kd = options.gains()
     return _clean({
         "schema": REPORT_SCHEMA,
@@ -148,8 +149,21 @@ def report_document(plan: GaitPlan, validation: Validation, options: ReplayOptio
             "size": len(ensemble),
             "pass_fraction": pass_fraction(v for _, v in ensemble),
             "robots": [{"error": asdict(e), "verdict": v.status.value, "passed": v.passed_count,
-                        "failed": [c.name for c in v.failed()]} for e, v in ensemble]},
+                        "failed": [c.name for c in v.failed()]} for e, v in ensemble],
+            "by_family": [{"family": r.family, "stay_up_fraction": r.stay_up_fraction,
+                           "pass_fraction": r.pass_fraction} for r in families]},
     })
+
+
+def family_table(rows, size: int) -> str:
+    """The ensemble by error family, one line per family (``pipeline.ensemble_by_family``)."""
+    width = max(len(r.family) for r in rows)
+    lines = [f"ensemble by model-error family (the same {size} robots, one family's errors at a "
+             "time):"]
+    for r in rows:
+        lines.append(f"  {r.family:<{width}}  {round(r.stay_up_fraction * size)}/{size} stay up, "
+                     f"{round(r.pass_fraction * size)}/{size} pass every check")
+    return "\n".join(lines)
 
 
 def write_report(path: Path, document: dict) -> Path:
