@@ -56,7 +56,7 @@ def plot_cost_vs_speed(doc: dict, path: str | Path, *, walkable: dict | None = N
     double support collapsed towards its bound crossed, validated points (where the document has
     them) ringed, infeasible speeds ticked along the axis. ``walkable``: a ``validate range``
     document, whose feasible costs are drawn dashed and its validated points ringed too."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.5), dpi=120)
+    fig, ax = plt.subplots(figsize=(7.5, 5.8), dpi=120)
     for gait_key, gait in sorted((walkable or {}).get("gaits", {}).items()):
         g = int(gait_key)
         rows = sorted((float(v), e) for v, e in gait["speeds"].items())
@@ -99,7 +99,9 @@ def plot_cost_vs_speed(doc: dict, path: str | Path, *, walkable: dict | None = N
     ax.set_title("Cost against speed (paper Fig. 8)")
     ax.grid(alpha=0.3)
     if ax.get_legend_handles_labels()[0]:  # an empty table draws an empty figure, no legend
-        ax.legend(fontsize=8)
+        # Below the axes: inside, it hides points wherever the two gaits' curves run.
+        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2,
+                  frameon=False)
     return _save(fig, path)
 
 
