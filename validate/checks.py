@@ -487,9 +487,14 @@ def pass_fraction(validations) -> float | None:
     return sum(v.status is CheckStatus.PASS for v in validations) / len(validations)
 
 
+def first_fall(validation: Validation) -> CheckResult | None:
+    """The first failed fall check (``FALL_CHECKS``) of a replay, None if it stays up."""
+    return next((c for c in validation.checks if c.name in FALL_CHECKS and not c.passed), None)
+
+
 def stays_up(validation: Validation) -> bool:
     """Whether a replay passes every fall check (``FALL_CHECKS``)."""
-    return not any(c.name in FALL_CHECKS and not c.passed for c in validation.checks)
+    return first_fall(validation) is None
 
 
 def stay_up_fraction(validations) -> float | None:
@@ -508,8 +513,8 @@ def robustness_check(members) -> CheckResult:
     """
     fell = []
     for i, (_, validation) in enumerate(members):
-        if not stays_up(validation):
-            first = next(c for c in validation.checks if c.name in FALL_CHECKS and not c.passed)
+        first = first_fall(validation)
+        if first is not None:
             fell.append(f"#{i}: {first.name} {first.measured}")
     n = len(members)
     up = n - len(fell)
@@ -554,4 +559,4 @@ def validate_trace(plan: GaitPlan, trace: SimTrace) -> Validation:
 
 
 __all__ = ["CheckResult", "CheckStatus", "FALL_CHECKS", "Validation", "pass_fraction",
-           "robustness_check", "stay_up_fraction", "stays_up", "validate_trace"]
+           "first_fall", "robustness_check", "stay_up_fraction", "stays_up", "validate_trace"]

@@ -318,7 +318,7 @@ def _run_replay(argv) -> int:
         from .report import family_table
 
         families = ensemble_by_family(plan, options, ensemble=args.ensemble)
-        print(family_table(families, args.ensemble))
+        print(family_table(families))
     sensitivity = ()
     if args.contact_sensitivity:
         from .pipeline import contact_sensitivity

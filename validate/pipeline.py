@@ -19,8 +19,8 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from .checks import (Validation, pass_fraction, robustness_check, stay_up_fraction,
-                     validate_trace)
+from .checks import (CheckStatus, Validation, pass_fraction, robustness_check, stay_up_fraction,
+                     stays_up, validate_trace)
 from .gaitfile import GaitPlan
 from .model_errors import ERROR_FAMILIES, ModelError, one_family, sample_model_errors
 from .replay import CONTACT_VARIANTS, ReplayOptions, SimTrace, replay, replay_batch
@@ -87,12 +87,21 @@ def validate_plan(plan: GaitPlan, options: ReplayOptions = ReplayOptions(), *,
 
 @dataclass(frozen=True)
 class FamilyRow:
-    """The ensemble's robots with the errors of one ``family`` alone (``model_errors.one_family``):
-    the fraction that stays up and the fraction that passes every check."""
+    """The ensemble's ``robots`` with the errors of one ``family`` alone
+    (``model_errors.one_family``): how many stay up and how many pass every check."""
 
     family: str
-    stay_up_fraction: float
-    pass_fraction: float
+    robots: int
+    stay_up: int
+    passed: int
+
+    @property
+    def stay_up_fraction(self) -> float:
+        return self.stay_up / self.robots
+
+    @property
+    def pass_fraction(self) -> float:
+        return self.passed / self.robots
 
 
 def ensemble_by_family(plan: GaitPlan, options: ReplayOptions = ReplayOptions(), *,
@@ -108,8 +117,9 @@ def ensemble_by_family(plan: GaitPlan, options: ReplayOptions = ReplayOptions(),
         robots = [one_family(e, family) for e in errors]
         validations = [validate_trace(plan, tr) for tr in
                        replay_batch(plan, options, robots, threads=ENSEMBLE_THREADS)]
-        rows.append(FamilyRow(family=family, stay_up_fraction=stay_up_fraction(validations),
-                              pass_fraction=pass_fraction(validations)))
+        rows.append(FamilyRow(family=family, robots=len(validations),
+                              stay_up=sum(map(stays_up, validations)),
+                              passed=sum(v.status is CheckStatus.PASS for v in validations)))
     return tuple(rows)
 
 

@@ -155,14 +155,14 @@ def report_document(plan: GaitPlan, validation: Validation, options: ReplayOptio
     })
 
 
-def family_table(rows, size: int) -> str:
+def family_table(rows) -> str:
     """The ensemble by error family, one line per family (``pipeline.ensemble_by_family``)."""
     width = max(len(r.family) for r in rows)
-    lines = [f"ensemble by model-error family (the same {size} robots, one family's errors at a "
-             "time):"]
+    lines = [f"ensemble by model-error family (the same {rows[0].robots} robots, one family's "
+             "errors at a time):"]
     for r in rows:
-        lines.append(f"  {r.family:<{width}}  {round(r.stay_up_fraction * size)}/{size} stay up, "
-                     f"{round(r.pass_fraction * size)}/{size} pass every check")
+        lines.append(f"  {r.family:<{width}}  {r.stay_up}/{r.robots} stay up, "
+                     f"{r.passed}/{r.robots} pass every check")
     return "\n".join(lines)
 
 
