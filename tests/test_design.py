@@ -42,6 +42,7 @@ def test_raising_adds_up_to_the_bound_and_scales_down_to_it():
     assert raise_margin(0.2, "scale", 0.5, 0.05) == pytest.approx(0.1)
     assert raise_margin(0.06, "scale", 0.5, 0.05) == pytest.approx(0.05)
     assert raise_margin(math.inf, "scale", 0.5, 0.05) == pytest.approx(0.25)
+    assert raise_margin(0.4, "scale", 0.75, 0.1) == 0.3  # exactly, as a reader writes it
 
 
 def test_gait_2_lands_on_its_heel_so_its_landing_limit_is_the_heels():
@@ -367,3 +368,55 @@ def test_a_relief_that_leaves_no_feasible_gait_either_ends_the_loop(monkeypatch,
     assert not result.feasible and result.path is None
     assert [(r.margin, r.after) for r in result.lowered] == [(margin, floor)]
     assert result.infeasible["status"] == "infeasible"
+
+
+def test_a_loop_run_again_with_the_relief_replays_the_runs_that_found_no_gait(
+        monkeypatch, tmp_path, robust_gait1_path):
+    from validate.design import MARGIN_RELIEF, FailedAttempts, design_speed
+
+    margin, floor = MARGIN_RELIEF[0]
+    calls = _fake_loop(monkeypatch, robust_gait1_path, lambda start, margins, split: set())
+    _infeasible_below(monkeypatch, robust_gait1_path, calls,
+                      lambda margins: margins.get(margin) == floor)
+    fresh = design_speed(1, 0.8, profile="walkable", out=tmp_path / "fresh.json")
+    calls.clear()
+    failed_runs = FailedAttempts()
+    first = design_speed(1, 0.8, profile="walkable", out=tmp_path / "first.json", relief=False,
+                         failed_runs=failed_runs)
+    assert not first.feasible and len(failed_runs) == 2  # one run per split, both recorded
+    assert [c[1] for c in calls] == [{}, {}]
+    calls.clear()
+    again = design_speed(1, 0.8, profile="walkable", out=tmp_path / "again.json",
+                         failed_runs=failed_runs)
+    # Only the relief's run is solved; the profile's is replayed, with the same outcome.
+    assert [c[:2] for c in calls] == [(None, {margin: floor})]
+    assert (again.validated, again.rounds, again.margins, again.lowered) == \
+        (fresh.validated, fresh.rounds, fresh.margins, fresh.lowered)
+    assert (tmp_path / "again.json").read_text() == (tmp_path / "fresh.json").read_text()
+
+
+def test_a_failed_run_is_known_by_everything_it_was_run_with(tmp_path):
+    from validate.design import FailedAttempts
+    from validate.gait_source import GaitSourceError
+
+    warm = tmp_path / "warm.json"
+    warm.write_text("{}")
+    key = dict(profile="walkable", margins={"torque_margin": 0.05}, warm_start=warm, split=None)
+    failed_runs = FailedAttempts()
+    out = tmp_path / "attempt.json"
+    out.write_text('{"feasible": false}')
+    failed_runs.remember(FailedAttempts.key(1, 0.8, **key), out, "no feasible gait")
+    out.unlink()
+    with pytest.raises(GaitSourceError, match="^no feasible gait$"):
+        failed_runs.replay(FailedAttempts.key(1, 0.8, **key), out)
+    assert out.read_text() == '{"feasible": false}'
+    # Any other input is another run: nothing replayed.
+    others = [FailedAttempts.key(2, 0.8, **key), FailedAttempts.key(1, 0.85, **key),
+              FailedAttempts.key(1, 0.8, **{**key, "margins": {}}),
+              FailedAttempts.key(1, 0.8, **{**key, "split": "closed_form"}),
+              FailedAttempts.key(1, 0.8, **{**key, "warm_start": None})]
+    warm.write_text('{"other": 1}')
+    others.append(FailedAttempts.key(1, 0.8, **key))
+    for other in others:
+        failed_runs.replay(other, tmp_path / "nothing.json")
+    assert not (tmp_path / "nothing.json").exists()

@@ -81,7 +81,7 @@ def _script_range(monkeypatch, *, feasible, validated, relieved=lambda v, start:
 
     calls = []
 
-    def design(gait, speed, *, profile, out, max_rounds, warm_start, relief, log):
+    def design(gait, speed, *, profile, out, max_rounds, warm_start, relief, failed_runs, log):
         start = None if warm_start is None else Path(warm_start).name
         calls.append((speed, start, "relief") if relief else (speed, start))
         ok = feasible(speed, start)

@@ -39,6 +39,7 @@ clock it was reached on.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import math
 import tempfile
@@ -134,16 +135,54 @@ def acting_margin(margin: str, gait: int, margins: dict) -> str:
     return landing_limit_field(gait, margins) if margin == "max_landing_speed" else margin
 
 
+class FailedAttempts:
+    """The optimiser runs that found no gait, by what they were run with, for loops that may run
+    them again: ``validate range`` runs a speed's loop a second time with the relief on where
+    the first ended without a gait, and that loop's first round is the first loop's. The
+    optimiser is deterministic, so a repeat would write the same file and fail the same way;
+    this replays the failure instead of solving it again.
+    """
+
+    def __init__(self):
+        self._failed: dict[tuple, tuple[str, bytes | None]] = {}
+
+    @staticmethod
+    def key(gait: int, speed: float, *, profile: str, margins: dict, warm_start: Path | None,
+            split: str | None) -> tuple:
+        """What one optimiser run depends on; a warm start by its file's content."""
+        warm = (hashlib.sha256(Path(warm_start).read_bytes()).hexdigest()
+                if warm_start is not None else None)
+        return (gait, float(speed), profile, tuple(sorted(margins.items())), warm, split)
+
+    def __len__(self) -> int:
+        return len(self._failed)
+
+    def remember(self, key: tuple, out: Path, message: str) -> None:
+        """Record a failed run: its message and the gait file it wrote at ``out`` (if any)."""
+        out = Path(out)
+        self._failed[key] = (message, out.read_bytes() if out.is_file() else None)
+
+    def replay(self, key: tuple, out: Path) -> None:
+        """If ``key`` failed before: write its gait file to ``out`` again and raise its error."""
+        if key not in self._failed:
+            return
+        message, content = self._failed[key]
+        if content is not None:
+            Path(out).write_bytes(content)
+        raise GaitSourceError(message)
+
+
 def raise_margin(value: float | None, how: str, amount: float, bound: float) -> float:
     """The raised value of one margin: ``add`` amount up to ``bound``, or ``scale`` a speed limit
     by amount down to ``bound`` (an unlimited speed starts at the bound's tenfold)."""
+    # Rounded so that a margin reaching its bound equals it (0.18 + 0.02 is not 0.2 in binary),
+    # and the next raise moves on to the next row instead of repeating this one; and so that a
+    # gait file records the value a reader would write (0.4 x 0.75 is 0.30000000000000004).
     if how == "add":
-        # Rounded so that a margin reaching its bound equals it (0.18 + 0.02 is not 0.2 in
-        # binary), and the next raise moves on to the next row instead of repeating this one.
         return min(bound, round((value or 0.0) + amount, 12))
     if value is None or not math.isfinite(value):
         value = 10 * bound
-    return max(bound, value * amount)
+    return max(bound, round(value * amount, 12))
 
 
 @dataclass(frozen=True)
@@ -195,11 +234,14 @@ class DesignResult:
 def design_speed(gait: int, speed: float, *, profile: str, out: Path,
                  max_rounds: int = MAX_ROUNDS, steps: int = DESIGN_STEPS,
                  options: ReplayOptions | None = None, warm_start: Path | None = None,
-                 relief: bool = True, log=lambda line: None) -> DesignResult:
+                 relief: bool = True, failed_runs: FailedAttempts | None = None,
+                 log=lambda line: None) -> DesignResult:
     """Run the loop for one gait and speed; the final gait file is written to ``out``.
     ``warm_start``: a feasible gait file of the same gait the first round starts from.
     ``relief``: where no gait is feasible, lower the ``MARGIN_RELIEF`` margins (False: stop
     there, as ``validate range`` does before it tries a shorter continuation step).
+    ``failed_runs``: optimiser runs known to find no gait (``FailedAttempts``), replayed instead of
+    run again, and where this loop's own failures are recorded.
 
     The loop runs with the profile's double-support split; if that does not validate, it runs
     again with each ``FALLBACK_SPLITS`` split the profile does not already use, and the better
@@ -214,7 +256,8 @@ def design_speed(gait: int, speed: float, *, profile: str, out: Path,
             attempt = Path(tmp) / f"{split or 'profile'}.json"
             result = _design_loop(gait, speed, profile=profile, out=attempt, split=split,
                                   max_rounds=max_rounds, options=options, warm_start=warm_start,
-                                  relief=relief, log=lambda line, s=split: log(line if s is None
+                                  relief=relief, failed_runs=failed_runs,
+                                  log=lambda line, s=split: log(line if s is None
                                                                 else f"{s} split: {line}"))
             if best is None or _score(result.validation) > _score(best.validation):
                 best = result
@@ -251,7 +294,7 @@ class _Round:
 
 def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str | None,
                  max_rounds: int, options: ReplayOptions, warm_start: Path | None,
-                 relief: bool, log) -> DesignResult:
+                 relief: bool, failed_runs: FailedAttempts | None, log) -> DesignResult:
     """The loop with one double-support ``split`` (None: the profile's).
 
     Each round's raise builds on the base: the latest round that did at least as well as every
@@ -285,9 +328,8 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
                     continue
                 path = attempt.with_suffix(f".{len(entries)}.json")
                 try:
-                    run_optimiser(gait, speed, path, profile=profile, margins=overrides,
-                                  warm_start=begin, split=split, log=lambda line: None)
-                    plan = load_gait_file(path)
+                    plan = _optimise(gait, speed, path, profile=profile, margins=overrides,
+                                     warm_start=begin, split=split, failed_runs=failed_runs)
                 except (GaitSourceError, GaitFileError) as exc:
                     log(f"round {round_}: no feasible gait from "
                         f"{'the seeds' if begin is None else begin.name} ({exc})")
@@ -345,6 +387,26 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
                         path=out, validation=best.validation, raises=best.raises,
                         margins=best.margins, first_start=first_start, split=best.split,
                         clock=best.clock, lowered=lowered)
+
+
+def _optimise(gait: int, speed: float, path: Path, *, profile: str, margins: dict,
+              warm_start: Path | None, split: str | None, failed_runs: FailedAttempts | None):
+    """Run the optimiser into ``path`` and load its gait; a run ``failed_runs`` knows to find no
+    gait is replayed from it, and a new failure is recorded there."""
+    if failed_runs is None:
+        run_optimiser(gait, speed, path, profile=profile, margins=margins,
+                      warm_start=warm_start, split=split, log=lambda line: None)
+        return load_gait_file(path)
+    key = FailedAttempts.key(gait, speed, profile=profile, margins=margins,
+                             warm_start=warm_start, split=split)
+    failed_runs.replay(key, path)
+    try:
+        run_optimiser(gait, speed, path, profile=profile, margins=margins,
+                      warm_start=warm_start, split=split, log=lambda line: None)
+        return load_gait_file(path)
+    except (GaitSourceError, GaitFileError) as exc:
+        failed_runs.remember(key, path, str(exc))
+        raise
 
 
 def _start_name(begin: Path | None, warm_start: Path | None) -> str:
@@ -444,7 +506,7 @@ def _finite(value):
     return value if value is None or math.isfinite(value) else None
 
 
-__all__ = ["DESIGN_STEPS", "FALLBACK_SPLITS", "LANDING_DESCENT", "DesignResult", "MARGIN_FOR_CHECK",
-           "MARGIN_RELIEF", "MAX_ROUNDS", "Raise", "acting_margin", "changes_document",
+__all__ = ["DESIGN_STEPS", "FALLBACK_SPLITS", "LANDING_DESCENT", "DesignResult", "FailedAttempts",
+           "MARGIN_FOR_CHECK", "MARGIN_RELIEF", "MAX_ROUNDS", "Raise", "acting_margin", "changes_document",
            "design_speed", "margin_for", "raise_margin",
            "walking_verdict"]

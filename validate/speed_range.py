@@ -78,7 +78,7 @@ from gaitspec.atomic import write_json_atomic
 from .checks import CheckStatus, validate_trace
 from .coordinates import ACTUATED_JOINTS
 from .reference import ACTUATOR_QPOS
-from .design import DESIGN_STEPS, MAX_ROUNDS, changes_document, design_speed
+from .design import DESIGN_STEPS, MAX_ROUNDS, FailedAttempts, changes_document, design_speed
 from .gait_source import DEFAULT_PROFILE
 from .gaitfile import load_gait_file
 from .pipeline import validate_plan
@@ -229,22 +229,24 @@ def run_range(gaits, speeds, *, out: Path, gait_dir: Path, profile: str = DEFAUL
                                    "feasible_range": None}
         # The nearest feasible designed gait on each side of the anchor (the anchor's own on both).
         inner: dict[int, tuple[float, Path] | None] = {+1: None, -1: None}
+        # The speed's loop with the relief on starts with the runs of the loop before it.
+        failed_runs = FailedAttempts()
         for speed, side in order:
             warm = inner[side] if side else None
             result, row = _design_row(gait, speed, warm, gait_dir=gait_dir, profile=profile,
                                       max_rounds=max_rounds, ensemble=ensemble, costs=costs,
-                                      log=log)
+                                      failed_runs=failed_runs, log=log)
             if warm is not None and not row["validated"]:
                 result, row = _through_stepping_stone(gait, speed, warm, (result, row),
                                                       gait_dir=gait_dir, profile=profile,
                                                       max_rounds=max_rounds, ensemble=ensemble,
-                                                      costs=costs, log=log)
+                                                      costs=costs, failed_runs=failed_runs, log=log)
             if not result.feasible:
                 # Lowered margins are the last resort, where no start reaches a gait with the
                 # profile's: the same design, the MARGIN_RELIEF margins lowered.
                 result, row = _design_row(gait, speed, warm, gait_dir=gait_dir, profile=profile,
                                           max_rounds=max_rounds, ensemble=ensemble, costs=costs,
-                                          relief=True, log=log)
+                                          relief=True, failed_runs=failed_runs, log=log)
             if result.feasible:
                 if side:
                     inner[side] = (speed, result.path)
@@ -270,7 +272,8 @@ def run_range(gaits, speeds, *, out: Path, gait_dir: Path, profile: str = DEFAUL
                     result, row = _design_row(gait, speed, neighbour, gait_dir=Path(tmp),
                                               profile=profile, max_rounds=max_rounds,
                                               ensemble=ensemble, costs=costs, log=log,
-                                              relief=not current["feasible"])
+                                              relief=not current["feasible"],
+                                              failed_runs=failed_runs)
                     if not (row["validated"] if current["feasible"] else result.feasible):
                         continue
                     shutil.copyfile(result.path, Path(gait_dir) / gait_file_name(gait, speed))
@@ -282,14 +285,15 @@ def run_range(gaits, speeds, *, out: Path, gait_dir: Path, profile: str = DEFAUL
 
 def _design_row(gait: int, speed: float, warm: tuple[float, Path] | None, *, gait_dir: Path,
                 profile: str, max_rounds: int, ensemble: int, costs: dict, log,
-                relief: bool = False):
+                relief: bool = False, failed_runs: FailedAttempts | None = None):
     """The design loop at one speed (first round also from ``warm`` = (speed, gait file)), with
     the ``design.MARGIN_RELIEF`` margins lowered where no gait is feasible if ``relief``, and
-    its row; returns (DesignResult, row)."""
+    its row; returns (DesignResult, row). ``failed_runs``: as ``design_speed`` takes it."""
     key = f"{speed:.2f}"
     path = Path(gait_dir) / gait_file_name(gait, speed)
     result = design_speed(gait, speed, profile=profile, out=path, max_rounds=max_rounds,
                           warm_start=warm[1] if warm else None, relief=relief,
+                          failed_runs=failed_runs,
                           log=lambda line: log(f"  gait {gait} at {key}: {line}"))
     row = {"feasible": result.feasible, "validated": False, "rounds": result.rounds,
            "warm_start": warm[0] if warm else None, "first_start": result.first_start,
@@ -325,7 +329,7 @@ def _row_score(row: dict) -> tuple[bool, bool, int]:
 
 def _through_stepping_stone(gait: int, speed: float, warm: tuple[float, Path], first, *,
                             gait_dir: Path, profile: str, max_rounds: int, ensemble: int,
-                            costs: dict, log):
+                            costs: dict, log, failed_runs: FailedAttempts | None = None):
     """``first`` = (DesignResult, row) of ``speed`` designed from ``warm``, which did not
     validate. Design the ``stepping_stone`` speed from ``warm`` with the same loop, then
     ``speed`` again from the stone's gait; return whichever of the two designs of ``speed``
@@ -337,6 +341,7 @@ def _through_stepping_stone(gait: int, speed: float, warm: tuple[float, Path], f
         stone_path = Path(tmp) / gait_file_name(gait, stone)
         stone_result = design_speed(gait, stone, profile=profile, out=stone_path,
                                     max_rounds=max_rounds, warm_start=warm[1], relief=False,
+                                    failed_runs=failed_runs,
                                     log=lambda line: log(f"  gait {gait} at {stone:.3f} "
                                                          f"(stepping stone): {line}"))
         if not stone_result.feasible:
@@ -346,7 +351,7 @@ def _through_stepping_stone(gait: int, speed: float, warm: tuple[float, Path], f
         again_dir.mkdir()
         result, row = _design_row(gait, speed, (stone, stone_result.path), gait_dir=again_dir,
                                   profile=profile, max_rounds=max_rounds, ensemble=ensemble,
-                                  costs=costs, log=log)
+                                  costs=costs, failed_runs=failed_runs, log=log)
         if _row_score(row) <= _row_score(first[1]):
             log(f"  gait {gait} at {speed:.2f}: from the stepping stone {_row_score(row)}, "
                 f"kept the design from {warm[0]:.2f}")
