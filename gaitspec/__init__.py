@@ -9,6 +9,9 @@ Everything both halves must agree on, and nothing else, lives here, so that each
 - which of a gait file's design margins bounds its landing contact's speed
   (``landing_limit_field``): the optimiser reads it, the validator's design loop raises it;
 - the speeds a user may ask either command for (``parse_speed``, ``MAX_SPEED``);
+- the actuator torque limits a user may give the robot in place of Table IV's, which the
+  optimiser plans with and the validator's model clamps at (``parse_torque_limit``,
+  ``torque_limit_suffix``);
 - the schema of the validator's verdicts on a feasibility table, which the optimiser's figures
   and report read (``VALIDATION_TABLE_SCHEMA``).
 
@@ -47,14 +50,60 @@ SWAP_JOINTS: tuple[int, ...] = (5, 4, 3, 2, 1, 0)
 MAX_SPEED = 5.0
 
 
-def gait_file_name(gait: int, speed: float, profile: str = "paper") -> str:
+#: The joints whose actuator torque limit (N·m, Table IV's ``{joint}_torque``) a robot may be
+#: given in place of the paper's: both legs' joints of that kind alike.
+TORQUE_LIMIT_JOINTS: tuple[str, ...] = ("hip", "knee", "ankle")
+
+
+def gait_file_name(gait: int, speed: float, profile: str = "paper",
+                   torque_limits: dict[str, float] | None = None) -> str:
     """The file name of gait ``gait`` at ``speed`` m/s in a directory of gait files.
 
     Speeds are written to 3 decimals (two speeds that round alike are the same gait); a design
-    profile other than the paper's adds its name: ``gait1_v0.500.json``, ``gait2_v0.600_robust.json``.
+    profile other than the paper's adds its name, and torque limits other than Table IV's
+    theirs (``torque_limit_suffix``): ``gait1_v0.500.json``, ``gait2_v0.600_robust.json``,
+    ``gait1_v0.800_walkable_knee12.5.json``.
     """
     suffix = "" if profile == "paper" else f"_{profile}"
-    return f"gait{gait}_v{speed:.3f}{suffix}.json"
+    return f"gait{gait}_v{speed:.3f}{suffix}{torque_limit_suffix(torque_limits)}.json"
+
+
+def parse_torque_limit(text: str) -> tuple[str, float]:
+    """JOINT=N·m, JOINT one of ``TORQUE_LIMIT_JOINTS`` and a finite positive limit in N·m.
+
+    An ``argparse`` type, like ``parse_speed``: ``"knee=12.5"`` gives ``("knee", 12.5)``.
+    """
+    joint, sep, value = text.partition("=")
+    if not sep:
+        raise argparse.ArgumentTypeError(f"torque limit must be JOINT=N*m, got {text!r}")
+    joint = joint.strip()
+    if joint not in TORQUE_LIMIT_JOINTS:
+        raise argparse.ArgumentTypeError(
+            f"torque limit joint must be one of {', '.join(TORQUE_LIMIT_JOINTS)}, got {joint!r}")
+    try:
+        limit = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"torque limit must be a number of N*m, got {value!r}") from None
+    if not math.isfinite(limit) or limit <= 0:
+        raise argparse.ArgumentTypeError(f"torque limit must be a positive number of N*m, got {value!r}")
+    return joint, limit
+
+
+def torque_limits(pairs) -> dict[str, float]:
+    """The (joint, N·m) pairs ``parse_torque_limit`` gives, as one mapping in
+    ``TORQUE_LIMIT_JOINTS`` order; a joint given twice raises ``ValueError``."""
+    limits: dict[str, float] = {}
+    for joint, limit in pairs or ():
+        if joint in limits:
+            raise ValueError(f"the {joint} torque limit is given twice")
+        limits[joint] = float(limit)
+    return {j: limits[j] for j in TORQUE_LIMIT_JOINTS if j in limits}
+
+
+def torque_limit_suffix(limits: dict[str, float] | None) -> str:
+    """``""`` for Table IV's limits, else ``"_knee12.5"`` (``"_hip35_knee12.5"``, in
+    ``TORQUE_LIMIT_JOINTS`` order): what names a file made or judged with those limits."""
+    return "".join(f"_{j}{limits[j]:g}" for j in TORQUE_LIMIT_JOINTS if j in (limits or {}))
 
 
 def landing_limit_field(gait: int, margins: dict) -> str:

@@ -53,6 +53,7 @@ from pathlib import Path
 
 from gaitspec import MAX_SPEED, Y, gait_file_name  # noqa: F401  (MAX_SPEED: part of the CLI's API)
 from gaitspec import parse_speed as speed_value
+from gaitspec import parse_torque_limit, torque_limits
 from gaitspec import parse_speed_range as speed_range
 
 EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -134,6 +135,28 @@ def _add_solve_args(p: argparse.ArgumentParser) -> None:
     _add_split(p)
     _add_profile(p)
     _add_warm_start(p)
+    p.add_argument("--torque-limit", type=parse_torque_limit, action="append", default=[],
+                   metavar="JOINT=NM",
+                   help="plan for a robot whose JOINT (hip, knee or ankle, both legs) actuators "
+                   "are limited to NM N*m instead of Table IV's (repeatable), e.g. knee=12.5; "
+                   "the gait file records the limits, and validate --torque-limit replays it on "
+                   "that robot")
+
+
+def _robot(args):
+    """The robot to plan for: Table I and IV, with ``--torque-limit``'s limits in place."""
+    import dataclasses
+
+    from .parameters import DEFAULT_ROBOT
+
+    try:
+        limits = torque_limits(args.torque_limit)
+    except ValueError as exc:
+        raise _BadInput(str(exc)) from None
+    if not limits:
+        return DEFAULT_ROBOT
+    return dataclasses.replace(DEFAULT_ROBOT, limits=dataclasses.replace(
+        DEFAULT_ROBOT.limits, **{f"{joint}_torque": limit for joint, limit in limits.items()}))
 
 
 def _add_warm_start(p: argparse.ArgumentParser) -> None:
@@ -266,18 +289,19 @@ def summary_lines(sol) -> list[str]:
 
 def _run_solve(args) -> int:
     from .gaitfile import gait_document, write_gait_file
-    from .parameters import DEFAULT_ROBOT
     from .problem import GaitProblem
     from .sweep import solve_speed
 
+    robot = _robot(args)
     warm, warm_grid = (None, None) if args.warm_start is None else _warm_start(args)
-    sol = solve_speed(DEFAULT_ROBOT, args.gait, args.speed, options=_problem_options(args),
+    sol = solve_speed(robot, args.gait, args.speed, options=_problem_options(args),
                       warm=warm, warm_grid=warm_grid)
     for line in summary_lines(sol):
         print(line)
     if sol.result.feasible or args.out is not None:
-        out = args.out or Path(gait_file_name(args.gait, args.speed))
-        problem = GaitProblem(DEFAULT_ROBOT, args.gait, args.speed, options=sol.result.options)
+        out = args.out or Path(gait_file_name(args.gait, args.speed,
+                                              torque_limits=torque_limits(args.torque_limit)))
+        problem = GaitProblem(robot, args.gait, args.speed, options=sol.result.options)
         write_gait_file(out, gait_document(problem, sol.result))
         print(f"  wrote {out}")
     if not sol.result.feasible:

@@ -192,3 +192,53 @@ def test_split_option_overrides_the_profiles_split():
     options = _problem_options(forced)
     assert options.split == "constrained" and options.torque_margin == 0.2
     assert _problem_options(SimpleNamespace(profile="paper", split=None, margin=None)).split == "closed_form"
+
+
+def test_optimise_plans_for_other_torque_limits(tmp_path):
+    import json
+
+    result = subprocess.run([sys.executable, "-m", "optimise.cli", "--gait", "1", "--speed", "0.5",
+                             "--torque-limit", "knee=12.5"], capture_output=True, text=True,
+                            timeout=120, cwd=tmp_path)
+    assert result.returncode == 0, result.stdout + result.stderr
+    written = tmp_path / "gait1_v0.500_knee12.5.json"
+    assert f"wrote {written.name}" in result.stdout
+    limits = json.loads(written.read_text())["robot"]["limits"]
+    assert (limits["knee_torque"], limits["hip_torque"], limits["ankle_torque"]) == (12.5, 30.0, 20.0)
+
+
+@pytest.mark.parametrize("module, args, expected", [
+    ("optimise.cli", ["--torque-limit", "knee=12", "--torque-limit", "knee=11"],
+     "optimise: error: the knee torque limit is given twice"),
+    ("optimise.cli", ["--torque-limit", "elbow=3"],
+     "torque limit joint must be one of hip, knee, ankle, got 'elbow'"),
+    ("validate.cli", ["model", "--torque-limit", "knee=12", "--torque-limit", "knee=11"],
+     "validate: error: the knee torque limit is given twice"),
+    ("validate.cli", ["range", "--torque-limit", "hip=0"],
+     "torque limit must be a positive number of N*m, got '0'"),
+])
+def test_bad_torque_limits_are_one_line_and_exit_2(module, args, expected, tmp_path):
+    if module == "optimise.cli":
+        args = ["--gait", "1", "--speed", "0.5", "--out", str(tmp_path / "g.json"), *args]
+    result = run(module, *args)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1 and expected in result.stderr
+    assert not (tmp_path / "g.json").exists()
+
+
+def test_validate_model_describes_and_checks_the_robot_with_other_torque_limits():
+    result = run("validate.cli", "model", "--torque-limit", "knee=12.5")
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "actuator knee1  torque limit  12.5 N*m" in result.stdout
+    assert "actuator hip1   torque limit  30.0 N*m" in result.stdout
+    assert result.stdout.strip().endswith("verdict: PASS")
+
+
+def test_a_gait_planned_for_other_torque_limits_is_not_replayed_on_this_robot(walkable_gait1_path):
+    result = run("validate.cli", "--gait-file", str(walkable_gait1_path), "--torque-limit",
+                 "knee=12.5", "--steps", "1")
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert result.stderr.strip() == (
+        "validate: error: the gait file was planned for torque limits ankle 20, knee 10, hip 30 "
+        "N*m, but the robot replaying it has ankle 20, knee 12.5, hip 30 (give --torque-limit "
+        "knee=10 to replay it on the robot it was planned for)")

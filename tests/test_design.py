@@ -74,7 +74,8 @@ def _fake_loop(monkeypatch, robust_gait1_path, verdicts):
 
     calls = []
 
-    def optimiser(gait, speed, out, *, profile, margins, warm_start, split, log):
+    def optimiser(gait, speed, out, *, profile, margins, warm_start, split, torque_limits, log):
+        assert torque_limits is None  # the robot of Table IV unless the options say otherwise
         split = split or WALKABLE.split
         calls.append((None if warm_start is None else Path(warm_start).name, dict(margins), split))
         doc = json.loads(Path(robust_gait1_path).read_text())

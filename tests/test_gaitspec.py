@@ -40,6 +40,9 @@ def test_the_analytic_relabelling_uses_the_contract():
 def test_gait_file_names():
     assert gait_file_name(1, 0.5) == "gait1_v0.500.json"
     assert gait_file_name(2, 0.6, "robust") == "gait2_v0.600_robust.json"
+    assert gait_file_name(1, 0.8, "walkable", {"knee": 12.5, "hip": 35.0}) == \
+        "gait1_v0.800_walkable_hip35_knee12.5.json"
+    assert gait_file_name(1, 0.8, "walkable", {}) == gait_file_name(1, 0.8, "walkable")
     # Two speeds that round alike at 3 decimals name one file.
     assert gait_file_name(1, 0.5004) == gait_file_name(1, 0.5)
 
@@ -82,3 +85,31 @@ def test_the_landing_limit_is_the_heels_for_gait_2_once_it_has_one():
     assert landing_limit_field(2, {"max_landing_speed": 0.2, "heel_landing_speed": None}) \
         == "max_landing_speed"
     assert landing_limit_field(2, {}) == "max_landing_speed"
+
+
+def test_torque_limits_parse_through_the_contract():
+    import optimise.cli
+    import validate.cli
+
+    assert optimise.cli.parse_torque_limit is gaitspec.parse_torque_limit
+    assert validate.cli.parse_torque_limit is gaitspec.parse_torque_limit
+    assert gaitspec.parse_torque_limit("knee=12.5") == ("knee", 12.5)
+    assert gaitspec.parse_torque_limit(" hip =35") == ("hip", 35.0)
+    # In the contract's order, whatever the order given; a joint given twice is an error.
+    assert list(gaitspec.torque_limits([("knee", 12.5), ("ankle", 25)])) == ["knee", "ankle"]
+    with pytest.raises(ValueError, match="^the knee torque limit is given twice$"):
+        gaitspec.torque_limits([("knee", 12.5), ("knee", 11)])
+
+
+@pytest.mark.parametrize("text, message", [
+    ("knee", "torque limit must be JOINT=N*m, got 'knee'"),
+    ("elbow=3", "torque limit joint must be one of hip, knee, ankle, got 'elbow'"),
+    ("knee=abc", "torque limit must be a number of N*m, got 'abc'"),
+    ("knee=0", "torque limit must be a positive number of N*m, got '0'"),
+    ("knee=-1", "torque limit must be a positive number of N*m, got '-1'"),
+    ("knee=inf", "torque limit must be a positive number of N*m, got 'inf'"),
+])
+def test_bad_torque_limits_raise_a_one_line_argparse_error(text, message):
+    with pytest.raises(argparse.ArgumentTypeError) as err:
+        gaitspec.parse_torque_limit(text)
+    assert str(err.value) == message

@@ -67,7 +67,8 @@ def test_the_commanded_torque_is_what_the_actuators_apply_below_their_limits(rob
         assert d["ds_time"] + d["ss_time"] > 0
 
 
-def _script_range(monkeypatch, *, feasible, validated, relieved=lambda v, start: False):
+def _script_range(monkeypatch, *, feasible, validated, relieved=lambda v, start: False,
+                  torque_limits=()):
     """run_range with the design loop and the judge scripted: ``feasible(speed, start)`` and
     ``validated(speed, start)`` decide, ``start`` being the warm start's file name (None: cold);
     with the relief margins allowed, ``relieved(speed, start)`` also makes a gait, with the
@@ -80,8 +81,11 @@ def _script_range(monkeypatch, *, feasible, validated, relieved=lambda v, start:
     from validate.design import MARGIN_RELIEF, DesignResult, Raise
 
     calls = []
+    expected_limits = torque_limits
 
-    def design(gait, speed, *, profile, out, max_rounds, warm_start, relief, failed_runs, log):
+    def design(gait, speed, *, profile, out, max_rounds, warm_start, relief, failed_runs, options,
+               log):
+        assert options.torque_limits == torque_limits
         start = None if warm_start is None else Path(warm_start).name
         calls.append((speed, start, "relief") if relief else (speed, start))
         ok = feasible(speed, start)
@@ -100,7 +104,8 @@ def _script_range(monkeypatch, *, feasible, validated, relieved=lambda v, start:
                             lowered=lowered,
                             margins={r.margin: r.after for r in lowered})
 
-    def judge(path, *, ensemble, clock="event"):
+    def judge(path, *, ensemble, clock="event", torque_limits=()):
+        assert torque_limits == expected_limits
         doc = json.loads(Path(path).read_text())
         ok = validated(doc["solver"]["P"][0], doc["start"])
         return {"validated": ok, "checks_passed": 2 if ok else 1, "checks_total": 2,
@@ -219,3 +224,22 @@ def test_lowered_margins_are_the_last_resort_after_the_stepping_stone(monkeypatc
                                "because": ["no feasible gait"]}]
     assert rows_of(doc)["0.35"]["lowered"] == [] and "lowered" not in rows_of(doc)["0.35"]["margins"]
     assert doc["gaits"]["1"]["validated_range"] == [0.3, 0.4]
+
+
+def test_a_range_for_other_torque_limits_designs_and_judges_on_that_robot(monkeypatch, tmp_path):
+    import json
+
+    from validate import speed_range
+
+    limits = (("knee", 12.5),)
+    _script_range(monkeypatch, feasible=lambda v, start: True, validated=lambda v, start: True,
+                  torque_limits=limits)
+    doc = speed_range.run_range([1], [0.75, 0.8], out=tmp_path / "range.json", gait_dir=tmp_path,
+                                torque_limits=limits, log=lambda line: None)
+    assert doc["torque_limits"] == {"knee": 12.5}
+    assert json.loads((tmp_path / "range.json").read_text())["torque_limits"] == {"knee": 12.5}
+    # Table IV's robot: no such entry, as in the committed range.
+    _script_range(monkeypatch, feasible=lambda v, start: True, validated=lambda v, start: True)
+    doc = speed_range.run_range([1], [0.75], out=tmp_path / "plain.json", gait_dir=tmp_path,
+                                log=lambda line: None)
+    assert "torque_limits" not in doc

@@ -210,7 +210,8 @@ def test_a_gait_cached_by_another_optimiser_is_optimised_again(tmp_path, monkeyp
         digest_path(stale).write_text(marker + "\n")
     runs = []
 
-    def fake_optimiser(gait, speed, out, *, profile="paper", margins=None, log=None):
+    def fake_optimiser(gait, speed, out, *, profile="paper", margins=None, torque_limits=None,
+                       log=None):
         runs.append((gait, speed, profile, out.exists()))
         shutil.copy(gait1_file, out)
 
@@ -260,3 +261,31 @@ def test_missing_gait_runs_the_optimiser_and_caches_it(tmp_path):
     assert f"cached the optimised gait in {cached}" in result.stdout
     assert json.loads((tmp_path / cached).read_text())["schema"] == "biped-gait/1"
     assert (tmp_path / "reports" / "validation" / "gait1_v0.50_walkable.json").is_file()
+
+
+def test_a_range_for_other_torque_limits_writes_beside_the_committed_one(monkeypatch, tmp_path):
+    from pathlib import Path
+
+    from validate import cli, range_figure, speed_range
+
+    seen = {}
+
+    def fake_range(gaits, speeds, **kwargs):
+        seen.update(kwargs)
+        return {"steps": 10, "gaits": {}}
+
+    monkeypatch.setattr(speed_range, "run_range", fake_range)
+    monkeypatch.setattr(range_figure, "plot_from_files", lambda *a: seen.setdefault("figure", a))
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["range", "--gait", "1", "--speeds", "0.8:0.8:0.05",
+                     "--torque-limit", "knee=12.5"]) == 0
+    assert seen["out"] == Path("reports/validated_range_knee12.5.json")
+    assert seen["gait_dir"] == Path("build/validated_gaits_knee12.5")
+    assert seen["figure"][1] == Path("reports/figures/validated_range_knee12.5.png")
+    # The golden table is of Table IV's robot: no cost ratio against it for another robot.
+    assert seen["paper_table"] is None and seen["torque_limits"] == (("knee", 12.5),)
+    seen.clear()
+    assert cli.main(["range", "--gait", "1", "--speeds", "0.8:0.8:0.05"]) == 0
+    assert seen["out"] == Path("reports/validated_range.json")
+    assert seen["paper_table"] == Path("reports/golden_feasibility.json")
+    assert seen["torque_limits"] == ()

@@ -151,3 +151,47 @@ def test_robustness_ensemble_is_reproducible_and_thread_independent(gait1):
                      and not c.passed for c in v.checks) for _, v in outcome.ensemble)
     assert outcome.ensemble_stay_up_fraction == up / 3 and row.value == up
     assert outcome.ensemble_stay_up_fraction >= outcome.ensemble_pass_fraction
+
+
+def test_a_robot_with_other_torque_limits_clamps_there(walkable_gait1_path, tmp_path):
+    import json
+    from pathlib import Path
+
+    from validate.mujoco_model import RobotMismatchError
+
+    base = load_replay_model()
+    strong = load_replay_model(torque_limits={"knee": 12.5})
+    knees = [base.actuator("knee1").id, base.actuator("knee2").id]
+    others = [a for a in range(base.nu) if a not in knees]
+    np.testing.assert_array_equal(strong.actuator_forcerange[knees], [[-12.5, 12.5]] * 2)
+    np.testing.assert_array_equal(strong.actuator_forcerange[others], base.actuator_forcerange[others])
+    np.testing.assert_array_equal(load_replay_model().actuator_forcerange, base.actuator_forcerange)
+    # The same plan, recorded as planned for 12.5 N*m knees, with its torques sent 1.6 times over
+    # so that the knees ask for more than 10 N*m: the weaker robot clamps them at 10, the
+    # stronger at 12.5 (the applied torque is MuJoCo's, after its clamp).
+    doc = json.loads(Path(walkable_gait1_path).read_text())
+    doc["robot"]["limits"]["knee_torque"] = 12.5
+    planned_strong = tmp_path / "strong.json"
+    planned_strong.write_text(json.dumps(doc))
+    options = ReplayOptions(steps=1, feedforward_scale=1.6)
+    weak_trace = replay(load_gait_file(walkable_gait1_path), options)
+    strong_trace = replay(load_gait_file(planned_strong),
+                          ReplayOptions(steps=1, feedforward_scale=1.6, torque_limits=(("knee", 12.5),)))
+    weak_knee = np.abs(weak_trace.torque[:, [1, 4]]).max()
+    strong_knee = np.abs(strong_trace.torque[:, [1, 4]]).max()
+    assert weak_knee == pytest.approx(10.0) and 10.5 < strong_knee <= 12.5 + 1e-9
+    assert list(strong_trace.torque_limit[[1, 4]]) == [12.5, 12.5]
+    # Each plan replays only on the robot it was planned for.
+    with pytest.raises(RobotMismatchError, match="planned for torque limits ankle 20, knee 12.5"):
+        replay(load_gait_file(planned_strong), options)
+
+
+@pytest.mark.parametrize("limits, message", [
+    ((("elbow", 3.0),), "torque limit joint must be one of hip, knee, ankle, got 'elbow'"),
+    ((("knee", -1.0),), "the knee torque limit must be a positive number of N*m, got -1.0"),
+    ((("knee", 12.0), ("knee", 11.0)), "the knee torque limit is given twice"),
+])
+def test_replay_options_reject_bad_torque_limits(limits, message):
+    with pytest.raises(ValueError) as err:
+        ReplayOptions(torque_limits=limits)
+    assert str(err.value) == message

@@ -35,7 +35,7 @@ import sys
 from pathlib import Path
 
 from gaitspec import MAX_SPEED  # noqa: F401  (part of the CLI's API)
-from gaitspec import parse_speed_range
+from gaitspec import parse_speed_range, parse_torque_limit, torque_limit_suffix, torque_limits
 from gaitspec import parse_speed as _speed
 
 EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -93,6 +93,26 @@ _friction = _number("friction", zero_allowed=False)
 _scale = _number("scale", zero_allowed=True)
 
 
+class _BadUsage(Exception):
+    """Bad input found after parsing: one line, exit 2."""
+
+
+def _add_torque_limit(parser: argparse.ArgumentParser, what: str) -> None:
+    parser.add_argument("--torque-limit", type=parse_torque_limit, action="append", default=[],
+                        metavar="JOINT=NM",
+                        help=f"{what} a robot whose JOINT (hip, knee or ankle, both legs) "
+                        "actuators clamp at NM N*m instead of the model file's Table IV limits "
+                        "(repeatable), e.g. knee=12.5")
+
+
+def _torque_limits(args) -> dict[str, float]:
+    """``--torque-limit``'s limits, {joint: N*m}; a joint given twice is bad input."""
+    try:
+        return torque_limits(args.torque_limit)
+    except ValueError as exc:
+        raise _BadUsage(str(exc)) from None
+
+
 def _model_parser() -> argparse.ArgumentParser:
     from .mujoco_model import DEFAULT_MODEL_PATH
 
@@ -104,6 +124,7 @@ def _model_parser() -> argparse.ArgumentParser:
                     "pressed toe neither lifts nor slides).")
     model.add_argument("--model", type=Path, default=DEFAULT_MODEL_PATH,
                        help="MJCF file (default: %(default)s)")
+    _add_torque_limit(model, "describe")
     return model
 
 
@@ -181,6 +202,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--contact-sensitivity", action="store_true",
                    help="also judge the plan under every contact variant and print each verdict "
                         "(the exit status stays that of --contact)")
+    _add_torque_limit(p, "replay on (and, without --gait-file, optimise for)")
     return p
 
 
@@ -206,11 +228,11 @@ def _run_model(argv) -> int:
     args = _model_parser().parse_args(argv)
     from .model_check import standing_check, toe_pivot_check, torque_step_check
     from .status import CheckStatus
-    from .mujoco_model import ModelFileError, load_model
+    from .mujoco_model import ModelFileError, load_model, with_torque_limits
 
     try:
-        model = load_model(args.model)
-    except ModelFileError as exc:
+        model = with_torque_limits(load_model(args.model), _torque_limits(args))
+    except (ModelFileError, _BadUsage) as exc:
         print(f"validate: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     print(_describe(model))
@@ -250,16 +272,17 @@ def _run_replay(argv) -> int:
         return _bad("--by-family replays the robustness ensemble by family: give --ensemble N")
     from .checks import CheckStatus
     from .gait_source import DEFAULT_PROFILE, GaitSourceError, resolve_gait
-    from .mujoco_model import ModelFileError
+    from .mujoco_model import ModelFileError, RobotMismatchError
     from .pipeline import validate_plan
     from .replay import ReplayOptions
     from .servo import SWING_ANKLE_KD, SWING_ANKLE_KP
     from .report import dropout_summary, report_document, report_path, table, write_report
 
     try:
+        limits = _torque_limits(args)
         source = resolve_gait(gait=args.gait, speed=args.speed, gait_file=args.gait_file,
-                              profile=args.profile)
-    except GaitSourceError as exc:
+                              profile=args.profile, torque_limits=limits)
+    except (GaitSourceError, _BadUsage) as exc:
         return _bad(str(exc))
     plan = source.plan
     options = ReplayOptions(steps=args.steps, kp=args.kp, kd=args.kd,
@@ -267,7 +290,7 @@ def _run_replay(argv) -> int:
                             feedforward_scale=args.feedforward_scale, friction=args.friction,
                             model_path=str(args.model), contact=args.contact,
                             clock=args.clock or plan.controller_clock or "event",
-                            swing_ankle=args.swing_ankle)
+                            swing_ankle=args.swing_ankle, torque_limits=tuple(limits.items()))
     print(f"gait {plan.gait} at {plan.speed:.3f} m/s from {source.path} ({source.kind}): step "
           f"{plan.step_length:.4f} m in {plan.step_time:.4f} s, T_DS {plan.t_ds:.4f} s")
     print(f"replay: {args.steps} steps in {args.model}, torque = tau_ff"
@@ -277,13 +300,14 @@ def _run_replay(argv) -> int:
              if options.swing_ankle else "")
           + (f", friction {args.friction:g}" if args.friction else "")
           + (f", contact variant {args.contact}" if args.contact != "model" else "")
+          + ("".join(f", {joint} torque limit {limit:g} N*m" for joint, limit in limits.items()))
           + f", on the {options.clock} clock"
           + (" (the gait file's design clock)" if args.clock is None and plan.controller_clock
              else ""))
     try:
         outcome = validate_plan(plan, options, rrd=args.rrd, spawn=args.spawn,
                                 ensemble=args.ensemble)
-    except ModelFileError as exc:
+    except (ModelFileError, RobotMismatchError) as exc:
         return _bad(str(exc))
     validation = outcome.validation
     print(table(validation))
@@ -328,7 +352,7 @@ def _run_replay(argv) -> int:
         print(sensitivity_table(sensitivity))
     # A given gait file's profile is unknown: its report has no profile suffix.
     path = args.report or report_path(plan, profile=args.profile or (
-        "paper" if args.gait_file is not None else DEFAULT_PROFILE))
+        "paper" if args.gait_file is not None else DEFAULT_PROFILE), torque_limits=limits)
     write_report(path, report_document(plan, validation, options, source=str(source.path),
                                        wall_time=outcome.wall_time, sensitivity=sensitivity,
                                        other_clock=(other, other_validation),
@@ -385,11 +409,16 @@ def _run_range(argv) -> int:
     parser.add_argument("--speeds", type=parse_speed_range, default=parse_speed_range("0.2:0.9:0.05"),
                         help="START:STOP:STEP in m/s (default 0.2:0.9:0.05)")
     parser.add_argument("--profile", choices=PROFILES, default=DEFAULT_PROFILE)
-    parser.add_argument("--out", type=Path, default=Path("reports/validated_range.json"))
-    parser.add_argument("--gait-dir", type=Path, default=Path("build/validated_gaits"),
-                        help="where the final gait file of every speed is written")
-    parser.add_argument("--paper-table", type=Path, default=Path("reports/golden_feasibility.json"),
-                        help="feasibility table of the paper profile, for the cost of the margins")
+    parser.add_argument("--out", type=Path,
+                        help="the range's table (default reports/validated_range.json; with "
+                        "--torque-limit knee=12.5, reports/validated_range_knee12.5.json)")
+    parser.add_argument("--gait-dir", type=Path,
+                        help="where the final gait file of every speed is written (default "
+                        "build/validated_gaits, with the torque limits' suffix as --out)")
+    parser.add_argument("--paper-table", type=Path,
+                        help="feasibility table of the paper profile, for the cost of the margins "
+                        "(default reports/golden_feasibility.json; none with --torque-limit, "
+                        "whose robot that table is not of)")
     parser.add_argument("--ensemble", type=_whole_number("ensemble", 0, 64), default=ENSEMBLE_SIZE)
     parser.add_argument("--rounds", type=_whole_number("rounds", 1, 10), default=MAX_ROUNDS,
                         help="optimise-validate rounds per speed (default %(default)s; 1: the "
@@ -398,15 +427,29 @@ def _run_range(argv) -> int:
                         help="grid speed the design starts from and works outward of, each speed "
                              "warm-started from its neighbour towards V (default: the middle "
                              "grid speed)")
-    parser.add_argument("--figure", type=Path, default=Path("reports/figures/validated_range.png"),
-                        help="the validated against the feasible range (default %(default)s)")
+    parser.add_argument("--figure", type=Path,
+                        help="the validated against the feasible range (default "
+                        "reports/figures/validated_range.png, with the torque limits' suffix as "
+                        "--out)")
+    _add_torque_limit(parser, "design for and judge on")
     args = parser.parse_args(argv)
     if args.anchor is not None and not any(abs(v - args.anchor) < 1e-9 for v in args.speeds):
         parser.error(f"--anchor {args.anchor:g} is not one of the --speeds grid speeds")
     try:
+        limits = _torque_limits(args)
+    except _BadUsage as exc:
+        parser.error(str(exc))
+    suffix = torque_limit_suffix(limits)
+    args.out = args.out or Path(f"reports/validated_range{suffix}.json")
+    args.gait_dir = args.gait_dir or Path(f"build/validated_gaits{suffix}")
+    args.figure = args.figure or Path(f"reports/figures/validated_range{suffix}.png")
+    if args.paper_table is None and not limits:
+        args.paper_table = Path("reports/golden_feasibility.json")
+    try:
         doc = run_range(sorted(set(args.gait)), args.speeds, out=args.out, gait_dir=args.gait_dir,
                         profile=args.profile, paper_table=args.paper_table,
-                        ensemble=args.ensemble, max_rounds=args.rounds, anchor=args.anchor)
+                        ensemble=args.ensemble, max_rounds=args.rounds, anchor=args.anchor,
+                        torque_limits=tuple(limits.items()))
     except KeyboardInterrupt:
         print(f"validate range: interrupted; the speeds finished so far are in {args.out}",
               file=sys.stderr)

@@ -148,11 +148,12 @@ class FailedAttempts:
 
     @staticmethod
     def key(gait: int, speed: float, *, profile: str, margins: dict, warm_start: Path | None,
-            split: str | None) -> tuple:
+            split: str | None, torque_limits: dict[str, float] | None = None) -> tuple:
         """What one optimiser run depends on; a warm start by its file's content."""
         warm = (hashlib.sha256(Path(warm_start).read_bytes()).hexdigest()
                 if warm_start is not None else None)
-        return (gait, float(speed), profile, tuple(sorted(margins.items())), warm, split)
+        return (gait, float(speed), profile, tuple(sorted(margins.items())), warm, split,
+                tuple(sorted((torque_limits or {}).items())))
 
     def __len__(self) -> int:
         return len(self._failed)
@@ -329,7 +330,9 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
                 path = attempt.with_suffix(f".{len(entries)}.json")
                 try:
                     plan = _optimise(gait, speed, path, profile=profile, margins=overrides,
-                                     warm_start=begin, split=split, failed_runs=failed_runs)
+                                     warm_start=begin, split=split,
+                                     torque_limits=options.torque_limit_overrides,
+                                     failed_runs=failed_runs)
                 except (GaitSourceError, GaitFileError) as exc:
                     log(f"round {round_}: no feasible gait from "
                         f"{'the seeds' if begin is None else begin.name} ({exc})")
@@ -390,20 +393,23 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
 
 
 def _optimise(gait: int, speed: float, path: Path, *, profile: str, margins: dict,
-              warm_start: Path | None, split: str | None, failed_runs: FailedAttempts | None):
-    """Run the optimiser into ``path`` and load its gait; a run ``failed_runs`` knows to find no
-    gait is replayed from it, and a new failure is recorded there."""
-    if failed_runs is None:
-        run_optimiser(gait, speed, path, profile=profile, margins=margins,
-                      warm_start=warm_start, split=split, log=lambda line: None)
+              warm_start: Path | None, split: str | None, torque_limits: dict[str, float],
+              failed_runs: FailedAttempts | None):
+    """Run the optimiser into ``path`` (for a robot with ``torque_limits``) and load its gait;
+    a run ``failed_runs`` knows to find no gait is replayed from it, and a new failure is
+    recorded there."""
+    def run():
+        run_optimiser(gait, speed, path, profile=profile, margins=margins, warm_start=warm_start,
+                      split=split, torque_limits=torque_limits or None, log=lambda line: None)
         return load_gait_file(path)
+
+    if failed_runs is None:
+        return run()
     key = FailedAttempts.key(gait, speed, profile=profile, margins=margins,
-                             warm_start=warm_start, split=split)
+                             warm_start=warm_start, split=split, torque_limits=torque_limits)
     failed_runs.replay(key, path)
     try:
-        run_optimiser(gait, speed, path, profile=profile, margins=margins,
-                      warm_start=warm_start, split=split, log=lambda line: None)
-        return load_gait_file(path)
+        return run()
     except (GaitSourceError, GaitFileError) as exc:
         failed_runs.remember(key, path, str(exc))
         raise

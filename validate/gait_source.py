@@ -73,9 +73,10 @@ def profile_suffix(profile: str) -> str:
 
 
 def cache_path(gait: int, speed: float, *, profile: str = DEFAULT_PROFILE,
-               cache_dir: Path = DEFAULT_CACHE_DIR) -> Path:
+               cache_dir: Path = DEFAULT_CACHE_DIR,
+               torque_limits: dict[str, float] | None = None) -> Path:
     _check_profile(profile)
-    return Path(cache_dir) / gait_file_name(gait, speed, profile)
+    return Path(cache_dir) / gait_file_name(gait, speed, profile, torque_limits)
 
 
 #: What a cache entry's provenance covers: the optimiser's source and its shipped seeds.
@@ -131,11 +132,12 @@ def cache_is_current(path: Path, digest: str | None = None) -> bool:
 
 def optimiser_command(gait: int, speed: float, out: Path, *, profile: str = DEFAULT_PROFILE,
                       margins: dict[str, float] | None = None,
-                      warm_start: Path | None = None, split: str | None = None) -> list[str]:
+                      warm_start: Path | None = None, split: str | None = None,
+                      torque_limits: dict[str, float] | None = None) -> list[str]:
     """The optimiser's command line (console script if installed beside this Python);
     ``margins`` override single design margins of the profile; ``warm_start``: a gait file of
     the same gait whose solution is the first start point; ``split``: the double-support torque
-    split, if not the profile's."""
+    split, if not the profile's; ``torque_limits``: {joint: N*m} in place of Table IV's."""
     _check_profile(profile)
     script = shutil.which("optimise", path=str(Path(sys.executable).parent))
     base = [script] if script else [sys.executable, "-m", "optimise.cli"]
@@ -144,7 +146,9 @@ def optimiser_command(gait: int, speed: float, out: Path, *, profile: str = DEFA
     return base + ["--gait", str(gait), "--speed", f"{speed:.3f}", "--profile", profile,
                    "--out", str(out)] + extra + (
         [] if warm_start is None else ["--warm-start", str(warm_start)]) + (
-        [] if split is None else ["--split", split])
+        [] if split is None else ["--split", split]) + [
+        arg for joint, limit in (torque_limits or {}).items()
+        for arg in ("--torque-limit", f"{joint}={limit!r}")]
 
 
 def _check_match(plan: GaitPlan, gait: int | None, speed: float | None, path: Path) -> None:
@@ -164,11 +168,12 @@ def _load(path: Path) -> GaitPlan:
 
 def run_optimiser(gait: int, speed: float, out: Path, *, profile: str = DEFAULT_PROFILE,
                   margins: dict[str, float] | None = None, warm_start: Path | None = None,
-                  split: str | None = None, log=_log.info) -> None:
+                  split: str | None = None, torque_limits: dict[str, float] | None = None,
+                  log=_log.info) -> None:
     """Run the optimiser into ``out``; raise ``GaitSourceError`` if it writes no gait file."""
     out.parent.mkdir(parents=True, exist_ok=True)
     cmd = optimiser_command(gait, speed, out, profile=profile, margins=margins,
-                            warm_start=warm_start, split=split)
+                            warm_start=warm_start, split=split, torque_limits=torque_limits)
     log(f"running the optimiser: {' '.join(cmd)}")
     try:
         result = subprocess.run(cmd, capture_output=True, text=True, timeout=OPTIMISER_TIMEOUT)
@@ -183,10 +188,11 @@ def run_optimiser(gait: int, speed: float, out: Path, *, profile: str = DEFAULT_
 
 def resolve_gait(*, gait: int | None, speed: float | None, gait_file: Path | None,
                  profile: str | None = None, cache_dir: Path = DEFAULT_CACHE_DIR,
-                 log=_log.info) -> GaitSource:
+                 torque_limits: dict[str, float] | None = None, log=_log.info) -> GaitSource:
     """The gait to validate: ``gait_file`` if given (and matching ``gait``/``speed``), else the
-    cached optimised gait of ``profile`` (default ``DEFAULT_PROFILE``), else a fresh optimiser run cached for
-    next time. A profile chooses how the optimiser is run, so it cannot go with a gait file."""
+    cached optimised gait of ``profile`` (default ``DEFAULT_PROFILE``) for a robot with
+    ``torque_limits`` (default Table IV's), else a fresh optimiser run cached for next time. A
+    profile chooses how the optimiser is run, so it cannot go with a gait file."""
     if gait_file is not None and profile is not None:
         raise GaitSourceError("--profile chooses how the optimiser makes the gait; it cannot be "
                               "combined with --gait-file")
@@ -198,7 +204,8 @@ def resolve_gait(*, gait: int | None, speed: float | None, gait_file: Path | Non
         return GaitSource(plan=plan, path=path, kind="file")
     if gait is None or speed is None:
         raise GaitSourceError("give --gait and --speed (or --gait-file FILE)")
-    path = cache_path(gait, speed, profile=profile, cache_dir=cache_dir)
+    path = cache_path(gait, speed, profile=profile, cache_dir=cache_dir,
+                      torque_limits=torque_limits)
     digest = optimiser_digest()
     if path.is_file() and cache_is_current(path, digest):
         log(f"using the cached optimised gait {path}")
@@ -210,7 +217,7 @@ def resolve_gait(*, gait: int | None, speed: float | None, gait_file: Path | Non
         path.unlink()
     else:
         log(f"no cached gait at {path}")
-    run_optimiser(gait, speed, path, profile=profile, log=log)
+    run_optimiser(gait, speed, path, profile=profile, torque_limits=torque_limits, log=log)
     write_cache_digest(path, digest)
     plan = _load(path)
     _check_match(plan, gait, speed, path)

@@ -23,6 +23,46 @@ class ModelFileError(ValueError):
     """The MuJoCo model file is missing, unreadable, not MJCF, or not the planar biped."""
 
 
+class RobotMismatchError(ValueError):
+    """A gait file was planned for other actuator torque limits than the robot replaying it."""
+
+
+def with_torque_limits(model: mujoco.MjModel, limits: dict[str, float]) -> mujoco.MjModel:
+    """``model`` (changed in place and returned) with both legs' ``joint`` actuators clamped at
+    ``limits[joint]`` N*m (``gaitspec.TORQUE_LIMIT_JOINTS`` names) instead of the file's limits.
+
+    Only the clamp moves: masses, geometry and contact are the file's, so the plan-free model
+    checks (contact, at the model's own holding gains) hold for the variant as for the file.
+    """
+    for joint, limit in limits.items():
+        for leg in (1, 2):
+            a = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"{joint}{leg}")
+            if a < 0:
+                raise ModelFileError(f"model has no actuator {joint}{leg}")
+            model.actuator_forcerange[a] = (-limit, limit)
+    return model
+
+
+def check_torque_limits(planned, model: mujoco.MjModel) -> None:
+    """Raise ``RobotMismatchError`` unless the (6,) torque limits ``planned`` (actuator order, as
+    a gait file records them) are the model's: a plan's torques, and the time-at-a-limit check,
+    mean something only on the robot they were planned for."""
+    replayed = [float(hi) for _, hi in model.actuator_forcerange]
+    planned = [float(v) for v in planned]
+    differ = [abs(p - r) > 1e-9 * max(1.0, abs(r)) for p, r in zip(planned, replayed)]
+    if not any(differ):
+        return
+    kinds = [(name[:-1], i) for i, name in enumerate(ACTUATED_JOINTS) if name.endswith("1")]
+    def listed(values):
+        return ", ".join(f"{kind} {values[i]:g}" for kind, i in kinds)
+    fix = " ".join(f"--torque-limit {kind}={planned[i]:g}" for kind, i in kinds
+                   if differ[i] or differ[ACTUATED_JOINTS.index(f"{kind}2")])
+    raise RobotMismatchError(
+        f"the gait file was planned for torque limits {listed(planned)} N*m, but the robot "
+        f"replaying it has {listed(replayed)} (give {fix} to replay it on the robot it was "
+        f"planned for)")
+
+
 def load_model(path: str | Path = DEFAULT_MODEL_PATH) -> mujoco.MjModel:
     """Compile the biped's MJCF, checking that it has the joints, actuators and sites we rely on."""
     path = Path(path)

@@ -42,7 +42,10 @@ import numpy as np
 
 from .coordinates import ACTUATED_JOINTS, MUJOCO_JOINTS, absolute_to_mujoco
 from .gaitfile import GaitPlan
-from .mujoco_model import CONTACT_GEOMS, DEFAULT_MODEL_PATH, ModelFileError, check_model, robot_weight
+from gaitspec import TORQUE_LIMIT_JOINTS, torque_limits as torque_limit_map
+
+from .mujoco_model import (CONTACT_GEOMS, DEFAULT_MODEL_PATH, ModelFileError, check_model,
+                           check_torque_limits, robot_weight, with_torque_limits)
 from .controller import (EVENT_BLEND, EVENT_GUARD_FRACTION, FOREFOOT_TOE_HEIGHT, IMPACT_WINDOW,
                          LATE_LIMIT, REACTION_SAMPLES, REAR_COMPLIANCE, SWING_ANKLE_GAINS,
                          TOUCHDOWN_LOAD_FRACTION,
@@ -161,6 +164,10 @@ class ReplayOptions:
     #: s after each sensed (or, on the plan clock, planned) impact during which the joints get
     #: no velocity feedback (``controller.IMPACT_WINDOW``); 0: damping throughout.
     impact_window: float = IMPACT_WINDOW
+    #: ((joint, N*m), ...): a robot whose actuators of that kind (``gaitspec.TORQUE_LIMIT_JOINTS``,
+    #: both legs) clamp there instead of at the model file's limits; the gait replayed must have
+    #: been planned for the same limits. Empty: the file's (Table IV's).
+    torque_limits: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self):
         contact_variant(self.contact)
@@ -176,12 +183,25 @@ class ReplayOptions:
         if not (math.isfinite(self.impact_window) and self.impact_window >= 0):
             raise ValueError(f"impact window must be a non-negative time, got "
                              f"{self.impact_window!r}")
+        for joint, limit in self.torque_limits:
+            if joint not in TORQUE_LIMIT_JOINTS:
+                raise ValueError(f"torque limit joint must be one of "
+                                 f"{', '.join(TORQUE_LIMIT_JOINTS)}, got {joint!r}")
+            if not (math.isfinite(limit) and limit > 0):
+                raise ValueError(f"the {joint} torque limit must be a positive number of N*m, "
+                                 f"got {limit!r}")
+        torque_limit_map(self.torque_limits)  # a joint given twice
 
     def gains(self) -> tuple[np.ndarray, np.ndarray]:
         """The base gains (6,) each; ``controller.phase_gains`` schedules them by phase."""
         kp = np.broadcast_to(np.asarray(self.kp, dtype=float), (6,)).copy()
         kd = np.broadcast_to(np.asarray(self.kd, dtype=float), (6,)).copy()
         return kp, kd
+
+    @property
+    def torque_limit_overrides(self) -> dict[str, float]:
+        """``torque_limits`` as {joint: N*m}, in ``gaitspec.TORQUE_LIMIT_JOINTS`` order."""
+        return torque_limit_map(self.torque_limits)
 
     @property
     def torque_scale(self) -> float:
@@ -247,17 +267,20 @@ class SimTrace:
 
 
 def load_replay_model(*, model_path: str | Path = DEFAULT_MODEL_PATH,
-                      friction: float | None = None, contact: str = "model") -> mujoco.MjModel:
-    """The biped with the validator's sensors (and optionally friction mu on floor and feet, and
-    the contact settings of a ``CONTACT_VARIANTS`` entry). A fresh copy each call: the compiled
-    model is kept per file (by its modification time) and settings, since replays load it often."""
+                      friction: float | None = None, contact: str = "model",
+                      torque_limits: dict[str, float] | None = None) -> mujoco.MjModel:
+    """The biped with the validator's sensors (and optionally friction mu on floor and feet, the
+    contact settings of a ``CONTACT_VARIANTS`` entry, and other actuator torque limits:
+    ``mujoco_model.with_torque_limits``). A fresh copy each call: the compiled model is kept per
+    file (by its modification time) and settings, since replays load it often."""
     path = Path(model_path)
+    limits = dict(torque_limits or {})
     key = (str(path.resolve()), path.stat().st_mtime_ns if path.is_file() else None, friction,
-           contact)
+           contact, tuple(limits.items()))
     if key not in _COMPILED:
         _COMPILED.clear()  # one model at a time: a changed file or other settings replace it
-        _COMPILED[key] = _compile_replay_model(model_path=path, friction=friction,
-                                               contact=contact)
+        _COMPILED[key] = with_torque_limits(
+            _compile_replay_model(model_path=path, friction=friction, contact=contact), limits)
     return copy.deepcopy(_COMPILED[key])
 
 
@@ -386,7 +409,9 @@ class _Replayer:
     def __init__(self, plan: GaitPlan, options: ReplayOptions, error: ModelError):
         self.plan, self.options = plan, options
         base = load_replay_model(model_path=options.model_path, friction=options.friction,
-                                 contact=options.contact)
+                                 contact=options.contact,
+                                 torque_limits=options.torque_limit_overrides)
+        check_torque_limits(plan.torque_limits(), base)
         if error is not NOMINAL:
             base = perturbed_model(base, error, contact_geoms=CONTACT_GEOMS)
         self.base = base

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from .checks import Validation, pass_fraction
 from .events import DROPOUT_LOAD_FRACTION, DROPOUT_MAX_TIME
+from gaitspec import torque_limit_suffix
 from gaitspec.atomic import write_json_atomic
 
 from .gait_source import DEFAULT_PROFILE, profile_suffix
@@ -26,8 +27,10 @@ COLUMNS = ("check", "measured", "planned", "tolerance", "result")
 
 
 def report_path(plan: GaitPlan, *, profile: str = DEFAULT_PROFILE,
-                report_dir: Path = DEFAULT_REPORT_DIR) -> Path:
-    return Path(report_dir) / f"gait{plan.gait}_v{plan.speed:.2f}{profile_suffix(profile)}.json"
+                report_dir: Path = DEFAULT_REPORT_DIR,
+                torque_limits: dict[str, float] | None = None) -> Path:
+    return Path(report_dir) / (f"gait{plan.gait}_v{plan.speed:.2f}{profile_suffix(profile)}"
+                               f"{torque_limit_suffix(torque_limits)}.json")
 
 
 def table(validation: Validation) -> str:
@@ -129,6 +132,8 @@ def report_document(plan: GaitPlan, validation: Validation, options: ReplayOptio
                        "friction_override": options.friction,
                        "joints": ["ankle1", "knee1", "hip1", "hip2", "knee2", "ankle2"]},
         "model": str(options.model_path),
+        "torque_limits": ({name: float(limit) for name, limit in
+                           zip(("ankle", "knee", "hip"), plan.torque_limits()[:3])}),
         "contact_variant": options.contact,
         "wall_time": wall_time,
         "failed": [c.name for c in validation.failed()],

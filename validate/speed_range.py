@@ -170,11 +170,12 @@ def torque_demand(trace) -> dict[str, dict]:
 
 
 def judge_speed(plan_path: Path, *, steps: int = DESIGN_STEPS, ensemble: int = ENSEMBLE_SIZE,
-                clock: str = "event") -> dict:
+                clock: str = "event", torque_limits: tuple[tuple[str, float], ...] = ()) -> dict:
     """The validation fields of one row for the gait file at ``plan_path``, its replays (the
-    nominal one, the weak plans' and the ensemble's) on the controller's ``clock``."""
+    nominal one, the weak plans' and the ensemble's) on the controller's ``clock``, on a robot
+    with ``torque_limits`` (``ReplayOptions.torque_limits``)."""
     plan = load_gait_file(plan_path)
-    options = ReplayOptions(steps=steps, clock=clock)
+    options = ReplayOptions(steps=steps, clock=clock, torque_limits=torque_limits)
     outcome = validate_plan(plan, options, ensemble=ensemble)
     # The ensemble adds its own check row; the verdict of the nominal robot is the rest.
     nominal = [c for c in outcome.validation.checks if not c.name.startswith("robustness:")]
@@ -213,13 +214,17 @@ def _failures(checks) -> list[dict]:
 
 def run_range(gaits, speeds, *, out: Path, gait_dir: Path, profile: str = DEFAULT_PROFILE,
               paper_table: Path | None = None, ensemble: int = ENSEMBLE_SIZE,
-              max_rounds: int = MAX_ROUNDS, anchor: float | None = None, log=None) -> dict:
-    """Design and judge every (gait, speed) in ``design_order``; writes ``out`` after each
-    speed and returns it."""
+              max_rounds: int = MAX_ROUNDS, anchor: float | None = None,
+              torque_limits: tuple[tuple[str, float], ...] = (), log=None) -> dict:
+    """Design and judge every (gait, speed) in ``design_order``, for a robot with
+    ``torque_limits`` (``ReplayOptions.torque_limits``; the optimiser plans for the same);
+    writes ``out`` after each speed and returns it."""
     log = log or logging.getLogger("validate").info
     costs = _paper_costs(paper_table)
     doc = {"schema": SCHEMA, "profile": profile, "steps": DESIGN_STEPS, "clock": "event",
            "ensemble_size": ensemble, "max_rounds": max_rounds, "gaits": {}}
+    if torque_limits:
+        doc["torque_limits"] = ReplayOptions(torque_limits=torque_limits).torque_limit_overrides
     order = design_order(speeds, anchor)
     if order:
         doc["anchor"] = order[0][0]
@@ -235,18 +240,21 @@ def run_range(gaits, speeds, *, out: Path, gait_dir: Path, profile: str = DEFAUL
             warm = inner[side] if side else None
             result, row = _design_row(gait, speed, warm, gait_dir=gait_dir, profile=profile,
                                       max_rounds=max_rounds, ensemble=ensemble, costs=costs,
-                                      failed_runs=failed_runs, log=log)
+                                      failed_runs=failed_runs, torque_limits=torque_limits,
+                                      log=log)
             if warm is not None and not row["validated"]:
                 result, row = _through_stepping_stone(gait, speed, warm, (result, row),
                                                       gait_dir=gait_dir, profile=profile,
                                                       max_rounds=max_rounds, ensemble=ensemble,
-                                                      costs=costs, failed_runs=failed_runs, log=log)
+                                                      costs=costs, failed_runs=failed_runs,
+                                                      torque_limits=torque_limits, log=log)
             if not result.feasible:
                 # Lowered margins are the last resort, where no start reaches a gait with the
                 # profile's: the same design, the MARGIN_RELIEF margins lowered.
                 result, row = _design_row(gait, speed, warm, gait_dir=gait_dir, profile=profile,
                                           max_rounds=max_rounds, ensemble=ensemble, costs=costs,
-                                          relief=True, failed_runs=failed_runs, log=log)
+                                          relief=True, failed_runs=failed_runs,
+                                          torque_limits=torque_limits, log=log)
             if result.feasible:
                 if side:
                     inner[side] = (speed, result.path)
@@ -273,7 +281,7 @@ def run_range(gaits, speeds, *, out: Path, gait_dir: Path, profile: str = DEFAUL
                                               profile=profile, max_rounds=max_rounds,
                                               ensemble=ensemble, costs=costs, log=log,
                                               relief=not current["feasible"],
-                                              failed_runs=failed_runs)
+                                              failed_runs=failed_runs, torque_limits=torque_limits)
                     if not (row["validated"] if current["feasible"] else result.feasible):
                         continue
                     shutil.copyfile(result.path, Path(gait_dir) / gait_file_name(gait, speed))
@@ -285,13 +293,15 @@ def run_range(gaits, speeds, *, out: Path, gait_dir: Path, profile: str = DEFAUL
 
 def _design_row(gait: int, speed: float, warm: tuple[float, Path] | None, *, gait_dir: Path,
                 profile: str, max_rounds: int, ensemble: int, costs: dict, log,
-                relief: bool = False, failed_runs: FailedAttempts | None = None):
+                relief: bool = False, failed_runs: FailedAttempts | None = None,
+                torque_limits: tuple[tuple[str, float], ...] = ()):
     """The design loop at one speed (first round also from ``warm`` = (speed, gait file)), with
     the ``design.MARGIN_RELIEF`` margins lowered where no gait is feasible if ``relief``, and
     its row; returns (DesignResult, row). ``failed_runs``: as ``design_speed`` takes it."""
     key = f"{speed:.2f}"
     path = Path(gait_dir) / gait_file_name(gait, speed)
     result = design_speed(gait, speed, profile=profile, out=path, max_rounds=max_rounds,
+                          options=ReplayOptions(steps=DESIGN_STEPS, torque_limits=torque_limits),
                           warm_start=warm[1] if warm else None, relief=relief,
                           failed_runs=failed_runs,
                           log=lambda line: log(f"  gait {gait} at {key}: {line}"))
@@ -303,7 +313,8 @@ def _design_row(gait: int, speed: float, warm: tuple[float, Path] | None, *, gai
            "lowered": changes_document(result.lowered)}
     if result.feasible and result.path is not None:
         row["solution"] = _solution(result.path)
-        row.update(judge_speed(result.path, ensemble=ensemble, clock=result.clock or "event"))
+        row.update(judge_speed(result.path, ensemble=ensemble, clock=result.clock or "event",
+                               torque_limits=torque_limits))
         paper = costs.get((gait, key))
         row["paper_cost"] = paper
         row["cost_ratio"] = (row["cost"] / paper) if paper else None
@@ -329,7 +340,8 @@ def _row_score(row: dict) -> tuple[bool, bool, int]:
 
 def _through_stepping_stone(gait: int, speed: float, warm: tuple[float, Path], first, *,
                             gait_dir: Path, profile: str, max_rounds: int, ensemble: int,
-                            costs: dict, log, failed_runs: FailedAttempts | None = None):
+                            costs: dict, log, failed_runs: FailedAttempts | None = None,
+                            torque_limits: tuple[tuple[str, float], ...] = ()):
     """``first`` = (DesignResult, row) of ``speed`` designed from ``warm``, which did not
     validate. Design the ``stepping_stone`` speed from ``warm`` with the same loop, then
     ``speed`` again from the stone's gait; return whichever of the two designs of ``speed``
@@ -342,6 +354,8 @@ def _through_stepping_stone(gait: int, speed: float, warm: tuple[float, Path], f
         stone_result = design_speed(gait, stone, profile=profile, out=stone_path,
                                     max_rounds=max_rounds, warm_start=warm[1], relief=False,
                                     failed_runs=failed_runs,
+                                    options=ReplayOptions(steps=DESIGN_STEPS,
+                                                          torque_limits=torque_limits),
                                     log=lambda line: log(f"  gait {gait} at {stone:.3f} "
                                                          f"(stepping stone): {line}"))
         if not stone_result.feasible:
@@ -351,7 +365,8 @@ def _through_stepping_stone(gait: int, speed: float, warm: tuple[float, Path], f
         again_dir.mkdir()
         result, row = _design_row(gait, speed, (stone, stone_result.path), gait_dir=again_dir,
                                   profile=profile, max_rounds=max_rounds, ensemble=ensemble,
-                                  costs=costs, failed_runs=failed_runs, log=log)
+                                  costs=costs, failed_runs=failed_runs,
+                                  torque_limits=torque_limits, log=log)
         if _row_score(row) <= _row_score(first[1]):
             log(f"  gait {gait} at {speed:.2f}: from the stepping stone {_row_score(row)}, "
                 f"kept the design from {warm[0]:.2f}")
