@@ -114,6 +114,40 @@ def test_the_validated_range_section_gives_the_cause_of_each_failure():
     assert "| ds_torque_margin 0.05, torque_margin 0.05 (lowered) |" in row
 
 
+def test_the_actuator_section_sets_the_other_robots_range_beside_table_ivs():
+    from optimise.reproduction import actuator_range_section
+
+    def row(validated, passed, cost, failed=(), margins=None, clock="event"):
+        return {"feasible": True, "validated": validated, "checks_passed": passed,
+                "checks_total": 24, "cost": cost, "margins": margins or {}, "clock": clock,
+                "failed": [{"check": c, "measured": m} for c, m in failed]}
+
+    infeasible = {"feasible": False, "validated": False, "margins": {}}
+    base = {"gaits": {"1": {"feasible_range": [0.75, 0.8], "validated_range": [0.75, 0.75],
+                            "speeds": {"0.75": row(True, 24, 1364.0),
+                                       "0.80": row(False, 23, 1436.0, [("torque: time at a limit",
+                                                                        "25.2% (most: knee2 12.9%)")],
+                                                   {"torque_margin": 0.05}),
+                                       "0.85": infeasible}}}}
+    variant = {"torque_limits": {"knee": 12.5},
+               "gaits": {"1": {"feasible_range": [0.75, 0.85], "validated_range": [0.75, 0.8],
+                               "speeds": {"0.75": row(True, 24, 1108.0),
+                                          "0.80": row(True, 24, 1306.0, clock="plan"),
+                                          "0.85": row(False, 23, 1355.0, [("torque: time at a limit",
+                                                                           "14.1%")])}}}}
+    lines = actuator_range_section(base, variant, table="validated_range_knee12.5.json",
+                                   figure="figures/validated_range_knee12.5.png")
+    assert lines[0] == "## What other actuators buy: knee 12.5 N·m"
+    assert "`validate range --torque-limit knee=12.5` (`validated_range_knee12.5.json`)" in lines[2]
+    assert "| 1 | 0.75–0.80 m/s | 0.75–0.75 m/s | 0.75–0.85 m/s | 0.75–0.80 m/s |" in lines
+    # Only the speeds whose outcome differs are listed, each robot's verdict beside the other's.
+    listed = [line for line in lines if line.startswith("| 1 | 0.") and "m/s" not in line]
+    assert listed == [
+        "| 1 | 0.80 | not validated 23/24, cost 1436, torque_margin 0.05; torque: time at a limit: "
+        "25.2% (most: knee2 12.9%) | **validated** 24/24 on the plan clock, cost 1306 |",
+        "| 1 | 0.85 | not feasible | not validated 23/24, cost 1355; torque: time at a limit: 14.1% |"]
+
+
 def test_a_regenerated_report_keeps_a_gait_file_whose_only_change_is_the_wall_time(tmp_path):
     import json as _json
 
