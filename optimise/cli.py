@@ -1,11 +1,13 @@
 """Command line of the optimiser: ``optimise``.
 
-``optimise --gait {1,2} --speed V [--out FILE] [--split S] [--profile P]`` (or ``optimise solve ...``)
+``optimise --gait {1,2} --speed V [--out FILE] [--split S] [--profile P] [--torque-limit JOINT=NM]``
+(or ``optimise solve ...``)
     Find the periodic gait of minimum sthenic cost at speed V from the shipped seeds (no guess
     needed) and print a summary. Feasible: writes the gait file (default
     ``gait{g}_v{V:.3f}.json`` in the current directory) and exits 0. Infeasible: names the binding
     constraint families, writes the file (marked ``"feasible": false``) only if ``--out`` was
-    given, and exits 1.
+    given, and exits 1. ``--torque-limit knee=12.5`` plans for a robot with those actuator limits
+    instead of Table IV's (recorded in the file; its default name ends ``_knee12.5``).
 
 ``optimise sweep [--gait 1 2] [--speeds START:STOP:STEP] [--out F] [--figure F] [RUN OPTIONS]``
     Map each gait's feasible speeds by continuation, with a progress line per solve; write

@@ -22,9 +22,13 @@
 ``validate range [--gait 1 2] [--speeds START:STOP:STEP] [--rounds N]``
     The validated speed range: the design loop at every grid speed (``make range``).
 
+``--torque-limit JOINT=NM`` (replay, ``model`` and ``range``): a robot whose hip, knee or ankle
+actuators clamp at NM N*m instead of the model file's limits; a gait is replayed only on the
+robot it was planned for (``optimise --torque-limit``).
+
 Bad input (unknown gait, bad speed, a missing, corrupt, wrong-schema or infeasible gait file,
-mismatched --gait/--speed) prints one line and exits 2; Ctrl-C stops ``validate range`` with
-status 130, keeping the speeds it finished.
+mismatched --gait/--speed, a gait planned for other torque limits) prints one line and exits 2;
+Ctrl-C stops ``validate range`` with status 130, keeping the speeds it finished.
 """
 
 from __future__ import annotations
