@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 MODEL_STAMP := $(VENV)/.installed-model
 
-.PHONY: setup demo lint test model check-model sweep study seeds golden golden-paper range split-table shapes report bench clean
+.PHONY: setup demo lint test model check-model sweep study seeds golden golden-paper range range-knee split-table shapes report bench clean
 
 setup: $(STAMP)
 
@@ -79,6 +79,12 @@ golden-paper: setup
 # optimum. Long: about a minute per round and speed on 2 cores.
 range: setup
 	$(BIN)/validate range --gait 1 2 --speeds 0.2:0.9:0.05
+
+# The same range on the robot with 12.5 N*m knee actuators instead of Table IV's 10 (the optimiser
+# plans for them, the MuJoCo knees clamp there), from the same anchor and one speed further:
+# reports/validated_range_knee12.5.json and its figure, which make report sets beside the range.
+range-knee: setup
+	$(BIN)/validate range --gait 1 2 --speeds 0.2:0.95:0.05 --anchor 0.55 --torque-limit knee=12.5
 
 # The same table with the constrained double-support split (the report compares the two; ~8 min).
 split-table: setup
