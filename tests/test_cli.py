@@ -232,6 +232,9 @@ def test_validate_model_describes_and_checks_the_robot_with_other_torque_limits(
     assert "actuator knee1  torque limit  12.5 N*m" in result.stdout
     assert "actuator hip1   torque limit  30.0 N*m" in result.stdout
     assert result.stdout.strip().endswith("verdict: PASS")
+    # The toe pivots run on the variant too: the pressing leg's knee clamp moves their figures.
+    pivot = lambda out: next(line for line in out.splitlines() if line.startswith("toe-pivot"))  # noqa: E731
+    assert pivot(result.stdout) != pivot(run("validate.cli", "model").stdout)
 
 
 def test_a_gait_planned_for_other_torque_limits_is_not_replayed_on_this_robot(walkable_gait1_path):

@@ -129,7 +129,7 @@ def test_the_actuator_section_sets_the_other_robots_range_beside_table_ivs():
                                                                         "25.2% (most: knee2 12.9%)")],
                                                    {"torque_margin": 0.05}),
                                        "0.85": infeasible}}}}
-    variant = {"torque_limits": {"knee": 12.5},
+    variant = {"torque_limits": {"knee": 12.5}, "anchor": 0.55,
                "gaits": {"1": {"feasible_range": [0.75, 0.85], "validated_range": [0.75, 0.8],
                                "speeds": {"0.75": row(True, 24, 1108.0),
                                           "0.80": row(True, 24, 1306.0, clock="plan"),
@@ -138,7 +138,8 @@ def test_the_actuator_section_sets_the_other_robots_range_beside_table_ivs():
     lines = actuator_range_section(base, variant, table="validated_range_knee12.5.json",
                                    figure="figures/validated_range_knee12.5.png")
     assert lines[0] == "## What other actuators buy: knee 12.5 N·m"
-    assert "`validate range --torque-limit knee=12.5` (`validated_range_knee12.5.json`)" in lines[2]
+    assert ("`validate range --torque-limit knee=12.5` from the anchor 0.55 m/s "
+            "(`validated_range_knee12.5.json`)") in lines[2]
     assert "| 1 | 0.75–0.80 m/s | 0.75–0.75 m/s | 0.75–0.85 m/s | 0.75–0.80 m/s |" in lines
     # Only the speeds whose outcome differs are listed, each robot's verdict beside the other's.
     listed = [line for line in lines if line.startswith("| 1 | 0.") and "m/s" not in line]

@@ -235,7 +235,8 @@ def _run_model(argv) -> int:
     from .mujoco_model import ModelFileError, load_model, with_torque_limits
 
     try:
-        model = with_torque_limits(load_model(args.model), _torque_limits(args))
+        limits = _torque_limits(args)
+        model = with_torque_limits(load_model(args.model), limits)
     except (ModelFileError, _BadUsage) as exc:
         print(f"validate: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -256,7 +257,7 @@ def _run_model(argv) -> int:
     show(r, f"torque-step check: {len(r.cases)} ankle torque steps with the centre of pressure "
             f"inside the sole, {len(r.lifted)} lifted a sole; least sole force "
             f"{r.min_sole_force:.1f} N")
-    r = toe_pivot_check(args.model)
+    r = toe_pivot_check(args.model, torque_limits=limits)
     show(r, f"toe-pivot check: {len(r.cases)} toe pivots pressed with 40-100 N, "
             f"{len(r.lifted)} lifted the toe and {len(r.slid)} slid it; least toe force "
             f"{r.min_toe_force:.1f} N, fastest toe {r.max_toe_speed * 1e3:.1f} mm/s")

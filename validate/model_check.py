@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from .mujoco_model import CONTACT_GEOMS, robot_weight
+from .mujoco_model import CONTACT_GEOMS, robot_weight, with_torque_limits
 from .servo import DEFAULT_KD, DEFAULT_KP, with_pd
 from .status import CheckStatus
 
@@ -276,10 +276,12 @@ def _pivot_pose(model, data, pitch: float, guess: np.ndarray) -> np.ndarray:
 
 def toe_pivot_check(path, *, solimp=None, kp: float = HOLD_KP, kd: float = STEP_KD,
                     ankle_kd: float = STEP_ANKLE_KD,
-                    cases: tuple[tuple[float, float, float], ...] = TOE_PIVOT_CASES) -> PivotReport:
+                    cases: tuple[tuple[float, float, float], ...] = TOE_PIVOT_CASES,
+                    torque_limits: dict[str, float] | None = None) -> PivotReport:
     """Leg 2 of the model at ``path`` (trunk fixed) presses its toe with F and pivots about it to
-    theta in T, for each case (F, theta, T); ``solimp`` overrides the floor's and soles'."""
-    model = _fixed_trunk_model(path, solimp)
+    theta in T, for each case (F, theta, T); ``solimp`` overrides the floor's and soles';
+    ``torque_limits`` the actuators' (``mujoco_model.with_torque_limits``)."""
+    model = with_torque_limits(_fixed_trunk_model(path, solimp), torque_limits or {})
     servo = _copy_with_pd(model, kp, kd, ankle_kd=ankle_kd)
     kd_act = _actuator_kd(model, kd, ankle_kd)
     act_q = servo.jnt_qposadr[servo.actuator_trnid[:, 0]]

@@ -58,8 +58,10 @@ def plot_validated_range(doc: dict, path: str | Path, *, paper: dict | None = No
         ax.set_title(f"gait {g}", loc="left", fontsize=10)
         ax.grid(axis="x", alpha=0.3)
     axes[-1, 0].set_xlabel("speed (m/s)")
+    robot = ", ".join(f"{joint} {limit:g} N·m" for joint, limit in doc.get("torque_limits", {}).items())
     fig.suptitle(f"Validated in MuJoCo (every check over {doc['steps']} steps) against feasible; "
-                 "x: tried, not so", fontsize=10)
+                 "x: tried, not so" + (f"\nrobot with {robot} instead of Table IV's" if robot else ""),
+                 fontsize=10)
     fig.tight_layout()
     path = Path(path)
     with atomic_path(path) as tmp:
