@@ -40,10 +40,11 @@ import mujoco
 import mujoco.rollout
 import numpy as np
 
+from gaitspec import TORQUE_LIMIT_JOINTS
+from gaitspec import torque_limits as torque_limit_map
+
 from .coordinates import ACTUATED_JOINTS, MUJOCO_JOINTS, absolute_to_mujoco
 from .gaitfile import GaitPlan
-from gaitspec import TORQUE_LIMIT_JOINTS, torque_limits as torque_limit_map
-
 from .mujoco_model import (CONTACT_GEOMS, DEFAULT_MODEL_PATH, ModelFileError, check_model,
                            check_torque_limits, robot_weight, with_torque_limits)
 from .controller import (EVENT_BLEND, EVENT_GUARD_FRACTION, FOREFOOT_TOE_HEIGHT, IMPACT_WINDOW,
