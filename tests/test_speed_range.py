@@ -32,6 +32,16 @@ def test_the_figure_is_drawn_from_a_document(tmp_path):
     assert not [p for p in tmp_path.iterdir() if "tmp" in p.name]
 
 
+def test_the_figure_names_a_robot_with_other_torque_limits():
+    from validate.range_figure import figure_title
+
+    doc = {"steps": 10, "gaits": {}}
+    assert figure_title(doc) == ("Validated in MuJoCo (every check over 10 steps) against "
+                                 "feasible; x: tried, not so")
+    doc["torque_limits"] = {"knee": 12.5}
+    assert figure_title(doc).endswith("\nrobot with knee 12.5 N·m instead of Table IV's")
+
+
 def test_design_order_works_outward_from_the_anchor():
     grid = [0.2, 0.25, 0.3, 0.35, 0.4]
     assert design_order(grid) == [(0.3, 0), (0.35, 1), (0.4, 1), (0.25, -1), (0.2, -1)]

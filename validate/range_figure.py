@@ -58,16 +58,21 @@ def plot_validated_range(doc: dict, path: str | Path, *, paper: dict | None = No
         ax.set_title(f"gait {g}", loc="left", fontsize=10)
         ax.grid(axis="x", alpha=0.3)
     axes[-1, 0].set_xlabel("speed (m/s)")
-    robot = ", ".join(f"{joint} {limit:g} N·m" for joint, limit in doc.get("torque_limits", {}).items())
-    fig.suptitle(f"Validated in MuJoCo (every check over {doc['steps']} steps) against feasible; "
-                 "x: tried, not so" + (f"\nrobot with {robot} instead of Table IV's" if robot else ""),
-                 fontsize=10)
+    fig.suptitle(figure_title(doc), fontsize=10)
     fig.tight_layout()
     path = Path(path)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110)
     plt.close(fig)
     return path
+
+
+def figure_title(doc: dict) -> str:
+    """The figure's title: what is judged, and the robot where its torque limits are not
+    Table IV's (a range made with ``--torque-limit``)."""
+    robot = ", ".join(f"{joint} {limit:g} N·m" for joint, limit in doc.get("torque_limits", {}).items())
+    return (f"Validated in MuJoCo (every check over {doc['steps']} steps) against feasible; "
+            "x: tried, not so" + (f"\nrobot with {robot} instead of Table IV's" if robot else ""))
 
 
 def plot_from_files(range_path: Path, figure: Path, paper_table: Path | None) -> Path:
