@@ -90,10 +90,17 @@ def parse_torque_limit(text: str) -> tuple[str, float]:
 
 
 def torque_limits(pairs) -> dict[str, float]:
-    """The (joint, N·m) pairs ``parse_torque_limit`` gives, as one mapping in
-    ``TORQUE_LIMIT_JOINTS`` order; a joint given twice raises ``ValueError``."""
+    """(joint, N·m) pairs, as ``parse_torque_limit`` gives them, as one mapping in
+    ``TORQUE_LIMIT_JOINTS`` order. An unknown joint, a limit that is not a positive number, or a
+    joint given twice raises ``ValueError`` with a one-line message."""
     limits: dict[str, float] = {}
     for joint, limit in pairs or ():
+        if joint not in TORQUE_LIMIT_JOINTS:
+            raise ValueError(f"torque limit joint must be one of {', '.join(TORQUE_LIMIT_JOINTS)}, "
+                             f"got {joint!r}")
+        if not (math.isfinite(limit) and limit > 0):
+            raise ValueError(f"the {joint} torque limit must be a positive number of N*m, "
+                             f"got {limit!r}")
         if joint in limits:
             raise ValueError(f"the {joint} torque limit is given twice")
         limits[joint] = float(limit)

@@ -145,16 +145,20 @@ def _add_solve_args(p: argparse.ArgumentParser) -> None:
                    "that robot")
 
 
-def _robot(args):
-    """The robot to plan for: Table I and IV, with ``--torque-limit``'s limits in place."""
+def _torque_limits(args) -> dict[str, float]:
+    """``--torque-limit``'s limits, {joint: N*m}; a joint given twice is bad input."""
+    try:
+        return torque_limits(args.torque_limit)
+    except ValueError as exc:
+        raise _BadInput(str(exc)) from None
+
+
+def _robot(limits: dict[str, float]):
+    """The robot to plan for: Table I and IV, with the torque ``limits`` in place."""
     import dataclasses
 
     from .parameters import DEFAULT_ROBOT
 
-    try:
-        limits = torque_limits(args.torque_limit)
-    except ValueError as exc:
-        raise _BadInput(str(exc)) from None
     if not limits:
         return DEFAULT_ROBOT
     return dataclasses.replace(DEFAULT_ROBOT, limits=dataclasses.replace(
@@ -294,15 +298,15 @@ def _run_solve(args) -> int:
     from .problem import GaitProblem
     from .sweep import solve_speed
 
-    robot = _robot(args)
+    limits = _torque_limits(args)
+    robot = _robot(limits)
     warm, warm_grid = (None, None) if args.warm_start is None else _warm_start(args)
     sol = solve_speed(robot, args.gait, args.speed, options=_problem_options(args),
                       warm=warm, warm_grid=warm_grid)
     for line in summary_lines(sol):
         print(line)
     if sol.result.feasible or args.out is not None:
-        out = args.out or Path(gait_file_name(args.gait, args.speed,
-                                              torque_limits=torque_limits(args.torque_limit)))
+        out = args.out or Path(gait_file_name(args.gait, args.speed, torque_limits=limits))
         problem = GaitProblem(robot, args.gait, args.speed, options=sol.result.options)
         write_gait_file(out, gait_document(problem, sol.result))
         print(f"  wrote {out}")

@@ -282,12 +282,15 @@ def actuator_range_section(base: dict, variant: dict, *, table: str, figure: str
                      f"{_fmt_range(entry['validated_range'])} |")
     lines += ["", "Every speed whose outcome differs between the two robots:", "",
               f"| gait | speed | Table IV | {named} |", "|---|---|---|---|"]
+
+    def outcome(row):
+        return None if row is None else (row["feasible"], row["validated"])
+
     for g, entry in sorted(variant["gaits"].items(), key=lambda kv: int(kv[0])):
         ref = base["gaits"].get(g, {}).get("speeds", {})
         for v, row in sorted(entry["speeds"].items(), key=lambda kv: float(kv[0])):
             other = ref.get(v)
-            key = lambda r: None if r is None else (r["feasible"], r["validated"])  # noqa: E731
-            if key(other) != key(row):
+            if outcome(other) != outcome(row):
                 lines.append(f"| {g} | {v} | {_row_verdict(other)} | {_row_verdict(row)} |")
     lines.append("")
     return lines

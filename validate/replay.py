@@ -40,7 +40,6 @@ import mujoco
 import mujoco.rollout
 import numpy as np
 
-from gaitspec import TORQUE_LIMIT_JOINTS
 from gaitspec import torque_limits as torque_limit_map
 
 from .coordinates import ACTUATED_JOINTS, MUJOCO_JOINTS, absolute_to_mujoco
@@ -184,14 +183,7 @@ class ReplayOptions:
         if not (math.isfinite(self.impact_window) and self.impact_window >= 0):
             raise ValueError(f"impact window must be a non-negative time, got "
                              f"{self.impact_window!r}")
-        for joint, limit in self.torque_limits:
-            if joint not in TORQUE_LIMIT_JOINTS:
-                raise ValueError(f"torque limit joint must be one of "
-                                 f"{', '.join(TORQUE_LIMIT_JOINTS)}, got {joint!r}")
-            if not (math.isfinite(limit) and limit > 0):
-                raise ValueError(f"the {joint} torque limit must be a positive number of N*m, "
-                                 f"got {limit!r}")
-        torque_limit_map(self.torque_limits)  # a joint given twice
+        torque_limit_map(self.torque_limits)  # an unknown joint, a bad limit, a joint twice
 
     def gains(self) -> tuple[np.ndarray, np.ndarray]:
         """The base gains (6,) each; ``controller.phase_gains`` schedules them by phase."""

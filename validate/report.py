@@ -13,7 +13,7 @@ from pathlib import Path
 
 from .checks import Validation, pass_fraction
 from .events import DROPOUT_LOAD_FRACTION, DROPOUT_MAX_TIME
-from gaitspec import torque_limit_suffix
+from gaitspec import TORQUE_LIMIT_JOINTS, torque_limit_suffix
 from gaitspec.atomic import write_json_atomic
 
 from .gait_source import DEFAULT_PROFILE, profile_suffix
@@ -132,8 +132,9 @@ def report_document(plan: GaitPlan, validation: Validation, options: ReplayOptio
                        "friction_override": options.friction,
                        "joints": ["ankle1", "knee1", "hip1", "hip2", "knee2", "ankle2"]},
         "model": str(options.model_path),
-        "torque_limits": ({name: float(limit) for name, limit in
-                           zip(("ankle", "knee", "hip"), plan.torque_limits()[:3])}),
+        # The plan's, which the replay checked are the robot's (mujoco_model.check_torque_limits).
+        "torque_limits": {joint: float(plan.robot["limits"][f"{joint}_torque"])
+                          for joint in TORQUE_LIMIT_JOINTS},
         "contact_variant": options.contact,
         "wall_time": wall_time,
         "failed": [c.name for c in validation.failed()],

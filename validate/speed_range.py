@@ -73,6 +73,7 @@ from pathlib import Path
 import numpy as np
 
 from gaitspec import gait_file_name
+from gaitspec import torque_limits as torque_limit_map
 from gaitspec.atomic import write_json_atomic
 
 from .checks import CheckStatus, validate_trace
@@ -224,7 +225,7 @@ def run_range(gaits, speeds, *, out: Path, gait_dir: Path, profile: str = DEFAUL
     doc = {"schema": SCHEMA, "profile": profile, "steps": DESIGN_STEPS, "clock": "event",
            "ensemble_size": ensemble, "max_rounds": max_rounds, "gaits": {}}
     if torque_limits:
-        doc["torque_limits"] = ReplayOptions(torque_limits=torque_limits).torque_limit_overrides
+        doc["torque_limits"] = torque_limit_map(torque_limits)
     order = design_order(speeds, anchor)
     if order:
         doc["anchor"] = order[0][0]
