@@ -8,7 +8,9 @@
 - full sweep: both gaits over 0.1:1.2:0.02 m/s on a 2-worker LocalCluster, as ``optimise
   sweep`` runs it, the median of ``--sweep-repeats`` runs (``--no-sweep`` skips it);
 - gradient: one batched forward-difference Jacobian (the closed-form split's) against the
-  batched central one (the constrained split's) and against 2n + 1 single evaluations;
+  batched central one (the constrained split's), against 2n + 1 single evaluations, and against
+  the exact one by the complex step (``optimise.complex_step``); the warm solve is timed with
+  complex-step derivatives too;
 - study: the design study of ``reports/`` (both gaits against the knee torque limit; a smaller
   one with ``--study-param``/``--study-speeds``) as the plain serial loop over its chains, then on
   a 1-worker and a 2-worker Dask LocalCluster: the wall times, the 1-to-2-worker ratio, and the
@@ -19,6 +21,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import statistics
 import time
 from contextlib import nullcontext
@@ -113,6 +116,13 @@ def main(argv=None) -> int:
         grid = f"{problem.options.n_ds_samples}/{problem.options.n_ss_samples}"
         print(f"gait {gait}: warm solve {v0:.2f} -> {v1:.2f} m/s on the {grid} grid: median "
               f"{warm:.2f} s (target 1 s), {outs[0].iterations} iterations, {outs[0].status.value}")
+        exact_problem = problem.with_options(
+            dataclasses.replace(problem.options, derivatives="complex_step"))
+        exact, exact_outs = _median_time(lambda: solve(exact_problem, start), args.repeats)
+        print(f"gait {gait}: the same warm solve with complex-step derivatives: median "
+              f"{exact:.2f} s, {exact_outs[0].iterations} iterations, "
+              f"{exact_outs[0].status.value}, cost {exact_outs[0].cost:.2f} against "
+              f"{outs[0].cost:.2f} ({exact / warm:.2f}x the differences' time)")
         plain, plain_outs = _median_time(lambda: solve(problem, start, precondition=False),
                                          args.repeats)
         print(f"gait {gait}: the same warm solve in the plain scaled variables (no Gauss-Newton "
@@ -135,11 +145,16 @@ def main(argv=None) -> int:
             # A fresh point each call, so the cache never answers.
             points = iter(z + 1e-3 * k for k in range(1, 100))
             times[central], _ = _median_time(lambda: c._jacobian(next(points)), 5)
+        exact_cached = _Cached(exact_problem, "cost", np.ones(1, bool))
+        points = iter(z + 1e-3 * k for k in range(1, 100))
+        t_exact, _ = _median_time(lambda: exact_cached._jacobian(next(points)), 5)
         print(f"gait {gait}: Jacobian (cost and every constraint): forward, batched "
               f"{times[False] * 1e3:.1f} ms (the closed-form split's); central, batched "
               f"{times[True] * 1e3:.1f} ms ({times[True] / times[False]:.1f}x the forward); "
               f"central as {2 * n + 1} single evaluations {(2 * n + 1) * t_one * 1e3:.1f} ms "
-              f"({(2 * n + 1) * t_one / times[True]:.1f}x the batched)")
+              f"({(2 * n + 1) * t_one / times[True]:.1f}x the batched); exact by the complex "
+              f"step, batched {t_exact * 1e3:.1f} ms ({t_exact / times[False]:.2f}x the forward; "
+              f"target 2 ms)")
     if not args.no_sweep:
         speeds = [round(0.1 + 0.02 * k, 2) for k in range(56)]
         walls = []

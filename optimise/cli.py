@@ -37,6 +37,10 @@ result is the same bit for bit. Each finished solve is appended to ``OUT.journal
 the output ``OUT.json``; Ctrl-C stops the run (exit 130) and ``--resume`` continues it from
 there to the same result (docs/distributed.md).
 
+Every solving command takes ``--derivatives complex_step``: the solver then differentiates the
+cost and every constraint by the complex step, exact to rounding (``optimise.complex_step``),
+instead of by finite differences (the default, ``differences``).
+
 Bad usage (unknown gait or parameter, a speed that is not a positive number, an empty or
 reversed range, a scheduler that does not answer) prints one line and exits 2.
 """
@@ -76,6 +80,7 @@ def _problem_options(args):
 
     profile = PROFILES[args.profile]
     return dataclasses.replace(profile, split=args.split or profile.split,
+                               derivatives=getattr(args, "derivatives", None) or profile.derivatives,
                                **dict(getattr(args, "margin", None) or ()))
 
 
@@ -107,6 +112,15 @@ def _add_split(p: argparse.ArgumentParser) -> None:
                    "robust: closed_form)")
 
 
+def _add_derivatives(p: argparse.ArgumentParser) -> None:
+    from .problem import DERIVATIVES
+
+    p.add_argument("--derivatives", choices=DERIVATIVES,
+                   help="how the solver differentiates the cost and the constraints: "
+                   "differences (default: forward; central with the constrained split) or "
+                   "complex_step (exact to rounding; what each costs: docs/decisions.md)")
+
+
 def _add_profile(p: argparse.ArgumentParser) -> None:
     from .problem import PROFILES, ROBUST
 
@@ -135,6 +149,7 @@ def _add_solve_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, help="gait file to write (default gait{G}_v{V}.json here; "
                    "an infeasible gait is written only when --out is given)")
     _add_split(p)
+    _add_derivatives(p)
     _add_profile(p)
     _add_warm_start(p)
     p.add_argument("--torque-limit", type=parse_torque_limit, action="append", default=[],
@@ -188,6 +203,7 @@ def _add_run_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--resume", action="store_true",
                    help="continue an interrupted run from the journal beside the output file")
     _add_split(p)
+    _add_derivatives(p)
     _add_profile(p)
 
 

@@ -121,6 +121,9 @@ def gait_document(problem: GaitProblem, result: SolveResult) -> dict:
         # Not a design margin (it fixes a double support for a comparison, optimise.shapes), so
         # apart from them, and absent when off: every other gait file stays as it was.
         doc["solver"]["max_ds_duration"] = problem.options.max_ds_duration
+    if problem.options.derivatives != "differences":
+        # Likewise absent for the default: the derivatives the solver worked with.
+        doc["solver"]["derivatives"] = problem.options.derivatives
     return doc
 
 

@@ -43,6 +43,7 @@ import numpy as np
 
 from gaitspec import SWAP_COORDINATES
 
+from .complex_step import zeros
 from .dynamics import kinetic_energy, mass_matrix
 
 from .kinematics import (CONTACT_ROWS, X, ModelInputError, as_state, point_position,
@@ -95,11 +96,11 @@ def solve_impact(inertia: np.ndarray, jac: np.ndarray, dq_minus: np.ndarray):
     """
     n, k = inertia.shape[-1], jac.shape[-2]
     lead = np.broadcast_shapes(inertia.shape[:-2], jac.shape[:-2], dq_minus.shape[:-1])
-    kkt = np.zeros(lead + (n + k, n + k))
+    kkt = zeros(lead + (n + k, n + k), inertia, jac)
     kkt[..., :n, :n] = inertia
     kkt[..., :n, n:] = -np.swapaxes(jac, -1, -2)
     kkt[..., n:, :n] = jac
-    rhs = np.zeros(lead + (n + k,))
+    rhs = zeros(lead + (n + k,), inertia, dq_minus)
     rhs[..., :n] = np.einsum("...ij,...j->...i", inertia, dq_minus)
     sol = np.linalg.solve(kkt, rhs[..., None])[..., 0]
     return sol[..., :n], sol[..., n:]

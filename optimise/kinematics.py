@@ -46,6 +46,7 @@ import numpy as np
 # Indices into q (their home is gaitspec, the gait file's contract).
 from gaitspec import Q1, Q2, Q3, Q4, Q5, QF1, QF2, X, Y  # noqa: F401  (re-exported)
 
+from .complex_step import as_array, zeros
 from .parameters import RobotParameters
 
 N_COORDS = 9
@@ -74,7 +75,7 @@ def as_state(value, name: str, size: int = N_COORDS) -> np.ndarray:
     Raises ModelInputError naming ``name`` and the problem otherwise.
     """
     try:
-        arr = np.asarray(value, dtype=float)
+        arr = as_array(value)  # complex for a complex-step derivative
     except (TypeError, ValueError) as exc:
         raise ModelInputError(f"{name} must be numeric: {exc}") from None
     if arr.ndim == 0 or arr.shape[-1] != size:
@@ -195,7 +196,7 @@ def lever_jacobians(levers: np.ndarray, q: np.ndarray) -> np.ndarray:
     c, s = np.cos(q[..., None, :N_ANGLES]), np.sin(q[..., None, :N_ANGLES])
     lx, ly = levers[..., 0], levers[..., 1]
     lead = q.shape[:-1]
-    jac = np.zeros(lead + (levers.shape[0], 2, N_COORDS))
+    jac = zeros(lead + (levers.shape[0], 2, N_COORDS), q)
     jac[..., 0, :N_ANGLES] = -lx * s - ly * c
     jac[..., 1, :N_ANGLES] = lx * c - ly * s
     jac[..., 0, X] = 1.0
@@ -258,7 +259,7 @@ def contact_position(robot: RobotParameters, q, foot: int, kind: str) -> np.ndar
     pos = point_position(robot, q, point)
     if kind != "flat":
         return pos
-    q = np.asarray(q, dtype=float)
+    q = as_array(q)
     return np.concatenate([pos, q[..., LEG_ANGLES[foot][0], None]], axis=-1)
 
 

@@ -51,6 +51,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .complex_step import as_array
 from .phases import DOUBLE_SUPPORT, SINGLE_SUPPORT
 
 DS_END_CONFIG = ("qf2", "q1", "q2", "q5")
@@ -142,7 +143,7 @@ class GaitLayout:
 
     def unpack(self, params) -> dict[str, np.ndarray]:
         """P (..., n_params) -> {block name: (..., size)} (views)."""
-        params = np.asarray(params, dtype=float)
+        params = as_array(params)  # complex for a complex-step derivative
         if params.shape[-1:] != (self.n_params,):
             raise ValueError(f"P for gait {self.gait} (n_ss={self.n_ss}, n_ds={self.n_ds}) must have "
                              f"{self.n_params} entries, got shape {params.shape}")

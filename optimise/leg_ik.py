@@ -56,6 +56,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .complex_step import as_array, atan2, hypot
 from .kinematics import ModelInputError, as_state
 from .parameters import RobotParameters
 
@@ -128,7 +129,7 @@ def _sample_arrays(names: tuple[str, ...], values: tuple, vector_name: str,
     arrays = []
     for name, value in zip(names, values):
         try:
-            arr = np.asarray(value, dtype=float)
+            arr = as_array(value)
         except (TypeError, ValueError) as exc:
             raise ModelInputError(f"{name} must be numeric: {exc}") from None
         if arr.shape != samples:
@@ -160,11 +161,13 @@ def _solve_leg(robot: RobotParameters, hip, ankle, min_reach_margin: float):
     shin_length, thigh_length = _segment_lengths(robot)
     hip, ankle = _points(hip, ankle)
     rel = ankle - hip
-    distance = np.hypot(rel[..., 0], rel[..., 1])
+    distance = hypot(rel[..., 0], rel[..., 1])
     reach = shin_length + thigh_length
     folded_reach = abs(shin_length - thigh_length)
     reach_margin = reach - distance
-    in_reach = (distance > 0) & (distance >= folded_reach) & (reach_margin >= min_reach_margin)
+    real_distance, real_margin = np.real(distance), np.real(reach_margin)  # the decisions' part
+    in_reach = ((real_distance > 0) & (real_distance >= folded_reach)
+                & (real_margin >= min_reach_margin))
 
     # Heron: (4 * triangle area)^2 = (L + D)(L - D)(D - |l1 - l2|)(D + |l1 - l2|). Every factor is
     # non-negative in reach, and (L - D) is the reach margin itself, so the interior angles
@@ -173,9 +176,9 @@ def _solve_leg(robot: RobotParameters, hip, ankle, min_reach_margin: float):
              * (distance - folded_reach) * (distance + folded_reach))
     four_area = np.sqrt(np.where(in_reach, heron, 0.0))
     dist_sq = distance * distance
-    hip_interior = np.arctan2(four_area, dist_sq + thigh_length**2 - shin_length**2)
-    ankle_interior = np.arctan2(four_area, dist_sq + shin_length**2 - thigh_length**2)
-    leg_direction = np.arctan2(rel[..., 0], -rel[..., 1])  # hip->ankle against downward vertical
+    hip_interior = atan2(four_area, dist_sq + thigh_length**2 - shin_length**2)
+    ankle_interior = atan2(four_area, dist_sq + shin_length**2 - thigh_length**2)
+    leg_direction = atan2(rel[..., 0], -rel[..., 1])  # hip->ankle against downward vertical
 
     thigh = np.where(in_reach, leg_direction + hip_interior, np.nan)
     shin = np.where(in_reach, leg_direction - ankle_interior, np.nan)

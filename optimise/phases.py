@@ -30,6 +30,7 @@ import numpy as np
 
 from .kinematics import (QF1, QF2, Q1, Q2, Q3, Q4, Q5, X, Y, contact_jacobian, contact_jdot_qdot,
                          stacked_contact_jacobian, stacked_contact_jdot_qdot)
+from .complex_step import as_array, maximum, norm, zeros
 from .leg_ik import leg_angles
 from .parameters import RobotParameters
 
@@ -79,11 +80,11 @@ def _leg_vector(robot: RobotParameters, thigh, shin):
 def solve_leg(robot: RobotParameters, hip, ankle):
     """Flexed-knee (thigh, shin, reach_margin) placing ``ankle`` from ``hip``; finite everywhere."""
     rel = np.asarray(ankle) - np.asarray(hip)
-    dist = np.linalg.norm(rel, axis=-1)
+    dist = norm(rel, axis=-1)
     reach = robot.leg_reach
     margin = reach - dist
     limit = reach - REACH_FLOOR
-    scale = np.where(dist > limit, limit / np.maximum(dist, 1e-12), 1.0)
+    scale = np.where(np.real(dist) > limit, limit / maximum(dist, 1e-12), 1.0)
     ik = leg_angles(robot, np.zeros_like(rel), rel * scale[..., None])
     return ik.thigh, ik.shin, margin
 
@@ -94,7 +95,7 @@ def positions(robot: RobotParameters, phase: PhaseSpec, theta, toe2=None):
     toe2 (..., 2): foot 2's fixed toe position, required in double support.
     """
     lead = theta.shape[:-1]
-    q = np.zeros(lead + (9,))
+    q = zeros(lead + (9,), theta, toe2)
     q[..., list(phase.independent)] = theta
     heel, toe, hf = robot.heel_behind_ankle, robot.toe_ahead_of_ankle, robot.ankle_height
     if phase.name == "ds2":
@@ -119,7 +120,7 @@ def complete_rates(robot: RobotParameters, phase: PhaseSpec, q, dtheta, jac=None
     jac = stacked_contact_jacobian(robot, q, phase.contacts) if jac is None else jac
     dep, ind = list(phase.dependent), list(phase.independent)
     rhs = -np.einsum("...ij,...j->...i", jac[..., ind], dtheta)
-    dq = np.zeros(q.shape)
+    dq = zeros(q.shape, q, dtheta)
     dq[..., ind] = dtheta
     dq[..., dep] = np.linalg.solve(jac[..., dep], rhs[..., None])[..., 0]
     return dq
@@ -131,7 +132,7 @@ def complete_accelerations(robot: RobotParameters, phase: PhaseSpec, q, dq, ddth
     dep, ind = list(phase.dependent), list(phase.independent)
     rhs = -(np.einsum("...ij,...j->...i", jac[..., ind], ddtheta)
             + stacked_contact_jdot_qdot(robot, q, dq, phase.contacts))
-    ddq = np.zeros(q.shape)
+    ddq = zeros(q.shape, q, dq, ddtheta)
     ddq[..., ind] = ddtheta
     ddq[..., dep] = np.linalg.solve(jac[..., dep], rhs[..., None])[..., 0]
     return ddq
@@ -156,9 +157,9 @@ def landing_configuration(robot: RobotParameters, gait: int, step_length, hip_x,
     Returns q (..., 9) and the reach margins of leg 1 and leg 2, each (...).
     """
     heel, hf = robot.heel_behind_ankle, robot.ankle_height
-    step_length = np.asarray(step_length, dtype=float)
+    step_length = as_array(step_length)
     lead = step_length.shape
-    q = np.zeros(lead + (9,))
+    q = zeros(lead + (9,), step_length, hip_x, hip_y, trunk, swing_foot_angle)
     q[..., X], q[..., Y], q[..., Q5] = hip_x, hip_y, trunk
     hip = q[..., [X, Y]]
     ankle1 = np.broadcast_to(np.array([0.0, hf]), lead + (2,))

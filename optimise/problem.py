@@ -101,6 +101,9 @@ IMPULSE_TOLERANCE = 1e-3
 
 
 #: The design-margin fields of ``ProblemOptions`` (all off in the paper's problem).
+#: How the solver differentiates (``ProblemOptions.derivatives``).
+DERIVATIVES = ("differences", "complex_step")
+
 MARGIN_FIELDS = ("min_ds_duration", "swing_clearance", "max_landing_speed", "heel_landing_speed",
                  "min_landing_descent", "friction_margin", "friction_load_reserve", "torque_margin",
                  "zmp_margin", "min_normal_load", "ds_torque_margin", "max_liftoff_load")
@@ -116,6 +119,9 @@ class ProblemOptions:
         "constrained".
     min_reach_margin: m, how far short of straight an inverse-kinematics leg must stay.
     min_ss_duration: s.
+    derivatives: how the solver differentiates cost and constraints (``DERIVATIVES``):
+        "differences" (forward, or central for the constrained split; ``optimise.solver``) or
+        "complex_step" (exact to rounding, ``optimise.complex_step``).
     """
 
     n_ds_samples: int = 11
@@ -145,6 +151,7 @@ class ProblemOptions:
     #: s: longest double support (off by default). Not a design margin: it fixes the paper's
     #: double support for a comparison (``optimise.shapes``, with ``min_ds_duration`` equal).
     max_ds_duration: float = math.inf
+    derivatives: str = "differences"
 
     def __post_init__(self):
         for name in ("n_ds_samples", "n_ss_samples"):
@@ -153,6 +160,8 @@ class ProblemOptions:
                 raise ValueError(f"{name} must be odd and at least 3 (Simpson's rule), got {n}")
         if self.split not in SPLITS:
             raise ValueError(f"split must be one of {SPLITS}, got {self.split!r}")
+        if self.derivatives not in DERIVATIVES:
+            raise ValueError(f"derivatives must be one of {DERIVATIVES}, got {self.derivatives!r}")
         if not self.max_ds_duration >= self.min_ds_duration:
             raise ValueError(f"max_ds_duration must be at least min_ds_duration "
                              f"({self.min_ds_duration:g} s), got {self.max_ds_duration!r}")

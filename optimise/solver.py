@@ -15,6 +15,9 @@ throughout, no nested differences), so small steps give clean derivatives.
 - Constrained split: **central** differences, 2n + 1 points, step ``FD_STEP``. That split is only
   piecewise smooth (its active set changes between samples), and forward differences lost five of
   gait 1's feasible speeds with it.
+- ``ProblemOptions(derivatives="complex_step")``: exact derivatives of the cost, every
+  constraint and the Gauss-Newton residuals by the complex step (``optimise.complex_step``),
+  n complex points in one call, with either split.
 
 Strategy (feasibility first, then the cost):
 
@@ -48,6 +51,7 @@ import numpy as np
 from scipy.linalg import solve_triangular
 from scipy.optimize import Bounds, minimize
 
+from . import complex_step
 from .problem import COST_SCALE, FAMILIES, GaitProblem, ProblemOptions
 
 FD_STEP = 1e-6            # in scaled variables: central-difference error ~1e-12, rounding ~1e-10
@@ -149,23 +153,35 @@ class _Cached:
     def _jacobian(self, x):
         z = x[: self.n]
         if self._jx is None or not np.array_equal(z, self._jx):
-            n = self.n
-            step = FD_STEP if self.central else FD_STEP_FORWARD
-            eye = step * np.eye(n)
-            rows = [np.zeros(n), eye, -eye] if self.central else [np.zeros(n), eye]
-            ev = self.problem.evaluate((z[None, :] + np.vstack(rows)) * self.scale)
-            self.evaluations += 1
-            f, g = self._values(ev)
+            if self.problem.options.derivatives == "complex_step":
+                ev = self.problem.evaluate(complex_step.directions(z) * self.scale)
+                self.evaluations += 1
+                f, g = self._values(ev)
+                self._df, self._dg = complex_step.derivative(f), complex_step.derivative(g).T
+                f, g = np.real(f), np.real(g)
+            else:
+                f, g = self._differences(z)
             self._x, self._f, self._g = z.copy(), f[0], g[0]
             self._remember(z, self._f, self._g)
             self._jx = z.copy()
-            if self.central:
-                self._df = (f[1:n + 1] - f[n + 1:]) / (2 * step)
-                self._dg = ((g[1:n + 1] - g[n + 1:]) / (2 * step)).T
-            else:
-                self._df = self.problem.cost_gradient(ev, step) / COST_SCALE
-                self._dg = ((g[1:] - g[0]) / step).T
         return self._df, self._dg
+
+    def _differences(self, z):
+        """Finite-difference derivatives into ``_df``, ``_dg``; (f, g) of the batch, row 0 at z."""
+        n = self.n
+        step = FD_STEP if self.central else FD_STEP_FORWARD
+        eye = step * np.eye(n)
+        rows = [np.zeros(n), eye, -eye] if self.central else [np.zeros(n), eye]
+        ev = self.problem.evaluate((z[None, :] + np.vstack(rows)) * self.scale)
+        self.evaluations += 1
+        f, g = self._values(ev)
+        if self.central:
+            self._df = (f[1:n + 1] - f[n + 1:]) / (2 * step)
+            self._dg = ((g[1:n + 1] - g[n + 1:]) / (2 * step)).T
+        else:
+            self._df = self.problem.cost_gradient(ev, step) / COST_SCALE
+            self._dg = ((g[1:] - g[0]) / step).T
+        return f, g
 
     def fun(self, x):
         if self.mode == "feasibility":
@@ -204,10 +220,14 @@ def gauss_newton_map(problem: GaitProblem, z0: np.ndarray) -> np.ndarray | None:
     of gradient steps, and it has far less curvature left to learn. None where a residual is not
     finite (outside the model's domain): the solve then runs in z.
     """
-    n = problem.layout.n_params
-    rows = np.vstack([np.zeros(n), GAUSS_NEWTON_STEP * np.eye(n)])
-    residuals = problem.cost_residuals(problem.evaluate((z0[None, :] + rows) * problem.layout.scale))
-    jac = (residuals[1:] - residuals[0]) / GAUSS_NEWTON_STEP        # (n, m_r)
+    n, scale = problem.layout.n_params, problem.layout.scale
+    if problem.options.derivatives == "complex_step":
+        residuals = problem.cost_residuals(problem.evaluate(complex_step.directions(z0) * scale))
+        jac = complex_step.derivative(residuals)                     # (n, m_r)
+    else:
+        rows = np.vstack([np.zeros(n), GAUSS_NEWTON_STEP * np.eye(n)])
+        residuals = problem.cost_residuals(problem.evaluate((z0[None, :] + rows) * scale))
+        jac = (residuals[1:] - residuals[0]) / GAUSS_NEWTON_STEP    # (n, m_r)
     hess = 2.0 * jac @ jac.T / COST_SCALE
     if not np.all(np.isfinite(hess)):
         return None

@@ -36,6 +36,7 @@ import itertools
 import numpy as np
 from scipy.linalg import null_space
 
+from .complex_step import zeros
 from .dynamics import inverse_dynamics_rhs
 from .kinematics import INPUT_MATRIX, contact_jacobian
 from .parameters import RobotParameters
@@ -165,8 +166,8 @@ def _constrained_free(robot, gait, m, k, f, g, free_unconstrained):
         return np.einsum("...i,...i->...", res, res)
 
     def feasible(r, tol=1e-9):
-        vals = ca + np.einsum("...cj,...j->...c", ce, r)
-        return np.all(vals >= -tol * (1 + np.abs(ca)), axis=-1)
+        vals = np.real(ca + np.einsum("...cj,...j->...c", ce, r))  # decided on the real part
+        return np.all(vals >= -tol * (1 + np.abs(np.real(ca))), axis=-1)
 
     best = free_unconstrained.copy()
     best_cost = np.where(feasible(best), cost(best), np.inf)
@@ -177,17 +178,17 @@ def _constrained_free(robot, gait, m, k, f, g, free_unconstrained):
             a_act = ce[..., act, :]                                  # (..., s, nfree)
             b_act = -ca[..., act]
             # KKT of min r H r + 2 grad0 r s.t. a_act r = b_act.
-            kkt = np.zeros(lead + (nfree + size, nfree + size))
+            kkt = zeros(lead + (nfree + size, nfree + size), hess, a_act)
             kkt[..., :nfree, :nfree] = hess
             kkt[..., :nfree, nfree:] = np.swapaxes(a_act, -1, -2)
             kkt[..., nfree:, :nfree] = a_act
             rhs = np.concatenate([-grad0, b_act], -1)
-            det = np.linalg.det(kkt)
-            ok = np.abs(det) > 1e-12 * (1 + np.abs(hess).max(axis=(-1, -2)) ** nfree)
+            det = np.real(np.linalg.det(kkt))
+            ok = np.abs(det) > 1e-12 * (1 + np.abs(np.real(hess)).max(axis=(-1, -2)) ** nfree)
             safe = np.where(ok[..., None, None], kkt, np.eye(nfree + size))
             sol = np.linalg.solve(safe, rhs[..., None])[..., 0][..., :nfree]
             c = np.where(ok & feasible(sol), cost(sol), np.inf)
-            better = c < best_cost
+            better = np.real(c) < np.real(best_cost)
             best = np.where(better[..., None], sol, best)
             best_cost = np.where(better, c, best_cost)
     return best

@@ -194,6 +194,23 @@ def test_split_option_overrides_the_profiles_split():
     assert _problem_options(SimpleNamespace(profile="paper", split=None, margin=None)).split == "closed_form"
 
 
+def test_derivatives_option_reaches_the_problem_and_rejects_others():
+    from optimise.cli import _problem_options, build_parser
+
+    commands = (["solve", "--gait", "1", "--speed", "0.5"], ["sweep"], ["table"],
+                ["study", "--param", "friction=0.7"])
+    for command in commands:
+        default = build_parser().parse_args(command)
+        assert _problem_options(default).derivatives == "differences"
+        exact = build_parser().parse_args(command + ["--derivatives", "complex_step"])
+        assert _problem_options(exact).derivatives == "complex_step"
+    result = run("optimise.cli", "solve", "--gait", "1", "--speed", "0.5", "--derivatives", "ad")
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(
+        "optimise solve: error: argument --derivatives: invalid choice: 'ad'"), result.stderr
+
+
 def test_optimise_plans_for_other_torque_limits(tmp_path):
     import json
 

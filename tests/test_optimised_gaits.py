@@ -190,3 +190,12 @@ def test_a_bounded_double_support_is_recorded_beside_the_design_margins(solved):
     assert bounded["solver"]["max_ds_duration"] == 0.1
     assert bounded["solver"]["design_margins"] == {**doc["solver"]["design_margins"],
                                                    "min_ds_duration": 0.1}
+
+
+def test_complex_step_derivatives_are_recorded_and_the_default_is_not(solved):
+    import dataclasses
+
+    problem, sol, doc = solved
+    assert "derivatives" not in doc["solver"]
+    exact = problem.with_options(dataclasses.replace(problem.options, derivatives="complex_step"))
+    assert gait_document(exact, sol.result)["solver"]["derivatives"] == "complex_step"
