@@ -605,7 +605,12 @@ def main(argv: list[str] | None = None) -> int:
         args = _solve_parser().parse_args(argv)
         args.command, prog = "solve", "optimise"
     try:
-        return RUNNERS[args.command](args)
+        status = RUNNERS[args.command](args)
+        sys.stdout.flush()  # a pipe closed early fails here, inside the handler below
+        return status
+    except BrokenPipeError:  # output piped into e.g. head: stop quietly
+        sys.stdout = None  # nothing left to flush at exit
+        return EXIT_OK
     except _BadInput as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -1,5 +1,6 @@
 """The console scripts: help, exit statuses, one-line errors."""
 
+import os
 import shutil
 import subprocess
 import sys
@@ -68,17 +69,34 @@ def test_optimise_writes_a_feasible_gait_file(tmp_path):
 
 
 def test_optimise_infeasible_speed_exits_1_and_names_the_binding_constraints(tmp_path):
-    result = subprocess.run([sys.executable, "-m", "optimise.cli", "--gait", "2", "--speed", "1.2"],
-                            capture_output=True, text=True, timeout=600, cwd=tmp_path)
-    assert result.returncode == 1, result.stdout + result.stderr
-    assert result.stderr.startswith("optimise: no feasible converged gait 2 at 1.2 m/s")
-    assert "binding" in result.stderr and "torque" in result.stderr
-    assert not list(tmp_path.glob("*.json"))  # no file without --out
+    # The two runs (without and with --out) side by side: each is a full multi-start solve.
+    command = [sys.executable, "-m", "optimise.cli", "--gait", "2", "--speed", "1.2"]
     out = tmp_path / "infeasible.json"
-    again = subprocess.run([sys.executable, "-m", "optimise.cli", "--gait", "2", "--speed", "1.2",
-                            "--out", str(out)], capture_output=True, text=True, timeout=600)
-    assert again.returncode == 1
+    plain_dir = tmp_path / "plain"
+    plain_dir.mkdir()
+    runs = [subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             cwd=cwd)
+            for args, cwd in ((command, plain_dir), (command + ["--out", str(out)], tmp_path))]
+    (stdout, stderr), (_, _) = (p.communicate(timeout=600) for p in runs)
+    assert runs[0].returncode == 1, stdout + stderr
+    assert stderr.startswith("optimise: no feasible converged gait 2 at 1.2 m/s")
+    assert "binding" in stderr and "torque" in stderr
+    assert not list(plain_dir.glob("*.json"))  # no file without --out
+    assert runs[1].returncode == 1
     assert __import__("json").loads(out.read_text())["feasible"] is False
+
+
+@pytest.mark.parametrize("buffered", [False, True])
+def test_output_piped_into_a_reader_that_stops_ends_quietly(buffered):
+    # As `optimise robot | head -1` does: the reader closes its end before the output ends.
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    if not buffered:
+        env["PYTHONUNBUFFERED"] = "1"
+    proc = subprocess.Popen([sys.executable, "-m", "optimise.cli", "robot"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, env=env)
+    proc.stdout.close()
+    stderr = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 0 and stderr == ""
 
 
 def test_optimise_robot_reports_the_model():
