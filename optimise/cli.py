@@ -52,6 +52,7 @@ import contextlib
 import json
 import logging
 import math
+import os
 import signal
 import sys
 import time
@@ -609,7 +610,8 @@ def main(argv: list[str] | None = None) -> int:
         sys.stdout.flush()  # a pipe closed early fails here, inside the handler below
         return status
     except BrokenPipeError:  # output piped into e.g. head: stop quietly
-        sys.stdout = None  # nothing left to flush at exit
+        # What is still buffered goes nowhere, so that the exit's flush cannot fail again.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
     except _BadInput as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)

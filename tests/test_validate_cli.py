@@ -289,3 +289,15 @@ def test_a_range_for_other_torque_limits_writes_beside_the_committed_one(monkeyp
     assert seen["out"] == Path("reports/validated_range.json")
     assert seen["paper_table"] == Path("reports/golden_feasibility.json")
     assert seen["torque_limits"] == ()
+
+
+@pytest.mark.parametrize("args", [["model"], ["--help"]])
+def test_output_piped_into_a_reader_that_stops_ends_quietly(args):
+    # As `validate model | head -1` does: the reader closes its end before the output ends.
+    import os
+
+    proc = subprocess.Popen([sys.executable, "-m", "validate.cli", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    proc.stdout.close()
+    stderr = proc.stderr.read().decode()
+    assert proc.wait(timeout=300) == 0 and stderr == ""

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -484,9 +485,7 @@ def _show_progress() -> None:
         log.propagate = False
 
 
-def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
-    _show_progress()
+def _dispatch(argv: list[str]) -> int:
     if argv and argv[0] == "run":  # the replay, named; the plain form stays
         argv = argv[1:]
     if argv and argv[0] == "range":
@@ -499,10 +498,19 @@ def main(argv: list[str] | None = None) -> int:
         print("validate: error: the following arguments are required: COMMAND (see --help): "
               "'model', or --gait G --speed V, or --gait-file FILE", file=sys.stderr)
         return EXIT_BAD_INPUT
+    return _run_replay(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    _show_progress()
     try:
-        return _run_replay(argv)
+        status = _dispatch(argv)
+        sys.stdout.flush()  # a pipe closed early fails here, inside the handler below
+        return status
     except BrokenPipeError:  # output piped into e.g. head: stop quietly
-        sys.stderr.close()
+        # What is still buffered goes nowhere, so that the exit's flush cannot fail again.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
 
 
