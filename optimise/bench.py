@@ -115,7 +115,7 @@ def main(argv=None) -> int:
         warm, outs = _median_time(lambda: solve(problem, start), args.repeats)
         grid = f"{problem.options.n_ds_samples}/{problem.options.n_ss_samples}"
         print(f"gait {gait}: warm solve {v0:.2f} -> {v1:.2f} m/s on the {grid} grid: median "
-              f"{warm:.2f} s (target 1 s), {outs[0].iterations} iterations, {outs[0].status.value}")
+              f"{warm:.2f} s (target 0.1 s), {outs[0].iterations} iterations, {outs[0].status.value}")
         exact_problem = problem.with_options(
             dataclasses.replace(problem.options, derivatives="complex_step"))
         exact, exact_outs = _median_time(lambda: solve(exact_problem, start), args.repeats)
@@ -170,7 +170,7 @@ def main(argv=None) -> int:
                                for g, sols in results.items())
             print(f"full sweep run {run + 1}: {walls[-1]:.0f} s ({solves})")
         print(f"full sweep, both gaits, 0.1:1.2:0.02 m/s on 2 workers: median "
-              f"{statistics.median(walls):.0f} s of {len(walls)} runs (target 120 s)")
+              f"{statistics.median(walls):.0f} s of {len(walls)} runs (target 15 s)")
     if not args.no_study:
         _study_runs(args.study_param or [STUDY_PARAM], args.study_speeds)
     return 0
