@@ -153,21 +153,23 @@ class _Cached:
     def _jacobian(self, x):
         z = x[: self.n]
         if self._jx is None or not np.array_equal(z, self._jx):
-            if self.problem.options.derivatives == "complex_step":
-                ev = self.problem.evaluate(complex_step.directions(z) * self.scale)
-                self.evaluations += 1
-                f, g = self._values(ev)
-                self._df, self._dg = complex_step.derivative(f), complex_step.derivative(g).T
-                f, g = np.real(f), np.real(g)
-            else:
-                f, g = self._differences(z)
+            exact = self.problem.options.derivatives == "complex_step"
+            f, g, self._df, self._dg = (self._complex_step if exact else self._differences)(z)
             self._x, self._f, self._g = z.copy(), f[0], g[0]
             self._remember(z, self._f, self._g)
             self._jx = z.copy()
         return self._df, self._dg
 
+    def _complex_step(self, z):
+        """(f, g) of the batch (row 0 the value at z) and the exact df (n,), dg (m, n)."""
+        ev = self.problem.evaluate(complex_step.directions(z) * self.scale)
+        self.evaluations += 1
+        f, g = self._values(ev)
+        return (np.real(f), np.real(g), complex_step.derivative(f),
+                complex_step.derivative(g).T)
+
     def _differences(self, z):
-        """Finite-difference derivatives into ``_df``, ``_dg``; (f, g) of the batch, row 0 at z."""
+        """(f, g) of the batch (row 0 at z) and the finite-difference df (n,), dg (m, n)."""
         n = self.n
         step = FD_STEP if self.central else FD_STEP_FORWARD
         eye = step * np.eye(n)
@@ -176,12 +178,9 @@ class _Cached:
         self.evaluations += 1
         f, g = self._values(ev)
         if self.central:
-            self._df = (f[1:n + 1] - f[n + 1:]) / (2 * step)
-            self._dg = ((g[1:n + 1] - g[n + 1:]) / (2 * step)).T
-        else:
-            self._df = self.problem.cost_gradient(ev, step) / COST_SCALE
-            self._dg = ((g[1:] - g[0]) / step).T
-        return f, g
+            return (f, g, (f[1:n + 1] - f[n + 1:]) / (2 * step),
+                    ((g[1:n + 1] - g[n + 1:]) / (2 * step)).T)
+        return f, g, self.problem.cost_gradient(ev, step) / COST_SCALE, ((g[1:] - g[0]) / step).T
 
     def fun(self, x):
         if self.mode == "feasibility":
