@@ -102,6 +102,26 @@ def margin_value(text: str) -> tuple[str, float]:
     return name, number
 
 
+#: Knots per phase that ``--knots`` accepts: two are the phase's ends; beyond a dozen the
+#: decision vector outgrows the solve grid's samples between knots.
+KNOT_RANGE = (2, 12)
+
+
+def knot_counts(text: str) -> tuple[int, int]:
+    """SS,DS: the spline knots of single and double support (``GaitLayout``'s n_ss, n_ds)."""
+    parts = text.split(",")
+    try:
+        n_ss, n_ds = (int(part) for part in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"knots must be two whole numbers SS,DS (single, double support), got {text!r}") from None
+    low, high = KNOT_RANGE
+    if not (low <= n_ss <= high and low <= n_ds <= high):
+        raise argparse.ArgumentTypeError(
+            f"knots must be {low}-{high} per phase (both ends included), got {text!r}")
+    return n_ss, n_ds
+
+
 def _add_split(p: argparse.ArgumentParser) -> None:
     from .torques import SPLITS
 
@@ -153,6 +173,10 @@ def _add_solve_args(p: argparse.ArgumentParser) -> None:
     _add_derivatives(p)
     _add_profile(p)
     _add_warm_start(p)
+    p.add_argument("--knots", type=knot_counts, metavar="SS,DS",
+                   help="knots of each joint's spline in single and double support, both ends "
+                   "included (default: the paper's, 4,2 for gait 1 and 3,3 for gait 2); more "
+                   "knots give the trajectory more freedom, and the gait file records them")
     p.add_argument("--torque-limit", type=parse_torque_limit, action="append", default=[],
                    metavar="JOINT=NM",
                    help="plan for a robot whose JOINT (hip, knee or ankle, both legs) actuators "
@@ -315,16 +339,21 @@ def _run_solve(args) -> int:
     from .problem import GaitProblem
     from .sweep import solve_speed
 
+    from .layout import GaitLayout
+
     limits = _torque_limits(args)
     robot = _robot(limits)
-    warm, warm_grid = (None, None) if args.warm_start is None else _warm_start(args)
+    n_ss, n_ds = args.knots or (None, None)
+    layout = GaitLayout.for_gait(args.gait, n_ss=n_ss, n_ds=n_ds)
+    warm, warm_grid = (None, None) if args.warm_start is None else _warm_start(args, robot, layout)
     sol = solve_speed(robot, args.gait, args.speed, options=_problem_options(args),
-                      warm=warm, warm_grid=warm_grid)
+                      warm=warm, warm_grid=warm_grid, layout=layout)
     for line in summary_lines(sol):
         print(line)
     if sol.result.feasible or args.out is not None:
         out = args.out or Path(gait_file_name(args.gait, args.speed, torque_limits=limits))
-        problem = GaitProblem(robot, args.gait, args.speed, options=sol.result.options)
+        problem = GaitProblem(robot, args.gait, args.speed, layout=layout,
+                              options=sol.result.options)
         write_gait_file(out, gait_document(problem, sol.result))
         print(f"  wrote {out}")
     if not sol.result.feasible:
@@ -335,28 +364,38 @@ def _run_solve(args) -> int:
     return EXIT_OK
 
 
-def _warm_start(args):
-    """((speed, P), (N_ds, N_ss)) of the gait file ``--warm-start`` names, or _BadInput."""
+def _warm_start(args, robot, layout):
+    """((speed, P on ``layout``), (N_ds, N_ss)) of the gait file ``--warm-start`` names, or
+    _BadInput. A solution on other knots is moved onto ``layout``'s (``trajectory.reknot``)."""
     import json
 
     import numpy as np
 
     from .layout import GaitLayout
+    from .trajectory import reknot
 
     path = args.warm_start
     try:
         doc = json.loads(Path(path).read_text())
         gait, speed = int(doc["gait"]), float(doc["speed"])
-        params = np.asarray(doc["solver"]["P"], dtype=float)
-        grid = tuple(int(n) for n in doc["solver"]["grid"])
+        solver = doc["solver"]
+        params = np.asarray(solver["P"], dtype=float)
+        grid = tuple(int(n) for n in solver["grid"])
+        # Gait files record their knots; the paper's where they do not.
+        n_ss, n_ds = (int(solver[k]) if k in solver else None for k in ("n_ss", "n_ds"))
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise _BadInput(f"--warm-start {path}: not a readable gait file ({exc})") from None
     if gait != args.gait:
         raise _BadInput(f"--warm-start {path} is a gait {gait} file, not gait {args.gait}")
-    size = GaitLayout.for_gait(gait).n_params
-    if params.shape != (size,) or not np.all(np.isfinite(params)) or len(grid) != 2:
+    try:
+        own = GaitLayout.for_gait(gait, n_ss=n_ss, n_ds=n_ds)
+    except ValueError as exc:
+        raise _BadInput(f"--warm-start {path}: {exc}") from None
+    if params.shape != (own.n_params,) or not np.all(np.isfinite(params)) or len(grid) != 2:
         raise _BadInput(f"--warm-start {path}: its solution is not a finite gait {gait} "
-                        f"decision vector of {size} entries")
+                        f"decision vector of {own.n_params} entries")
+    if own != layout:
+        params = reknot(robot, own, params, speed, layout)
     return (speed, params), grid
 
 

@@ -5,7 +5,9 @@
 --write-seeds`` or ``optimise table --write-seeds`` from feasible points; ``grids`` is the solve
 grid each seed converged on (a solve from it starts on that grid). A cold start at
 speed v starts from the shipped seed nearest in speed (its step time rescaled by the speed
-ratio) and, failing that, from the nominal walk (``optimise.nominal``).
+ratio) and, failing that, from the nominal walk (``optimise.nominal``). The seeds are shipped on
+the paper's knots; a layout with other knot counts starts from them moved onto its own knots
+(``optimise.trajectory.reknot``).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from gaitspec.atomic import write_json_atomic
 from .layout import GaitLayout
 from .nominal import nominal_parameters
 from .parameters import RobotParameters
+from .trajectory import reknot
 
 SEED_DIR = Path(__file__).resolve().parent / "seeds"
 
@@ -64,9 +67,11 @@ def start_points(robot: RobotParameters, layout: GaitLayout, speed: float
                  ) -> list[tuple[str, np.ndarray, tuple[int, int] | None]]:
     """Start points for a cold solve at ``speed``, best first: (label, P, solve grid or None)."""
     starts = []
-    seeds, grids = load_seeds(layout), load_seed_grids(layout)
+    shipped = GaitLayout.for_gait(layout.gait)
+    seeds, grids = load_seeds(shipped), load_seed_grids(shipped)
     for v in sorted(seeds, key=lambda s: abs(s - speed))[:2]:
-        starts.append((f"shipped seed at {v:.2f} m/s", rescale_to_speed(layout, seeds[v], v, speed),
+        seed = seeds[v] if shipped == layout else reknot(robot, shipped, seeds[v], v, layout)
+        starts.append((f"shipped seed at {v:.2f} m/s", rescale_to_speed(layout, seed, v, speed),
                        grids.get(v)))
     starts.append(("nominal walk", nominal_parameters(robot, layout, speed), None))
     return starts

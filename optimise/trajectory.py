@@ -144,3 +144,25 @@ def build_trajectory(robot: RobotParameters, layout: GaitLayout, params, speed: 
         ds=ds, ss=ss, landing_q=landing_q, landing_dq_minus=landing_dq, start_q=start_q,
         landing=landing, forefoot=forefoot, landing_reach=np.stack([reach1, reach2], -1))
 
+
+
+def reknot(robot: RobotParameters, layout: GaitLayout, params, speed: float,
+           to: GaitLayout) -> np.ndarray:
+    """P of the step that ``params`` describes on ``layout``, on the knots of ``to`` (same gait).
+
+    Every block but the interior knots is the same quantity on either layout (the landing, the
+    end of double support, the end rates); the interior knots of ``to`` are the step's
+    independent coordinates sampled at their times, so the new splines pass through the old
+    trajectory there and keep its ends and end slopes. Between knots they differ by the
+    interpolation error only (nothing is lost going to more knots but that error; going to fewer,
+    the detail between the new knots). ``params``: (n_params of ``layout``,); returns
+    (n_params of ``to``,).
+    """
+    if to.gait != layout.gait:
+        raise ValueError(f"cannot move a gait {layout.gait} P onto a gait {to.gait} layout")
+    step = build_trajectory(robot, layout, params, speed,
+                            np.linspace(0.0, 1.0, to.n_ds), np.linspace(0.0, 1.0, to.n_ss))
+    blocks = {name: np.asarray(value) for name, value in layout.unpack(params).items()}
+    blocks["ds_knots"] = step.ds.q[1:-1][:, list(DOUBLE_SUPPORT[layout.gait].independent)].ravel()
+    blocks["ss_knots"] = step.ss.q[1:-1][:, list(SINGLE_SUPPORT.independent)].ravel()
+    return to.pack({b.name: blocks[b.name] for b in to.blocks})

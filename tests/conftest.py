@@ -15,14 +15,15 @@ VALIDATION_CASES = {1: 0.5, 2: 0.8}
 
 
 def _write_optimised(out, gait: int, speed: float, options, *, feasible: bool = False,
-                     warm=None, warm_grid=None):
-    """Optimise ``gait`` at ``speed`` with ``options`` from the shipped seeds (after ``warm`` =
-    (speed, P) on ``warm_grid`` if given) and write the gait file ``out`` (asserting the result
-    is feasible if ``feasible``)."""
-    sol = solve_speed(DEFAULT_ROBOT, gait, speed, options=options, warm=warm, warm_grid=warm_grid)
+                     warm=None, warm_grid=None, layout=None):
+    """Optimise ``gait`` at ``speed`` with ``options`` (on ``layout``'s knots, default the
+    paper's) from the shipped seeds (after ``warm`` = (speed, P) on ``warm_grid`` if given) and
+    write the gait file ``out`` (asserting the result is feasible if ``feasible``)."""
+    sol = solve_speed(DEFAULT_ROBOT, gait, speed, options=options, warm=warm, warm_grid=warm_grid,
+                      layout=layout)
     if feasible:
         assert sol.result.feasible, sol.result.status
-    problem = GaitProblem(DEFAULT_ROBOT, gait, speed, options=sol.result.options)
+    problem = GaitProblem(DEFAULT_ROBOT, gait, speed, layout=layout, options=sol.result.options)
     write_gait_file(out, gait_document(problem, sol.result))
     return out
 
@@ -80,10 +81,10 @@ def walkable_gait1_path(tmp_path_factory):
 
 
 def write_optimised(out, gait: int, speed: float, options, *, feasible: bool = False,
-                    warm=None, warm_grid=None):
+                    warm=None, warm_grid=None, layout=None):
     """``_write_optimised`` for the test modules (the validated-range regression)."""
     return _write_optimised(out, gait, speed, options, feasible=feasible, warm=warm,
-                            warm_grid=warm_grid)
+                            warm_grid=warm_grid, layout=layout)
 
 
 @pytest.fixture(scope="session")

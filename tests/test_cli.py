@@ -30,6 +30,13 @@ def test_help_exits_zero(module):
      "optimise: error: argument --speed: speed must be a positive number of m/s, got 'nan'"),
     ("optimise.cli", ["--gait", "1", "--speed", "fast"],
      "optimise: error: argument --speed: speed must be a number of m/s, got 'fast'"),
+    ("optimise.cli", ["--gait", "1", "--speed", "0.5", "--knots", "5"],
+     "optimise: error: argument --knots: knots must be two whole numbers SS,DS (single, double "
+     "support), got '5'"),
+    ("optimise.cli", ["--gait", "1", "--speed", "0.5", "--knots", "1,3"],
+     "optimise: error: argument --knots: knots must be 2-12 per phase (both ends included), got '1,3'"),
+    ("optimise.cli", ["--gait", "1", "--speed", "0.5", "--knots", "6,13"],
+     "optimise: error: argument --knots: knots must be 2-12 per phase (both ends included), got '6,13'"),
     ("optimise.cli", ["sweep", "--speeds", "1.0:0.5:0.1"],
      "optimise sweep: error: argument --speeds: speed range '1.0:0.5:0.1' is reversed (STOP < START)"),
     ("optimise.cli", ["sweep", "--speeds", "0.5:0.6"],
@@ -179,6 +186,20 @@ def test_optimise_warm_starts_from_a_gait_file(walkable_gait1_path, tmp_path):
     assert result.returncode == 0, result.stdout + result.stderr
     assert "FEASIBLE (from warm from 0.50 m/s" in result.stdout
     assert __import__("json").loads(out.read_text())["speed"] == 0.52
+
+
+def test_optimise_solves_on_other_knots_from_a_gait_file_on_the_papers(walkable_gait1_path,
+                                                                       tmp_path):
+    import json
+
+    out = tmp_path / "g1.json"
+    result = run("optimise.cli", "solve", "--gait", "1", "--speed", "0.52", "--knots", "6,3",
+                 "--warm-start", str(walkable_gait1_path), "--out", str(out))
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "FEASIBLE (from warm from 0.50 m/s" in result.stdout
+    solver = json.loads(out.read_text())["solver"]
+    # 4 DS coordinates at 3 knots and 6 SS coordinates at 6: 4 * 3 + 6 * 6 - 1 entries
+    assert (solver["n_ss"], solver["n_ds"], len(solver["P"])) == (6, 3, 47)
 
 
 def test_bad_warm_starts_are_one_line_and_exit_2(walkable_gait1_path, tmp_path):

@@ -62,9 +62,9 @@ def test_gait_2_lands_on_its_heel_so_its_landing_limit_is_the_heels():
 
 
 def _fake_loop(monkeypatch, robust_gait1_path, verdicts):
-    """design_speed with the optimiser copying a real gait file (noting its start, margins and
-    split; the profile's split is "limit_weighted") and the judge replaced by ``verdicts``:
-    (start, margins, split) -> names of the failed checks."""
+    """design_speed with the optimiser copying a real gait file (noting its start, margins,
+    split and knots; the profile's split is "limit_weighted") and the judge replaced by
+    ``verdicts``: (start, margins, split) -> names of the failed checks."""
     import json
     from types import SimpleNamespace
 
@@ -74,18 +74,22 @@ def _fake_loop(monkeypatch, robust_gait1_path, verdicts):
 
     calls = []
 
-    def optimiser(gait, speed, out, *, profile, margins, warm_start, split, torque_limits, log):
+    def optimiser(gait, speed, out, *, profile, margins, warm_start, split, torque_limits, log,
+                  knots=None):
         assert torque_limits is None  # the robot of Table IV unless the options say otherwise
         split = split or WALKABLE.split
-        calls.append((None if warm_start is None else Path(warm_start).name, dict(margins), split))
+        calls.append((None if warm_start is None else Path(warm_start).name, dict(margins), split,
+                      knots))
         doc = json.loads(Path(robust_gait1_path).read_text())
         doc["solver"]["design_margins"] = {**WALKABLE.margins(), **margins}
         doc["solver"]["split"] = split
+        if knots is not None:
+            doc["solver"]["n_ss"], doc["solver"]["n_ds"] = knots
         doc["start"] = calls[-1][0]
         Path(out).write_text(json.dumps(doc))
 
     def judge(plan, options):
-        failed = verdicts(*calls[-1])
+        failed = verdicts(*calls[-1][:3])
         names = ("impact: touchdown time", "slip: rear/swing foot speed", "no fall: hip height",
                  "torque: time at a limit")
         checks = tuple(CheckResult(name=n, status=CheckStatus.FAIL if n in failed else
@@ -115,11 +119,13 @@ def test_the_loop_keeps_the_better_first_start_and_raises_one_margin_a_round(
     result = design_speed(1, 0.5, profile="walkable", out=tmp_path / "out.json",
                           warm_start=neighbour)
     # Round 1 solved from the neighbour and from the seeds, and kept the seeds' gait ...
-    assert calls[:2] == [("neighbour.json", {}, "limit_weighted"), (None, {}, "limit_weighted")]
+    assert calls[:2] == [("neighbour.json", {}, "limit_weighted", None),
+                         (None, {}, "limit_weighted", None)]
     assert result.first_start == "cold" and result.split == "limit_weighted"
     # ... then round 2 started from round 1's gait, with the touchdown's first margin raised; it
     # validated, so the paper's split was not tried.
-    assert calls[2] == ("round1.json", {"min_landing_descent": LANDING_DESCENT}, "limit_weighted")
+    assert calls[2] == ("round1.json", {"min_landing_descent": LANDING_DESCENT}, "limit_weighted",
+                        None)
     assert result.validated and result.rounds == 2 and len(calls) == 3
     assert [(r.round, r.margin) for r in result.raises] == [(1, "min_landing_descent")]
     doc = __import__("json").loads((tmp_path / "out.json").read_text())
@@ -146,10 +152,10 @@ def test_a_later_round_also_starts_from_the_neighbour_and_keeps_the_better_repla
                           warm_start=neighbour)
     # Round 1 kept the seeds' gait; round 2 solved from it, then from the neighbour, whose
     # gait validated and was kept.
-    assert calls == [("neighbour.json", {}, "limit_weighted"), (None, {}, "limit_weighted"),
-                     ("round1.json", {"min_landing_descent": LANDING_DESCENT}, "limit_weighted"),
-                     ("neighbour.json", {"min_landing_descent": LANDING_DESCENT},
-                      "limit_weighted")]
+    assert [c[:3] for c in calls] == [
+        ("neighbour.json", {}, "limit_weighted"), (None, {}, "limit_weighted"),
+        ("round1.json", {"min_landing_descent": LANDING_DESCENT}, "limit_weighted"),
+        ("neighbour.json", {"min_landing_descent": LANDING_DESCENT}, "limit_weighted")]
     assert result.validated and result.rounds == 2 and result.first_start == "cold"
     assert json.loads((tmp_path / "out.json").read_text())["start"] == "neighbour.json"
 
@@ -307,9 +313,10 @@ def test_every_relief_row_lowers_an_optimiser_margin_to_a_floor_below_the_walkab
         assert 0 <= floor < getattr(WALKABLE, margin), margin
 
 
-def _infeasible_below(monkeypatch, robust_gait1_path, calls, feasible):
+def _infeasible_below(monkeypatch, robust_gait1_path, calls, feasible, knots_help=False):
     """Make the faked optimiser write an infeasible gait file (as the real one does, with its
-    design margins) and fail, unless ``feasible(margins)``."""
+    design margins and knots) and fail, unless ``feasible(margins)``, or, with ``knots_help``,
+    unless it is run on knots other than the paper's."""
     import json
 
     from optimise.problem import WALKABLE
@@ -319,9 +326,9 @@ def _infeasible_below(monkeypatch, robust_gait1_path, calls, feasible):
     copying = design.run_optimiser
 
     def optimiser(gait, speed, out, *, margins, **kwargs):
-        if feasible(margins):
+        if feasible(margins) or (knots_help and kwargs.get("knots") is not None):
             return copying(gait, speed, out, margins=margins, **kwargs)
-        calls.append(("infeasible", dict(margins), None))
+        calls.append(("infeasible", dict(margins), None, kwargs.get("knots")))
         doc = json.loads(Path(robust_gait1_path).read_text())
         doc["solver"].update(status="infeasible", binding=["torque", "clearance"],
                              design_margins={**WALKABLE.margins(), **margins})
@@ -343,8 +350,11 @@ def test_where_no_gait_is_feasible_the_relief_margin_is_lowered_and_recorded(
     _infeasible_below(monkeypatch, robust_gait1_path, calls,
                       lambda margins: margins.get(margin) == floor)
     result = design_speed(1, 0.8, profile="walkable", out=tmp_path / "out.json")
-    assert [c[:2] for c in calls] == [("infeasible", {}), (None, {margin: floor})]
+    # The paper's knots (the gait file's 4 and 2), then each refinement, then the relief.
+    assert [c[:2] for c in calls] == [("infeasible", {})] * 4 + [(None, {margin: floor})]
+    assert [c[3] for c in calls] == [None, (5, 3), (6, 2), (6, 3), None]
     assert result.validated and result.rounds == 2 and result.margins == {margin: floor}
+    assert result.knots is None
     assert result.raises == () and result.first_start == "cold"
     (lowered,) = result.lowered
     assert (lowered.round, lowered.margin, lowered.before, lowered.after) == \
@@ -364,8 +374,9 @@ def test_a_relief_that_leaves_no_feasible_gait_either_ends_the_loop(monkeypatch,
     calls = _fake_loop(monkeypatch, robust_gait1_path, lambda start, margins, split: set())
     _infeasible_below(monkeypatch, robust_gait1_path, calls, lambda margins: False)
     result = design_speed(1, 0.9, profile="walkable", out=tmp_path / "out.json")
-    # Each split: the profile's margins, then the relief; then nothing is left to lower.
-    assert [c[1] for c in calls] == [{}, {margin: floor}] * 2
+    # Each split: the profile's margins, then the relief, each on the paper's knots and on every
+    # refinement; then nothing is left to lower.
+    assert [c[1] for c in calls] == ([{}] * 4 + [{margin: floor}] * 4) * 2
     assert not result.feasible and result.path is None
     assert [(r.margin, r.after) for r in result.lowered] == [(margin, floor)]
     assert result.infeasible["status"] == "infeasible"
@@ -384,8 +395,9 @@ def test_a_loop_run_again_with_the_relief_replays_the_runs_that_found_no_gait(
     failed_runs = FailedAttempts()
     first = design_speed(1, 0.8, profile="walkable", out=tmp_path / "first.json", relief=False,
                          failed_runs=failed_runs)
-    assert not first.feasible and len(failed_runs) == 2  # one run per split, both recorded
-    assert [c[1] for c in calls] == [{}, {}]
+    # One run per split and knot count, each recorded.
+    assert not first.feasible and len(failed_runs) == 8
+    assert [c[1] for c in calls] == [{}] * 8
     calls.clear()
     again = design_speed(1, 0.8, profile="walkable", out=tmp_path / "again.json",
                          failed_runs=failed_runs)
@@ -421,3 +433,44 @@ def test_a_failed_run_is_known_by_everything_it_was_run_with(tmp_path):
     for other in others:
         failed_runs.replay(other, tmp_path / "nothing.json")
     assert not (tmp_path / "nothing.json").exists()
+
+
+def test_where_the_papers_knots_leave_no_gait_the_loop_tries_more_and_keeps_the_best(
+        monkeypatch, tmp_path, robust_gait1_path):
+    import json
+
+    from validate.design import KNOT_REFINEMENTS, design_speed
+
+    def verdicts(start, margins, split):
+        knots = calls[-1][3]
+        if knots == (6, 2):  # the best of the refinements; it walks once the descent is up
+            return set() if margins else {"impact: touchdown time"}
+        return {"impact: touchdown time", "slip: rear/swing foot speed"}
+
+    calls = _fake_loop(monkeypatch, robust_gait1_path, verdicts)
+    _infeasible_below(monkeypatch, robust_gait1_path, calls, lambda margins: False,
+                      knots_help=True)
+    result = design_speed(1, 0.8, profile="walkable", out=tmp_path / "out.json")
+    # Round 1: the paper's knots (none feasible), then every refinement of its 4 and 2 knots
+    # (none passed); round 2 raises a margin on the knots kept, from round 1's gait.
+    refinements = [(4 + ss, 2 + ds) for ss, ds in KNOT_REFINEMENTS]
+    assert [c[3] for c in calls] == [None, *refinements, (6, 2)]
+    assert calls[-1][:2] == ("round1.json", {"min_landing_descent": LANDING_DESCENT})
+    assert result.validated and result.rounds == 2 and result.lowered == ()
+    assert result.knots == {"round": 1, "from": [4, 2], "to": [6, 2],
+                            "because": ["no feasible gait (infeasible; binding torque, clearance)"]}
+    doc = json.loads((tmp_path / "out.json").read_text())
+    assert doc["design"]["knots"] == result.knots
+    assert (doc["solver"]["n_ss"], doc["solver"]["n_ds"]) == (6, 2)
+
+
+def test_a_refinement_that_passes_ends_the_search(monkeypatch, tmp_path, robust_gait1_path):
+    from validate.design import KNOT_REFINEMENTS, design_speed
+
+    calls = _fake_loop(monkeypatch, robust_gait1_path, lambda start, margins, split: set())
+    _infeasible_below(monkeypatch, robust_gait1_path, calls, lambda margins: False,
+                      knots_help=True)
+    result = design_speed(1, 0.8, profile="walkable", out=tmp_path / "out.json")
+    first = (4 + KNOT_REFINEMENTS[0][0], 2 + KNOT_REFINEMENTS[0][1])
+    assert [c[3] for c in calls] == [None, first]
+    assert result.validated and result.rounds == 1 and result.knots["to"] == list(first)

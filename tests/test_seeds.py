@@ -52,6 +52,21 @@ def test_a_cold_start_tries_the_two_nearest_seeds_then_the_nominal_walk():
     assert all(p.shape == (layout.n_params,) and np.all(np.isfinite(p)) for _, p, _ in starts)
 
 
+def test_a_cold_start_on_other_knots_starts_from_the_seeds_moved_onto_them():
+    from optimise.trajectory import reknot
+
+    layout = GaitLayout.for_gait(1, n_ss=6, n_ds=3)
+    starts = seeds.start_points(DEFAULT_ROBOT, layout, 0.52)
+    labels = [label for label, _, _ in starts]
+    assert labels == ["shipped seed at 0.50 m/s", "shipped seed at 0.55 m/s", "nominal walk"]
+    assert all(p.shape == (layout.n_params,) and np.all(np.isfinite(p)) for _, p, _ in starts)
+    shipped = GaitLayout.for_gait(1)
+    np.testing.assert_allclose(
+        starts[0][1], seeds.rescale_to_speed(
+            layout, reknot(DEFAULT_ROBOT, shipped, seeds.load_seeds(shipped)[0.5], 0.5, layout),
+            0.5, 0.52))
+
+
 def test_written_seeds_read_back(tmp_path):
     layout = GaitLayout.for_gait(1)
     p = seeds.load_seeds(layout)[0.5]

@@ -8,7 +8,7 @@ from optimise.impact import relabel
 from optimise.layout import GaitLayout
 from optimise.nominal import nominal_parameters
 from optimise.parameters import DEFAULT_ROBOT
-from optimise.trajectory import build_trajectory
+from optimise.trajectory import build_trajectory, reknot
 
 ROBOT = DEFAULT_ROBOT
 S_DS, S_SS = np.linspace(0, 1, 9), np.linspace(0, 1, 21)
@@ -98,3 +98,76 @@ def test_phases_join_and_the_step_is_periodic(step):
     advance = tr.ss.q[-1, kinematics.X] - tr.ds.q[0, kinematics.X]
     assert advance == pytest.approx(float(tr.step_length), abs=1e-12)
     assert advance / float(tr.step_time) == pytest.approx(0.6, abs=1e-12)
+
+
+#: rad: how far a cubic spline on other knots strays from the old one between its knots, for a
+#: converged step (interpolation error: a few milliradians on the shipped seeds).
+REKNOT_ANGLE_TOLERANCE = 5e-3
+#: relative: the cost (torques squared) of the re-knotted step against the old one's; the
+#: accelerations change with the interpolation, by about 1 % on the shipped seeds.
+REKNOT_COST_TOLERANCE = 0.015
+
+
+def _seed_step(gait):
+    from optimise.seeds import load_seeds
+
+    layout = GaitLayout.for_gait(gait)
+    return layout, load_seeds(layout)[0.6]
+
+
+def test_a_step_on_a_superset_of_its_knots_is_the_same_step():
+    # Gait 2's 3 knots per phase (s = 0, 1/2, 1) are among 5 (s = k/4): knot insertion, so the
+    # cubic splines on 5 knots reproduce the old ones exactly, accelerations included.
+    from optimise.problem import GaitProblem
+
+    old, params = _seed_step(2)
+    new = GaitLayout.for_gait(2, n_ss=5, n_ds=5)
+    moved = reknot(ROBOT, old, params, 0.6, new)
+    assert moved.shape == (new.n_params,)
+    s = np.linspace(0, 1, 101)
+    a, b = (build_trajectory(ROBOT, lay, p, 0.6, s, s) for lay, p in ((old, params), (new, moved)))
+    for phase in ("ds", "ss"):
+        for field in ("q", "dq", "ddq"):
+            np.testing.assert_allclose(getattr(getattr(b, phase), field),
+                                       getattr(getattr(a, phase), field), atol=1e-9)
+    costs = [float(GaitProblem(ROBOT, 2, 0.6, layout=lay).evaluate(p).cost)
+             for lay, p in ((old, params), (new, moved))]
+    assert costs[1] == pytest.approx(costs[0], rel=1e-9)
+
+
+@pytest.mark.parametrize("gait,n_ss,n_ds", [(1, 6, 3), (1, 5, 2), (2, 3, 4)])
+def test_a_step_on_other_knots_passes_through_the_old_one_at_them(gait, n_ss, n_ds):
+    from optimise.phases import DOUBLE_SUPPORT, SINGLE_SUPPORT
+    from optimise.problem import GaitProblem
+
+    old, params = _seed_step(gait)
+    new = GaitLayout.for_gait(gait, n_ss=n_ss, n_ds=n_ds)
+    moved = reknot(ROBOT, old, params, 0.6, new)
+    # At the new knots, the independent coordinates are the old step's.
+    knots_ds, knots_ss = np.linspace(0, 1, n_ds), np.linspace(0, 1, n_ss)
+    a, b = (build_trajectory(ROBOT, lay, p, 0.6, knots_ds, knots_ss)
+            for lay, p in ((old, params), (new, moved)))
+    ds_ind, ss_ind = list(DOUBLE_SUPPORT[gait].independent), list(SINGLE_SUPPORT.independent)
+    np.testing.assert_allclose(b.ds.q[:, ds_ind], a.ds.q[:, ds_ind], atol=1e-12)
+    np.testing.assert_allclose(b.ss.q[:, ss_ind], a.ss.q[:, ss_ind], atol=1e-12)
+    # The ends and their rates (landing, impacts, phase joins) are the same quantities.
+    for phase in ("ds", "ss"):
+        for end in (0, -1):
+            np.testing.assert_allclose(getattr(b, phase).dq[end], getattr(a, phase).dq[end],
+                                       atol=1e-9)
+    assert b.step_time == pytest.approx(a.step_time) and b.t_ds == pytest.approx(a.t_ds)
+    # Between them, the interpolation error only.
+    s = np.linspace(0, 1, 201)
+    a, b = (build_trajectory(ROBOT, lay, p, 0.6, s, s) for lay, p in ((old, params), (new, moved)))
+    assert np.max(np.abs(b.ss.q - a.ss.q)) < REKNOT_ANGLE_TOLERANCE
+    assert np.max(np.abs(b.ds.q - a.ds.q)) < REKNOT_ANGLE_TOLERANCE
+    costs = [float(GaitProblem(ROBOT, gait, 0.6, layout=lay).evaluate(p).cost)
+             for lay, p in ((old, params), (new, moved))]
+    assert costs[1] == pytest.approx(costs[0], rel=REKNOT_COST_TOLERANCE)
+
+
+def test_reknotting_onto_its_own_layout_gives_the_same_p_and_another_gait_is_refused():
+    old, params = _seed_step(1)
+    np.testing.assert_allclose(reknot(ROBOT, old, params, 0.6, old), params, atol=1e-12)
+    with pytest.raises(ValueError, match="cannot move a gait 1 P onto a gait 2 layout"):
+        reknot(ROBOT, old, params, 0.6, GaitLayout.for_gait(2))

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from optimise.layout import GaitLayout
 from optimise.problem import WALKABLE
 from validate.design import DESIGN_STEPS, walking_verdict
 from validate.gaitfile import load_gait_file
@@ -65,9 +66,11 @@ def test_the_validated_range_still_validates(gait, speed, tmp_path):
     options = dataclasses.replace(WALKABLE, split=row.get("split") or WALKABLE.split,
                                   **row["margins"])
     solution = row["solution"]
+    n_ss, n_ds = solution.get("knots") or (None, None)
     path = write_optimised(tmp_path / f"gait{gait}_v{speed:.3f}.json", gait, speed, options,
                            feasible=True, warm=(speed, np.asarray(solution["P"])),
-                           warm_grid=tuple(solution["grid"]))
+                           warm_grid=tuple(solution["grid"]),
+                           layout=GaitLayout.for_gait(gait, n_ss=n_ss, n_ds=n_ds))
     # Judged by the design loop's own rule: the event clock, or where that fails the plan
     # clock. The re-solve is not the recorded gait to the last bit, so a gait at the edge of a
     # tolerance on one clock may pass on the other.

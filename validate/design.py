@@ -20,10 +20,13 @@ For one gait and speed, starting from a profile's margins (``optimise --profile`
    to help or not; a raise that made the replay worse, or left no feasible gait, is undone and
    the next row's margin is raised instead; the round that passed, or else passed the most
    checks, is the result;
-4. where the margins in force leave no feasible gait at all (a gait's top speeds), the next
-   ``MARGIN_RELIEF`` margin is lowered to its floor instead, one a round, and the loop goes on
-   from there (unless ``relief`` is off: ``validate range`` first tries other starts); the
-   judge then decides whether the leaner gait walks, on the same terms as any other;
+4. where the margins in force leave no feasible gait at all (a gait's top speeds), the same
+   round first gives the trajectory more freedom: it solves again on each ``KNOT_REFINEMENTS``
+   spline knot count, from the same starts, and keeps the best replay; later rounds keep those
+   knots. Only where that finds no gait either is the next ``MARGIN_RELIEF`` margin lowered to
+   its floor, one a round, and the loop goes on from there (unless ``relief`` is off:
+   ``validate range`` first tries other starts); the judge then decides whether the leaner gait
+   walks, on the same terms as any other;
 5. if no round validated, steps 1-4 run again with the paper's double-support split
    (``FALLBACK_SPLITS``), and the better of the two results is kept.
 
@@ -32,7 +35,8 @@ check's tolerance - is never touched: a plan passes on the same terms as any oth
 
 The result's gait file gets a ``design`` entry: the profile, every raise (round, margin, old and
 new value, the failed checks that caused it), every margin lowered (the same, with the
-optimiser's verdict that caused it), the round it comes from, its verdict and the controller's
+optimiser's verdict that caused it), the knots it moved to if it did (``knots``: from, to, the
+round, and the optimiser's verdict on the knots before), the round it comes from, its verdict and the controller's
 clock it was reached on.
 """
 
@@ -120,6 +124,15 @@ MARGIN_RELIEF = (
 )
 
 
+#: Where the paper's spline knots leave no feasible gait, the knot counts the loop solves on
+#: instead, as (single support, double support) knots added to the gait's own, all tried and
+#: the best replay kept. At a gait's top speeds the paper's few knots per phase (4 and 2 for
+#: gait 1, 3 and 3 for gait 2) leave the margins' feasible set empty, where a richer trajectory
+#: keeps every margin; one or two knots more is the smallest such step, and, as for the two
+#: starts, each count reaches its own local optimum, so the replay chooses among them.
+KNOT_REFINEMENTS = ((1, 1), (2, 0), (2, 1))
+
+
 def margin_for(check_name: str):
     """The ``MARGIN_FOR_CHECK`` row for a check name, or None."""
     for row in MARGIN_FOR_CHECK:
@@ -148,12 +161,13 @@ class FailedAttempts:
 
     @staticmethod
     def key(gait: int, speed: float, *, profile: str, margins: dict, warm_start: Path | None,
-            split: str | None, torque_limits: dict[str, float] | None = None) -> tuple:
+            split: str | None, torque_limits: dict[str, float] | None = None,
+            knots: tuple[int, int] | None = None) -> tuple:
         """What one optimiser run depends on; a warm start by its file's content."""
         warm = (hashlib.sha256(Path(warm_start).read_bytes()).hexdigest()
                 if warm_start is not None else None)
         return (gait, float(speed), profile, tuple(sorted(margins.items())), warm, split,
-                tuple(sorted((torque_limits or {}).items())))
+                tuple(sorted((torque_limits or {}).items())), knots)
 
     def __len__(self) -> int:
         return len(self._failed)
@@ -226,6 +240,10 @@ class DesignResult:
     clock: str | None = None
     #: Every margin lowered because no gait was feasible (``MARGIN_RELIEF``), in order.
     lowered: tuple[Raise, ...] = ()
+    #: Where the paper's knots left no feasible gait and the loop moved to others
+    #: (``KNOT_REFINEMENTS``): {"round", "from", "to", "because"} (knots as [single, double
+    #: support]); None where it kept the gait's own.
+    knots: dict | None = None
 
     @property
     def validated(self) -> bool:
@@ -312,6 +330,8 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
     infeasible = None
     in_force: dict = {}    # the design margins of the last infeasible attempt's gait file
     first_start = None
+    knots: tuple[int, int] | None = None   # None: the optimiser's own (the paper's)
+    refined: dict | None = None
     with tempfile.TemporaryDirectory() as tmp:
         for round_ in range(1, max_rounds + 1):
             attempt = Path(tmp) / f"round{round_}.json"
@@ -322,32 +342,33 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
                 starts = [warm_start, None] if warm_start is not None else [None]
             else:
                 starts = [base.path] + ([warm_start] if warm_start is not None else [])
-            entries = []
-            seeds_tried = False
-            for begin in starts:
-                if begin is None and seeds_tried:
-                    continue
-                path = attempt.with_suffix(f".{len(entries)}.json")
-                try:
-                    plan = _optimise(gait, speed, path, profile=profile, margins=overrides,
-                                     warm_start=begin, split=split,
-                                     torque_limits=options.torque_limit_overrides,
-                                     failed_runs=failed_runs)
-                except (GaitSourceError, GaitFileError) as exc:
-                    log(f"round {round_}: no feasible gait from "
-                        f"{'the seeds' if begin is None else begin.name} ({exc})")
-                    verdict, margins = _infeasible_attempt(path, overrides)
-                    infeasible, in_force = verdict or infeasible, margins or in_force
-                    # The optimiser tries the shipped seeds after a failed warm start itself.
-                    seeds_tried = True
-                    continue
-                validation, clock = walking_verdict(plan, options)
-                entries.append((_score(validation), path, validation, begin, clock))
-                if validation.status is CheckStatus.PASS:
-                    break  # no start can do better
+            entries, failures = _solve_round(
+                gait, speed, attempt, starts, round_=round_, profile=profile, overrides=overrides,
+                split=split, knots=knots, options=options, failed_runs=failed_runs,
+                warm_start=warm_start, log=log)
+            for verdict, margins, _ in failures:
+                infeasible, in_force = verdict or infeasible, margins or in_force
+            own = next((k for _, _, k in failures if k is not None), None)
+            if not entries and base is None and knots is None and own is not None:
+                # No gait on the paper's knots: the same margins on richer trajectories.
+                for add_ss, add_ds in KNOT_REFINEMENTS:
+                    trial = (own[0] + add_ss, own[1] + add_ds)
+                    more, _ = _solve_round(
+                        gait, speed, attempt, starts, round_=round_, profile=profile,
+                        overrides=overrides, split=split, knots=trial, options=options,
+                        failed_runs=failed_runs, warm_start=warm_start, log=log)
+                    entries += more
+                    if any(entry[0][0] for entry in more):
+                        break  # a pass: no other count can do better
+                if entries:
+                    knots = max(entries, key=lambda entry: entry[0])[5]
+                    refined = {"round": round_, "from": list(own), "to": list(knots),
+                               "because": [_no_gait(infeasible)]}
+                    log(f"round {round_}: knots {own[0]},{own[1]} -> {knots[0]},{knots[1]} "
+                        f"(single, double support): {refined['because'][0]}")
             rounds = round_
             if entries:
-                _, chosen_path, validation, begin, clock = max(entries, key=lambda entry: entry[0])
+                _, chosen_path, validation, begin, clock, _ = max(entries, key=lambda entry: entry[0])
                 chosen_path.replace(attempt)
                 if base is None:
                     first_start = "cold" if begin is None else "warm"
@@ -361,7 +382,8 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
                     + (f", from {_start_name(begin, warm_start)}" if len(starts) > 1 else ""))
                 if best is None or this.score > best.score:
                     best = this
-                    _write(out, doc, profile, list(chain), lowered, round_, validation, clock)
+                    _write(out, doc, profile, list(chain), lowered, round_, validation, clock,
+                           refined)
                 if base is None or this.score >= base.score:
                     base, tried = this, set()
                 if this.score[0]:
@@ -389,24 +411,76 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
     return DesignResult(gait=gait, speed=speed, profile=profile, rounds=rounds, feasible=True,
                         path=out, validation=best.validation, raises=best.raises,
                         margins=best.margins, first_start=first_start, split=best.split,
-                        clock=best.clock, lowered=lowered)
+                        clock=best.clock, lowered=lowered, knots=refined)
+
+
+def _solve_round(gait: int, speed: float, attempt: Path, starts, *, round_: int, profile: str,
+                 overrides: dict, split: str | None, knots: tuple[int, int] | None,
+                 options: ReplayOptions, failed_runs: FailedAttempts | None,
+                 warm_start: Path | None, log):
+    """Optimise from each of ``starts`` in turn (a gait file, or None for the shipped seeds) and
+    replay each gait found, until one passes.
+
+    Returns (entries, failures): per gait found, (score, gait file, verdict, start, clock,
+    knots); per start that found none, the optimiser's verdict and design margins from the gait
+    file it wrote (``_infeasible_attempt``) and that file's knots (``_file_knots``)."""
+    entries, failures = [], []
+    seeds_tried = False
+    tag = "" if knots is None else f"k{knots[0]}-{knots[1]}."
+    for index, begin in enumerate(starts):
+        if begin is None and seeds_tried:
+            continue
+        path = attempt.with_suffix(f".{tag}{index}.json")
+        try:
+            plan = _optimise(gait, speed, path, profile=profile, margins=overrides,
+                             warm_start=begin, split=split, knots=knots,
+                             torque_limits=options.torque_limit_overrides, failed_runs=failed_runs)
+        except (GaitSourceError, GaitFileError) as exc:
+            log(f"round {round_}: no feasible gait from {_start_name(begin, warm_start)}"
+                + ("" if knots is None else f" on knots {knots[0]},{knots[1]}") + f" ({exc})")
+            failures.append((*_infeasible_attempt(path, overrides), _file_knots(path)))
+            # The optimiser tries the shipped seeds after a failed warm start itself.
+            seeds_tried = True
+            continue
+        validation, clock = walking_verdict(plan, options)
+        entries.append((_score(validation), path, validation, begin, clock, knots))
+        if validation.status is CheckStatus.PASS:
+            break  # no start can do better
+    return entries, failures
+
+
+def _file_knots(path: Path) -> tuple[int, int] | None:
+    """(single, double support) spline knots a gait file was solved on, None if it says not."""
+    try:
+        solver = json.loads(Path(path).read_text())["solver"]
+        return int(solver["n_ss"]), int(solver["n_ds"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def _no_gait(infeasible: dict | None) -> str:
+    """Why a margin was lowered or the knots moved: the optimiser's verdict, if known."""
+    return "no feasible gait" + (f" ({infeasible['status']}; binding "
+                                 f"{', '.join(infeasible['binding'])})" if infeasible else "")
 
 
 def _optimise(gait: int, speed: float, path: Path, *, profile: str, margins: dict,
               warm_start: Path | None, split: str | None, torque_limits: dict[str, float],
-              failed_runs: FailedAttempts | None):
+              failed_runs: FailedAttempts | None, knots: tuple[int, int] | None = None):
     """Run the optimiser into ``path`` (for a robot with ``torque_limits``) and load its gait;
     a run ``failed_runs`` knows to find no gait is replayed from it, and a new failure is
     recorded there."""
     def run():
         run_optimiser(gait, speed, path, profile=profile, margins=margins, warm_start=warm_start,
-                      split=split, torque_limits=torque_limits or None, log=lambda line: None)
+                      split=split, torque_limits=torque_limits or None, knots=knots,
+                      log=lambda line: None)
         return load_gait_file(path)
 
     if failed_runs is None:
         return run()
     key = FailedAttempts.key(gait, speed, profile=profile, margins=margins,
-                             warm_start=warm_start, split=split, torque_limits=torque_limits)
+                             warm_start=warm_start, split=split, torque_limits=torque_limits,
+                             knots=knots)
     failed_runs.replay(key, path)
     try:
         return run()
@@ -445,8 +519,7 @@ def _next_raise(gait: int, base: _Round, tried: set, round_: int) -> Raise | Non
 def _next_relief(in_force: dict, round_: int, infeasible: dict | None) -> Raise | None:
     """The first ``MARGIN_RELIEF`` margin above its floor in the design margins ``in_force``
     (those of the infeasible attempt's gait file), lowered to the floor; None if there is none."""
-    because = ("no feasible gait" + (f" ({infeasible['status']}; binding "
-                                      f"{', '.join(infeasible['binding'])})" if infeasible else ""),)
+    because = (_no_gait(infeasible),)
     for margin, floor in MARGIN_RELIEF:
         before = in_force.get(margin)
         if before is not None and before > floor:
@@ -490,7 +563,7 @@ def walking_verdict(plan, options: ReplayOptions) -> tuple[Validation, str]:
 
 
 def _write(out: Path, doc: dict, profile: str, raises: list[Raise], lowered, round_: int,
-           validation: Validation, clock: str) -> None:
+           validation: Validation, clock: str, knots: dict | None = None) -> None:
     doc["design"] = {
         "profile": profile,
         "round": round_,
@@ -499,6 +572,8 @@ def _write(out: Path, doc: dict, profile: str, raises: list[Raise], lowered, rou
         "raised": changes_document(raises),
         "lowered": changes_document(lowered),
     }
+    if knots is not None:
+        doc["design"]["knots"] = knots
     write_json_atomic(out, doc)
 
 
@@ -512,7 +587,7 @@ def _finite(value):
     return value if value is None or math.isfinite(value) else None
 
 
-__all__ = ["DESIGN_STEPS", "FALLBACK_SPLITS", "LANDING_DESCENT", "DesignResult", "FailedAttempts",
-           "MARGIN_FOR_CHECK", "MARGIN_RELIEF", "MAX_ROUNDS", "Raise", "acting_margin", "changes_document",
+__all__ = ["DESIGN_STEPS", "FALLBACK_SPLITS", "KNOT_REFINEMENTS", "LANDING_DESCENT", "DesignResult",
+           "FailedAttempts", "MARGIN_FOR_CHECK", "MARGIN_RELIEF", "MAX_ROUNDS", "Raise", "acting_margin", "changes_document",
            "design_speed", "margin_for", "raise_margin",
            "walking_verdict"]

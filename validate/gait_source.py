@@ -133,11 +133,13 @@ def cache_is_current(path: Path, digest: str | None = None) -> bool:
 def optimiser_command(gait: int, speed: float, out: Path, *, profile: str = DEFAULT_PROFILE,
                       margins: dict[str, float] | None = None,
                       warm_start: Path | None = None, split: str | None = None,
-                      torque_limits: dict[str, float] | None = None) -> list[str]:
+                      torque_limits: dict[str, float] | None = None,
+                      knots: tuple[int, int] | None = None) -> list[str]:
     """The optimiser's command line (console script if installed beside this Python);
     ``margins`` override single design margins of the profile; ``warm_start``: a gait file of
     the same gait whose solution is the first start point; ``split``: the double-support torque
-    split, if not the profile's; ``torque_limits``: {joint: N*m} in place of Table IV's."""
+    split, if not the profile's; ``torque_limits``: {joint: N*m} in place of Table IV's;
+    ``knots``: (single, double support) spline knots, if not the paper's."""
     _check_profile(profile)
     script = shutil.which("optimise", path=str(Path(sys.executable).parent))
     base = [script] if script else [sys.executable, "-m", "optimise.cli"]
@@ -148,7 +150,8 @@ def optimiser_command(gait: int, speed: float, out: Path, *, profile: str = DEFA
         [] if warm_start is None else ["--warm-start", str(warm_start)]) + (
         [] if split is None else ["--split", split]) + [
         arg for joint, limit in (torque_limits or {}).items()
-        for arg in ("--torque-limit", f"{joint}={limit!r}")]
+        for arg in ("--torque-limit", f"{joint}={limit!r}")] + (
+        [] if knots is None else ["--knots", f"{knots[0]},{knots[1]}"])
 
 
 def _check_match(plan: GaitPlan, gait: int | None, speed: float | None, path: Path) -> None:
@@ -169,11 +172,12 @@ def _load(path: Path) -> GaitPlan:
 def run_optimiser(gait: int, speed: float, out: Path, *, profile: str = DEFAULT_PROFILE,
                   margins: dict[str, float] | None = None, warm_start: Path | None = None,
                   split: str | None = None, torque_limits: dict[str, float] | None = None,
-                  log=_log.info) -> None:
+                  knots: tuple[int, int] | None = None, log=_log.info) -> None:
     """Run the optimiser into ``out``; raise ``GaitSourceError`` if it writes no gait file."""
     out.parent.mkdir(parents=True, exist_ok=True)
     cmd = optimiser_command(gait, speed, out, profile=profile, margins=margins,
-                            warm_start=warm_start, split=split, torque_limits=torque_limits)
+                            warm_start=warm_start, split=split, torque_limits=torque_limits,
+                            knots=knots)
     log(f"running the optimiser: {' '.join(cmd)}")
     try:
         result = subprocess.run(cmd, capture_output=True, text=True, timeout=OPTIMISER_TIMEOUT)

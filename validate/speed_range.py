@@ -21,8 +21,8 @@ margins where checks fail. Each row records:
 - ``ensemble_pass_fraction``: of ``ENSEMBLE_SIZE`` robots with model errors, the fraction whose
   replay passes every check, and ``ensemble_stay_up_fraction`` the fraction that stay up (every
   fall check passes: what the robustness check asks of them all); validated speeds only;
-- ``solution``: the designed gait's decision vector ``P`` and its solve ``grid``, from which
-  the regression test optimises it again;
+- ``solution``: the designed gait's decision vector ``P``, its solve ``grid`` and its spline
+  ``knots`` (single, double support), from which the regression test optimises it again;
 - ``optimiser``: where no gait is feasible, the optimiser's verdict and the constraint
   families that bound at its best point;
 - ``warm_start``: the neighbouring speed whose designed gait the first round also started
@@ -33,7 +33,8 @@ margins where checks fail. Each row records:
   paper's where the loop with the profile's did not validate and the paper's did better);
 - ``margins``: the margins the loop set apart from the profile's; ``raised`` those it raised for
   failed checks, and ``lowered`` those it lowered where the profile left no feasible gait
-  (``design.MARGIN_RELIEF``), each with why;
+  (``design.MARGIN_RELIEF``), each with why; ``knots``, where the paper's spline knots left no
+  feasible gait, the knots the loop moved to instead (``design.KNOT_REFINEMENTS``) and why;
 - ``cost``, and ``paper_cost`` / ``cost_ratio`` against the paper profile's optimum at that speed
   (from the golden feasibility table): what the margins cost.
 
@@ -312,6 +313,8 @@ def _design_row(gait: int, speed: float, warm: tuple[float, Path] | None, *, gai
            "margins": result.margins,
            "raised": changes_document(result.raises),
            "lowered": changes_document(result.lowered)}
+    if result.knots is not None:
+        row["knots"] = result.knots
     if result.feasible and result.path is not None:
         row["solution"] = _solution(result.path)
         row.update(judge_speed(result.path, ensemble=ensemble, clock=result.clock or "event",
@@ -390,10 +393,13 @@ def _record(doc: dict, gait: int, rows: dict, key: str, row: dict, out: Path, lo
 
 
 def _solution(path: Path) -> dict:
-    """The designed gait's decision vector and the solve grid it converged on (from its gait
-    file): what the regression test re-optimises from."""
+    """The designed gait's decision vector, the solve grid it converged on and its spline knots
+    [single, double support] (from its gait file): what the regression test re-optimises from."""
     solver = json.loads(Path(path).read_text())["solver"]
-    return {"P": [float(x) for x in solver["P"]], "grid": [int(n) for n in solver["grid"]]}
+    out = {"P": [float(x) for x in solver["P"]], "grid": [int(n) for n in solver["grid"]]}
+    if "n_ss" in solver and "n_ds" in solver:  # else the paper's
+        out["knots"] = [int(solver["n_ss"]), int(solver["n_ds"])]
+    return out
 
 
 def _summary(row: dict) -> str:
@@ -408,6 +414,8 @@ def _summary(row: dict) -> str:
         event = row["event_clock"]
         text += (f", on the plan clock (event clock {event['checks_passed']}/"
                  f"{event['checks_total']})")
+    if row.get("knots"):
+        text += f", knots {row['knots']['to'][0]},{row['knots']['to'][1]}"
     if row["margins"]:
         text += f", margins {row['margins']}"
         if row.get("lowered"):
