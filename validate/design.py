@@ -588,6 +588,6 @@ def _finite(value):
 
 
 __all__ = ["DESIGN_STEPS", "FALLBACK_SPLITS", "KNOT_REFINEMENTS", "LANDING_DESCENT", "DesignResult",
-           "FailedAttempts", "MARGIN_FOR_CHECK", "MARGIN_RELIEF", "MAX_ROUNDS", "Raise", "acting_margin", "changes_document",
-           "design_speed", "margin_for", "raise_margin",
+           "FailedAttempts", "MARGIN_FOR_CHECK", "MARGIN_RELIEF", "MAX_ROUNDS", "Raise",
+           "acting_margin", "changes_document", "design_speed", "margin_for", "raise_margin",
            "walking_verdict"]
