@@ -183,7 +183,9 @@ def validated_range_section(doc: dict) -> list[str]:
         "*via*: through the stepping stone at that speed, halfway to the neighbour. "
         "*Split*: the double-support torque split of the designed gait (the profile's, or the "
         "paper's where that walked better). *Margins set*: those the design loop raised for "
-        "failed checks, or lowered (marked) where the profile's left no feasible gait. "
+        "failed checks, or lowered (marked) where the profile's left no feasible gait, and "
+        "*knots SS,DS* where the paper's spline knots left no feasible gait and the loop moved "
+        "to more (single, double support). "
         "*Validated*: every check passes, on the event clock unless the verdict names the plan "
         "clock (where the event clock's replay failed and the plan clock's passed, the design "
         "loop keeps the controller on the plan clock). *Strict*: checks passed on the plan's "
@@ -208,7 +210,7 @@ def validated_range_section(doc: dict) -> list[str]:
                 why = (f"optimiser: {verdict['status'].replace('_', ' ')}, binding "
                        f"{', '.join(verdict['binding'])}" if verdict else "")
                 lines.append(f"| {v} | not feasible | | | | | | | "
-                             f"{_margins(row['margins'], row.get('lowered', ()))} | | {why} |")
+                             f"{_margins(row['margins'], row.get('lowered', ()), row.get('knots'))} | | {why} |")
                 continue
             ratio = f" ({row['cost_ratio']:.2f}x)" if row.get("cost_ratio") else ""
             ens = row.get("ensemble_pass_fraction")
@@ -226,7 +228,7 @@ def validated_range_section(doc: dict) -> list[str]:
                 f"{row['checks_passed']}/{row['checks_total']} | {row['strict']['checks_passed']}/"
                 f"{row['strict']['checks_total']} | {'yes' if row['weak_plan_fails'] else 'NO'} | "
                 f"{_ensemble(ens, row.get('ensemble_stay_up_fraction'))} | "
-                f"{_margins(row['margins'], row.get('lowered', ()))} | "
+                f"{_margins(row['margins'], row.get('lowered', ()), row.get('knots'))} | "
                 f"{row['cost']:.0f}{ratio} | {fails} |")
         lines.append("")
     return lines
@@ -243,7 +245,7 @@ def _row_verdict(row: dict | None) -> str:
             f"{row['checks_passed']}/{row['checks_total']}"
             + (" on the plan clock" if row.get("clock") == "plan" else "")
             + f", cost {row['cost']:.0f}")
-    margins = _margins(row["margins"], row.get("lowered", ()))
+    margins = _margins(row["margins"], row.get("lowered", ()), row.get("knots"))
     if margins != "-":
         text += f", {margins}"
     if row["failed"]:
@@ -466,11 +468,13 @@ def _shape_reading(gait: str, rows: dict, t_ds: float, limit: float, scales: dic
     return text
 
 
-def _margins(margins: dict, lowered=()) -> str:
-    """The margins a design set apart from its profile's, those it lowered marked."""
+def _margins(margins: dict, lowered=(), knots: dict | None = None) -> str:
+    """The margins a design set apart from its profile's, those it lowered marked, and the
+    spline knots it moved to (``knots``, the range row's), if it did."""
     down = {change["margin"] for change in lowered}
-    return ", ".join(f"{k} {v:g}" + (" (lowered)" if k in down else "")
-                     for k, v in sorted(margins.items())) or "-"
+    parts = [f"knots {knots['to'][0]},{knots['to'][1]}"] if knots else []
+    parts += [f"{k} {v:g}" + (" (lowered)" if k in down else "") for k, v in sorted(margins.items())]
+    return ", ".join(parts) or "-"
 
 
 def write_unless_only_timing_changed(path: Path, document: dict) -> bool:

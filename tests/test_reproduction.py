@@ -112,6 +112,11 @@ def test_the_validated_range_section_gives_the_cause_of_each_failure():
                                 "because": ["no feasible gait"]}])
     row = next(line for line in validated_range_section(doc) if line.startswith("| 0.60 |"))
     assert "| ds_torque_margin 0.05, torque_margin 0.05 (lowered) |" in row
+    # Knots the loop moved to, where the paper's left no gait, come first.
+    torque_row.update(margins={}, lowered=[], knots={"round": 1, "from": [3, 3], "to": [5, 3],
+                                                     "because": ["no feasible gait"]})
+    row = next(line for line in validated_range_section(doc) if line.startswith("| 0.60 |"))
+    assert "| knots 5,3 |" in row
 
 
 def test_the_actuator_section_sets_the_other_robots_range_beside_table_ivs():
