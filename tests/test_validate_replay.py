@@ -14,6 +14,7 @@ from validate.reference import ACTUATOR_QPOS, SWAP_COORDINATES, reference
 from validate.replay import (INITIAL_PENETRATION, ReplayOptions, control_sequence,
                              initial_state, load_replay_model, replay)
 from validate.servo import with_pd
+from validate.model_errors import NOMINAL
 
 
 
@@ -81,6 +82,44 @@ def test_trace_starts_at_the_initial_state_and_replays_are_bit_identical(gait1):
     assert a.t[-1] == pytest.approx(a.end_time + 0.05, abs=0.002)
     strict = replay(gait1, ReplayOptions(steps=2, clock="plan"))
     assert strict.t[-1] == pytest.approx(2 * gait1.step_time + 0.05, abs=0.002)
+
+
+@pytest.mark.parametrize("clock", ["event", "plan"])
+def test_the_traces_reference_is_the_plan_at_each_samples_step_and_plan_time(gait1, clock):
+    # The replay places the samples its controls came from; evaluated afresh from the trace's
+    # own step, plan time and phase, the plan must be the same, bit for bit.
+    trace = replay(gait1, ReplayOptions(steps=3, clock=clock))
+    ref = trace.ref
+    again = reference(gait1, trace.t, step=ref.step, tau=ref.tau, ds=ref.ds)
+    for field in ("qpos", "qvel", "q_abs", "dq_abs", "joint_q", "joint_qd", "torque", "grf",
+                  "contact", "step", "tau", "ds"):
+        assert np.array_equal(getattr(ref, field), getattr(again, field)), field
+    # The step index follows the sensed (or planned) step starts, and x advances a step length
+    # a step.
+    for k, start in enumerate(trace.step_start[:3]):
+        first = np.searchsorted(trace.t, start - 1e-9)
+        assert ref.step[first] == k
+    # The controls are the PD + feedforward law about that reference.
+    np.testing.assert_allclose(trace.feedforward, ref.torque, atol=1e-12)
+
+
+def test_nominal_replays_share_their_servo_models_and_a_perturbed_robot_gets_its_own(gait1):
+    from validate.model_errors import sample_model_errors
+    from validate.replay import _servo_models
+
+    options = ReplayOptions(steps=1)
+    nominal = _servo_models(options, NOMINAL)
+    assert _servo_models(ReplayOptions(steps=4, clock="plan"), NOMINAL) is nominal
+    other = _servo_models(ReplayOptions(steps=1, kp=300.0), NOMINAL)
+    assert other is not nominal and other[1][(False, 1)][0][0] == 300.0
+    error = sample_model_errors(1)[0]
+    perturbed = _servo_models(options, error)
+    assert perturbed is not _servo_models(options, error)
+    # Each set's models apply its gains: the servo's bias is -Kp q - Kd qd.
+    base, gains, models = _servo_models(options, NOMINAL)
+    for key, (kp, kd) in gains.items():
+        np.testing.assert_allclose(models[key].actuator_biasprm[:, 1], -kp)
+        np.testing.assert_allclose(models[key].actuator_biasprm[:, 2], -kd)
 
 
 def _assert_every_check_passes(plan):

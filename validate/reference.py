@@ -17,7 +17,7 @@ the samples - and torques and ground reactions are linear.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -132,7 +132,45 @@ def reference(plan: GaitPlan, t, *, step=None, tau=None, ds=None) -> Reference:
         k = np.asarray(step, dtype=int)
         tau = np.asarray(tau, dtype=float)
         ds = np.asarray(ds, dtype=bool)
-    m = t.shape[0]
+    return place(plan, t, k, step_samples(plan, tau, ds=ds, odd=(k % 2) == 1))
+
+
+@dataclass(frozen=True)
+class StepSamples:
+    """The plan at times ``tau`` (m,) within steps, in MuJoCo's leg labels, before the steps
+    are placed one after another (``place``): x from each step's own origin.
+
+    tau (m,), ds (m,) bool; q_abs, dq_abs (m, 9); torque (m, 6); grf (m, 2, 3); contact (m, 2):
+    as in ``Reference``. A step's samples depend on the step only through its parity, so a
+    replay evaluates them once per parity and phase and places them on every step.
+    """
+
+    tau: np.ndarray
+    ds: np.ndarray
+    q_abs: np.ndarray
+    dq_abs: np.ndarray
+    torque: np.ndarray
+    grf: np.ndarray
+    contact: np.ndarray
+
+    def take(self, samples: slice) -> "StepSamples":
+        """The ``samples`` (a slice) of these."""
+        return StepSamples(*(getattr(self, f.name)[samples] for f in fields(self)))
+
+    @staticmethod
+    def concatenate(parts) -> "StepSamples":
+        """The samples of ``parts`` one after another."""
+        return StepSamples(*(np.concatenate([getattr(p, f.name) for p in parts])
+                             for f in fields(StepSamples)))
+
+
+def step_samples(plan: GaitPlan, tau, *, ds, odd) -> StepSamples:
+    """The plan at times ``tau`` (m,) within a step, in phase ``ds`` (m,) bool, of steps of
+    parity ``odd`` (m,) bool (odd steps swap the legs, ``SWAP_COORDINATES``)."""
+    tau = np.asarray(tau, dtype=float)
+    ds = np.asarray(ds, dtype=bool)
+    odd = np.broadcast_to(np.asarray(odd, dtype=bool), tau.shape)
+    m = tau.shape[0]
     out = {"q": np.empty((m, 9)), "dq": np.empty((m, 9)), "torque": np.empty((m, 6)),
            "grf1": np.empty((m, 3)), "grf2": np.empty((m, 3)), "c1": np.empty(m, int),
            "c2": np.empty(m, int)}
@@ -142,22 +180,30 @@ def reference(plan: GaitPlan, t, *, step=None, tau=None, ds=None) -> Reference:
             for key, value in part.items():
                 out[key][mask] = value
 
-    odd = (k % 2) == 1
     q, dq, torque = out["q"], out["dq"], out["torque"]
     q[odd] = q[odd][:, SWAP_COORDINATES]
     dq[odd] = dq[odd][:, SWAP_COORDINATES]
     torque[odd] = torque[odd][:, SWAP_JOINTS]
-    q[:, gaitspec.X] += k * plan.step_length
     grf = np.stack([out["grf1"], out["grf2"]], axis=1)
     contact = np.stack([out["c1"], out["c2"]], axis=1)
     grf[odd] = grf[odd][:, ::-1]
     contact[odd] = contact[odd][:, ::-1]
+    return StepSamples(tau=tau, ds=ds, q_abs=q, dq_abs=dq, torque=torque, grf=grf,
+                       contact=contact)
 
+
+def place(plan: GaitPlan, t, step, samples: StepSamples) -> Reference:
+    """``samples`` on the steps ``step`` (m,) at replay times ``t`` (m,): x advanced by k step
+    lengths on step k, and MuJoCo's coordinates. ``samples`` must be of each step's parity."""
+    k = np.asarray(step, dtype=int)
+    q = samples.q_abs.copy()
+    q[:, gaitspec.X] += k * plan.step_length
     qpos = absolute_to_mujoco(q)
-    qvel = absolute_to_mujoco(dq)
-    return Reference(t=t, qpos=qpos, qvel=qvel, q_abs=q, dq_abs=dq,
-                     joint_q=qpos[:, ACTUATOR_QPOS], joint_qd=qvel[:, ACTUATOR_QPOS],
-                     torque=torque, grf=grf, contact=contact, step=k, tau=tau, ds=ds)
+    qvel = absolute_to_mujoco(samples.dq_abs)
+    return Reference(t=np.asarray(t, dtype=float), qpos=qpos, qvel=qvel, q_abs=q,
+                     dq_abs=samples.dq_abs, joint_q=qpos[:, ACTUATOR_QPOS],
+                     joint_qd=qvel[:, ACTUATOR_QPOS], torque=samples.torque, grf=samples.grf,
+                     contact=samples.contact, step=k, tau=samples.tau, ds=samples.ds)
 
 
 def stance_leg(step: np.ndarray | int) -> np.ndarray:

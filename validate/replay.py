@@ -51,7 +51,8 @@ from .controller import (EVENT_BLEND, EVENT_GUARD_FRACTION, FOREFOOT_TOE_HEIGHT,
                          TOUCHDOWN_LOAD_FRACTION,
                          check_clock, event_correction, phase_gains)
 from .model_errors import NOMINAL, ModelError, perturbed_model
-from .reference import ACTUATOR_QPOS, Reference, reference, stance_leg
+from .reference import (ACTUATOR_QPOS, Reference, StepSamples, place, reference, stance_leg,
+                        step_and_phase_time, step_samples)
 from .servo import DEFAULT_KD, DEFAULT_KP, with_pd
 
 DEFAULT_STEPS = 6
@@ -358,6 +359,52 @@ def control_sequence(ref: Reference, kp: np.ndarray, kd: np.ndarray, *,
     return torque_scale * ref.torque + kp * (ref.joint_q - joint_offset) + kd * ref.joint_qd
 
 
+def _build_servo_models(options: ReplayOptions, error: ModelError):
+    """The robot's model (with ``error``), and per phase its servo gains and servo model, keyed
+    alike: (double support, stance leg), and with "impact" the same phase in an impact window."""
+    base = load_replay_model(model_path=options.model_path, friction=options.friction,
+                             contact=options.contact, torque_limits=options.torque_limit_overrides)
+    if error is not NOMINAL:
+        base = perturbed_model(base, error, contact_geoms=CONTACT_GEOMS)
+    kp, kd = options.gains()
+    models, gains = {}, {}
+    for ds in (True, False):
+        for leg in (1, 2):
+            p, d = phase_gains(kp, kd, double_support=ds, stance_leg=leg,
+                               rear_compliance=options.rear_compliance,
+                               swing_ankle=options.swing_ankle)
+            # The measurement delay's first-order effect: Kp * delay less damping.
+            gains[(ds, leg)] = (p, d - p * error.delay)
+            # In an impact window: no velocity feedback (the delay's term stays: it is the
+            # position feedback's lag).
+            gains[(ds, leg, "impact")] = (p, -p * error.delay)
+            for key in ((ds, leg), (ds, leg, "impact")):
+                models[key] = with_pd(base, *gains[key], torque_gain=error.torque_gain)
+    return base, gains, models
+
+
+def _servo_models(options: ReplayOptions, error: ModelError):
+    """``_build_servo_models``, kept for the nominal robot (one set at a time), whose replays
+    (the design loop's, a range's, a benchmark's) rebuild the same eight models otherwise. The
+    models are only read by the rollouts, so replays on several threads may share them."""
+    if error is not NOMINAL:
+        return _build_servo_models(options, error)
+    path = Path(options.model_path)
+    key = (str(path.resolve()), path.stat().st_mtime_ns if path.is_file() else None,
+           options.friction, options.contact, options.torque_limits, options.kp, options.kd,
+           options.rear_compliance, options.swing_ankle)
+    with _SERVO_LOCK:
+        if key not in _SERVO_MODELS:
+            built = _build_servo_models(options, error)
+            _SERVO_MODELS.clear()
+            _SERVO_MODELS[key] = built
+        return _SERVO_MODELS[key]
+
+
+_SERVO_MODELS: dict = {}
+_SERVO_LOCK = threading.Lock()
+
+
 #: Rollout runners, one per thread (each runs in its caller's thread).
 _RUNNERS = threading.local()
 
@@ -379,12 +426,17 @@ DETECTION_LOOKAHEAD = 4
 @dataclass(frozen=True)
 class _Part:
     """Samples of one phase as replayed: sensordata (m, nsensor), the reference's step index,
-    plan time tau (m,), phase, controls (m, 6) and the servo gains in force (m, 6) each."""
+    the plan's samples at its plan times (``StepSamples``, tau (m,)), phase, controls (m, 6) and
+    the servo gains in force (m, 6) each."""
 
     sensordata: np.ndarray
     step: int
-    tau: np.ndarray
+    samples: StepSamples
     ds: bool
+
+    @property
+    def tau(self) -> np.ndarray:
+        return self.samples.tau
     ctrl: np.ndarray
     feedforward: np.ndarray
     kp: np.ndarray
@@ -401,34 +453,11 @@ class _Replayer:
 
     def __init__(self, plan: GaitPlan, options: ReplayOptions, error: ModelError):
         self.plan, self.options = plan, options
-        base = load_replay_model(model_path=options.model_path, friction=options.friction,
-                                 contact=options.contact,
-                                 torque_limits=options.torque_limit_overrides)
-        check_torque_limits(plan.torque_limits(), base)
-        if error is not NOMINAL:
-            base = perturbed_model(base, error, contact_geoms=CONTACT_GEOMS)
-        self.base = base
-        self.dt = float(base.opt.timestep)
-        self.weight = robot_weight(base)
-        kp, kd = options.gains()
+        self.base, self.gains, self.models = _servo_models(options, error)
+        check_torque_limits(plan.torque_limits(), self.base)
+        self.dt = float(self.base.opt.timestep)
+        self.weight = robot_weight(self.base)
         self.offset = np.asarray(error.joint_offset, dtype=float)
-        # Keyed alike: (double support, stance leg), and with "impact" the same phase in an
-        # impact window.
-        self.models, self.gains = {}, {}
-        for ds in (True, False):
-            for leg in (1, 2):
-                p, d = phase_gains(kp, kd, double_support=ds, stance_leg=leg,
-                                   rear_compliance=options.rear_compliance,
-                                   swing_ankle=options.swing_ankle)
-                # The measurement delay's first-order effect: Kp * delay less damping.
-                d_eff = d - p * error.delay
-                self.gains[(ds, leg)] = (p, d_eff)
-                # In an impact window: no velocity feedback (the delay's term stays: it is
-                # the position feedback's lag).
-                self.gains[(ds, leg, "impact")] = (p, -p * error.delay)
-                for key in ((ds, leg), (ds, leg, "impact")):
-                    self.models[key] = with_pd(base, *self.gains[key],
-                                               torque_gain=error.torque_gain)
         self.n_window = int(round(options.impact_window / self.dt))
         self.data = mujoco.MjData(self.models[(True, 1)])
         self.scratch = mujoco.MjData(self.models[(True, 1)])
@@ -440,7 +469,8 @@ class _Replayer:
 
     # --- one phase -------------------------------------------------------------------------
     def _controls(self, step: int, ds: bool, tau: np.ndarray):
-        """ctrl and the feedforward sent (m, 6) for ``tau`` (m,) of a phase of ``step``.
+        """ctrl and the feedforward sent (m, 6), the reference's damping term Kd qd_ref (m, 6) and
+        the plan's samples (``StepSamples``) for ``tau`` (m,) of a phase of ``step``.
 
         A step's controls depend on the step only through its parity (which leg is which), so
         each (parity, phase, tau grid) is computed once per replay.
@@ -448,11 +478,12 @@ class _Replayer:
         key = (step % 2, ds, float(tau[0]), tau.size)
         if key not in self._control_cache:
             p, d = self.gains[(ds, int(stance_leg(step)))]
-            ref = reference(self.plan, tau, step=np.full(tau.size, step % 2), tau=tau,
-                            ds=np.full(tau.size, ds))
+            parity = np.full(tau.size, step % 2)
+            samples = step_samples(self.plan, tau, ds=np.full(tau.size, ds), odd=parity == 1)
+            ref = place(self.plan, tau, parity, samples)
             scale = self.options.torque_scale
             ctrl = control_sequence(ref, p, d, torque_scale=scale, joint_offset=self.offset)
-            self._control_cache[key] = (ctrl, scale * ref.torque, d * ref.joint_qd)
+            self._control_cache[key] = (ctrl, scale * ref.torque, d * ref.joint_qd, samples)
         return self._control_cache[key]
 
     def _rollout(self, model, state: np.ndarray, ctrl: np.ndarray):
@@ -518,7 +549,7 @@ class _Replayer:
         model = self.models[(ds, leg)]
         n_max = n_planned + (int(round(LATE_LIMIT / dt)) if detect else 0)
         tau = tau0 + np.arange(n_max) * dt
-        ctrl, ff, damping_ref = self._controls(step, ds, tau)
+        ctrl, ff, damping_ref, samples = self._controls(step, ds, tau)
         if correction is not None:
             p, d = self.gains[(ds, leg)]
             shift, rate = event_correction(tau, correction[0], correction[1],
@@ -555,8 +586,8 @@ class _Replayer:
                 s2, d2 = self._rollout(model, states[-1], ctrl[len(sd):end])
                 states, sd = np.concatenate([states, s2]), np.concatenate([sd, d2])
         kp, kd = self._gains_in_force((ds, leg), end, min(n_window, end))
-        part = _Part(sensordata=sd[:end], step=step, tau=tau[:end], ds=ds, ctrl=ctrl[:end],
-                     feedforward=ff[:end], kp=kp, kd=kd)
+        part = _Part(sensordata=sd[:end], step=step, samples=samples.take(slice(end)), ds=ds,
+                     ctrl=ctrl[:end], feedforward=ff[:end], kp=kp, kd=kd)
         return part, states[end - 1]
 
     # --- the whole replay ------------------------------------------------------------------
@@ -565,7 +596,10 @@ class _Replayer:
         the step or the phase changes, each piece rolled out on its phase's servo model."""
         plan, dt = self.plan, self.dt
         nstep = int(round((self.options.steps * plan.step_time + POST_LANDING_TIME) / dt))
-        ref = reference(plan, np.arange(nstep) * dt)
+        t = np.arange(nstep) * dt
+        k, tau = step_and_phase_time(plan, t)
+        samples = step_samples(plan, tau, ds=tau < plan.t_ds, odd=(k % 2) == 1)
+        ref = place(plan, t, k, samples)
         key = ref.step * 2 + (~ref.ds)
         cuts = np.flatnonzero(np.diff(key)) + 1
         scale = self.options.torque_scale
@@ -583,8 +617,8 @@ class _Replayer:
             states, sd = self._rollout_window((ds, leg), n_window, state, ctrl)
             state = states[-1]
             kp, kd = self._gains_in_force((ds, leg), b - a, n_window)
-            parts.append(_Part(sensordata=sd, step=step, tau=ref.tau[a:b], ds=ds, ctrl=ctrl,
-                               feedforward=ff, kp=kp, kd=kd))
+            parts.append(_Part(sensordata=sd, step=step, samples=samples.take(slice(a, b)), ds=ds,
+                               ctrl=ctrl, feedforward=ff, kp=kp, kd=kd))
         return parts
 
     def _correction(self, state: np.ndarray, *, step: int, ds: bool, tau: float):
@@ -634,11 +668,14 @@ def _trace(replayer: _Replayer, parts: list[_Part], step_start: np.ndarray,
     n = sd.shape[0]
     t = np.arange(n) * dt
     step = np.concatenate([np.full(p.tau.size, p.step) for p in parts])
-    tau = np.concatenate([p.tau for p in parts])
-    ds = np.concatenate([np.full(p.tau.size, p.ds) for p in parts])
-    ref = reference(plan, t, step=step, tau=tau, ds=ds)
+    # The plan's samples the controls were computed from, placed on their steps.
+    ref = place(plan, t, step, StepSamples.concatenate([p.samples for p in parts]))
     sl = replayer.sl
-    stack = lambda names: np.stack([sd[:, sl[m]] for m in names], axis=1)  # noqa: E731
+    def stack(names):
+        """(n, len(names), dim): the sensors ``names`` (of one dimension) side by side."""
+        idx = np.concatenate([np.arange(sl[m].start, sl[m].stop) for m in names])
+        return sd[:, idx].reshape(n, len(names), -1)
+
     contact = stack([f"contact_foot{i}" for i in FEET])  # (n, 2, 10): found, force, torque, pos
     return SimTrace(
         t=t,
