@@ -206,6 +206,9 @@ def place(plan: GaitPlan, t, step, samples: StepSamples) -> Reference:
                      contact=samples.contact, step=k, tau=samples.tau, ds=samples.ds)
 
 
-def stance_leg(step: np.ndarray | int) -> np.ndarray:
-    """MuJoCo leg (1 or 2) that is the paper's foot 1 (stance / front foot) in step k."""
+def stance_leg(step: np.ndarray | int) -> np.ndarray | int:
+    """MuJoCo leg (1 or 2) that is the paper's foot 1 (stance / front foot) in step k: an int
+    for an int step (the replay asks it per phase), an array for an array."""
+    if isinstance(step, (int, np.integer)):
+        return 1 if step % 2 == 0 else 2
     return np.where(np.asarray(step) % 2 == 0, 1, 2)

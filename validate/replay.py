@@ -671,23 +671,36 @@ def _trace(replayer: _Replayer, parts: list[_Part], step_start: np.ndarray,
     # The plan's samples the controls were computed from, placed on their steps.
     ref = place(plan, t, step, StepSamples.concatenate([p.samples for p in parts]))
     sl = replayer.sl
-    def stack(names):
-        """(n, len(names), dim): the sensors ``names`` (of one dimension) side by side."""
-        idx = np.concatenate([np.arange(sl[m].start, sl[m].stop) for m in names])
-        return sd[:, idx].reshape(n, len(names), -1)
+    groups = {
+        "qpos": [f"qpos_{j}" for j in MUJOCO_JOINTS], "qvel": [f"qvel_{j}" for j in MUJOCO_JOINTS],
+        "torque": [f"torque_{a}" for a in ACTUATED_JOINTS],
+        "contact": [f"contact_foot{i}" for i in FEET], "floor": ["contact_floor_all"],
+        **{f"points{i}": [f"pos_{p}{i}" for p in FOOT_POINTS] for i in FEET},
+        **{f"vel{i}": [f"vel_{p}{i}" for p in ("heel", "toe")] for i in FEET}}
+    # Every sensor the trace keeps, gathered from the samples in one pass, then cut by group.
+    columns = [np.concatenate([np.arange(sl[m].start, sl[m].stop) for m in names])
+               for names in groups.values()]
+    gathered = sd[:, np.concatenate(columns)]
+    bounds = dict(zip(groups, np.cumsum([0] + [c.size for c in columns])[:-1]))
 
-    contact = stack([f"contact_foot{i}" for i in FEET])  # (n, 2, 10): found, force, torque, pos
+    def stack(group):
+        """(n, sensors of the group, dim): the group's sensors side by side."""
+        a = bounds[group]
+        size = sum(sl[m].stop - sl[m].start for m in groups[group])
+        return gathered[:, a:a + size].reshape(n, len(groups[group]), -1)
+
+    contact = stack("contact")  # (n, 2, 10): found, force, torque, pos
     return SimTrace(
         t=t,
-        qpos=stack([f"qpos_{j}" for j in MUJOCO_JOINTS])[..., 0],
-        qvel=stack([f"qvel_{j}" for j in MUJOCO_JOINTS])[..., 0],
-        torque=stack([f"torque_{a}" for a in ACTUATED_JOINTS])[..., 0],
+        qpos=stack("qpos")[..., 0],
+        qvel=stack("qvel")[..., 0],
+        torque=stack("torque")[..., 0],
         foot_force=-contact[..., 1:4],  # the sensor gives the sole's force on the floor
         foot_cop=contact[..., 7:10],
         foot_contacts=np.rint(contact[..., 0]).astype(int),
-        floor_contacts=np.rint(sd[:, sl["contact_floor_all"]][:, 0]).astype(int),
-        points=np.stack([stack([f"pos_{p}{i}" for p in FOOT_POINTS]) for i in FEET], axis=1),
-        point_vel=np.stack([stack([f"vel_{p}{i}" for p in ("heel", "toe")]) for i in FEET], axis=1),
+        floor_contacts=np.rint(stack("floor")[:, 0, 0]).astype(int),
+        points=np.stack([stack(f"points{i}") for i in FEET], axis=1),
+        point_vel=np.stack([stack(f"vel{i}") for i in FEET], axis=1),
         ctrl=np.concatenate([p.ctrl for p in parts]), ref=ref, timestep=dt, steps=options.steps,
         torque_limit=replayer.base.actuator_forcerange[:, 1].copy(), initial_sink=sink,
         weight=replayer.weight, feedforward=np.concatenate([p.feedforward for p in parts]),
