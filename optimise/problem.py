@@ -50,8 +50,9 @@ knee       no counterflexion: each relative knee angle ``<= 0``; every inverse-k
            least ``min_reach_margin`` short of straight (straight knees are singular for the
            inverse kinematics)
 torque     ``|Gamma_j| <= tau_max_j`` (Table IV), as two inequalities; with design margins
-           ``tau_max_j (1 - torque_margin)``, and in double support ``tau_max_j (1 -
-           torque_margin - ds_torque_margin)``
+           ``tau_max_j (1 - torque_margin)``, in double support ``tau_max_j (1 -
+           torque_margin - ds_torque_margin)``, and in single support's first moments ``tau_max_j
+           (1 - torque_margin - liftoff_torque_margin w(t))`` (``liftoff_window``)
 velocity   ``|relative rate_j| <= omega_max_j``, as two inequalities
 power      ``|Gamma_j * rate_j| <= P_max_j``, as two inequalities
 timing     single support at least ``min_ss_duration`` long; with design margins double
@@ -75,6 +76,7 @@ import numpy as np
 
 from gaitspec import landing_limit_field
 
+from .complex_step import as_array
 from .kinematics import joint_angles, joint_rates, point_jacobian, point_jdot_qdot, point_position
 from .layout import GaitLayout
 from .parameters import RobotParameters
@@ -106,7 +108,24 @@ DERIVATIVES = ("differences", "complex_step")
 
 MARGIN_FIELDS = ("min_ds_duration", "swing_clearance", "max_landing_speed", "heel_landing_speed",
                  "min_landing_descent", "friction_margin", "friction_load_reserve", "torque_margin",
-                 "zmp_margin", "min_normal_load", "ds_torque_margin", "max_liftoff_load")
+                 "zmp_margin", "min_normal_load", "ds_torque_margin", "liftoff_torque_margin",
+                 "max_liftoff_load")
+
+#: s: how long after the rear foot leaves the floor the lift-off reserve (``ProblemOptions.
+#: liftoff_torque_margin``) holds in full, and by when it has faded out, linearly (continuous in
+#: the phase's duration, so the solver's derivatives see no jump). The leaving leg's knee
+#: feedback stays near 1 N*m RMS for 0.1-0.12 s after lift-off and then falls to a third of that
+#: (docs/decisions.md).
+LIFTOFF_TRANSIENT = (0.12, 0.16)
+
+
+def liftoff_window(t):
+    """(...) the share of the lift-off reserve in force at ``t`` s after single support starts:
+    1 up to ``LIFTOFF_TRANSIENT[0]``, 0 from ``LIFTOFF_TRANSIENT[1]``, linear between."""
+    full, gone = LIFTOFF_TRANSIENT
+    share = (gone - as_array(t)) / (gone - full)
+    level = share.real  # the branch on the real part: complex-step safe (optimise.complex_step)
+    return np.where(level >= 1.0, 1.0, np.where(level <= 0.0, 0.0, share))
 
 
 @dataclass(frozen=True)
@@ -143,6 +162,9 @@ class ProblemOptions:
     #: in double support, plan with tau_max * (1 - torque_margin - this): the landing
     #: transient's feedback acts there
     ds_torque_margin: float = 0.0
+    #: in single support's first ``LIFTOFF_TRANSIENT``, plan with tau_max * (1 - torque_margin -
+    #: this * liftoff_window(t)): the leaving leg's feedback transient acts there
+    liftoff_torque_margin: float = 0.0
     zmp_margin: float = 0.0            # m: a flat foot's centre of pressure this far inside its sole
     min_normal_load: float = 0.0       # of the weight: every loaded contact carries at least this
     #: of the weight: the rear foot carries at most this at its planned lift-off (the last
@@ -606,16 +628,20 @@ def _knee(st: _Step) -> Blocks:
 
 def _actuator(quantity: str) -> Callable[[_Step], Blocks]:
     """Table IV's torque, velocity or power limit on both phases' samples, as 1 -+ value / limit;
-    the torque limit less ``torque_margin``, and in double support less ``ds_torque_margin``
-    too."""
+    the torque limit less ``torque_margin``, in double support less ``ds_torque_margin`` too,
+    and in single support's first moments less ``liftoff_torque_margin`` (``liftoff_window``)."""
 
     def blocks(st: _Step) -> Blocks:
         problem, traj = st.problem, st.trajectory
         lim, opts = problem.robot.limits, problem.options
         torque_limit = lim.torque * (1.0 - opts.torque_margin)
+        ss_extra = 0.0
+        if opts.liftoff_torque_margin > 0:  # (..., N_ss, 1): by time since single support began
+            since = problem.s_ss * traj.t_ss[..., None]
+            ss_extra = opts.liftoff_torque_margin * liftoff_window(since)[..., None]
         out = []
         for phase, tau, dq, extra in (("ds", st.torques_ds, traj.ds.dq, opts.ds_torque_margin),
-                                      ("ss", st.torques_ss, traj.ss.dq, 0.0)):
+                                      ("ss", st.torques_ss, traj.ss.dq, ss_extra)):
             if quantity == "torque":
                 value, limit = tau, torque_limit - extra * lim.torque
             elif quantity == "velocity":

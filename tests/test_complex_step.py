@@ -99,8 +99,11 @@ def _richardson(problem, z):
 # The constrained split is only piecewise smooth (its active set changes between points), so a
 # difference stencil across a change has no derivative to agree with; it is left out here.
 @pytest.mark.parametrize("split", ["closed_form", "limit_weighted"])
-@pytest.mark.parametrize("base", [pytest.param(ProblemOptions(), id="paper"),
-                                  pytest.param(WALKABLE, id="walkable")])
+@pytest.mark.parametrize("base", [
+    pytest.param(ProblemOptions(), id="paper"), pytest.param(WALKABLE, id="walkable"),
+    # the torque reserves the design loop raises: in double support and just after lift-off
+    pytest.param(dataclasses.replace(WALKABLE, ds_torque_margin=0.05, liftoff_torque_margin=0.05),
+                 id="raised")])
 @pytest.mark.parametrize("gait, speed", [(1, 0.5), (2, 0.8)])
 def test_jacobian_matches_a_richardson_reference(gait, speed, base, split):
     problem, z = _problem(gait, speed, dataclasses.replace(base, split=split))

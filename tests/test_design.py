@@ -11,7 +11,7 @@ from validate.design import LANDING_DESCENT, MARGIN_FOR_CHECK, acting_margin, ma
 #: Every check a replay of either gait reports (gait 2's names include gait 1's).
 MARGIN_FIELDS = ("min_ds_duration", "swing_clearance", "max_landing_speed", "heel_landing_speed",
                  "min_landing_descent", "friction_margin", "friction_load_reserve", "torque_margin", "zmp_margin",
-                 "min_normal_load", "ds_torque_margin", "max_liftoff_load")
+                 "min_normal_load", "ds_torque_margin", "liftoff_torque_margin", "max_liftoff_load")
 
 
 def test_every_row_names_an_optimiser_margin_and_a_sane_rule():
@@ -230,12 +230,18 @@ def test_joints_at_their_limit_raise_the_double_support_reserve_in_half_steps_th
         return {"torque: time at a limit"}
 
     calls = _fake_loop(monkeypatch, robust_gait1_path, verdicts)
-    design_speed(1, 0.5, profile="walkable", out=tmp_path / "out.json", max_rounds=4)
-    raised = [c[1] for c in calls[:4]]
+    design_speed(1, 0.5, profile="walkable", out=tmp_path / "out.json", max_rounds=6)
+    raised = [c[1] for c in calls[:6]]
     assert raised[0] == {}
     assert raised[1] == {"ds_torque_margin": pytest.approx(0.05)}
     assert raised[2] == {"ds_torque_margin": pytest.approx(0.1)}
+    # Then the reserve just after lift-off, in the same half steps, then the reserve everywhere.
     assert raised[3] == {"ds_torque_margin": pytest.approx(0.1),
+                         "liftoff_torque_margin": pytest.approx(0.05)}
+    assert raised[4] == {"ds_torque_margin": pytest.approx(0.1),
+                         "liftoff_torque_margin": pytest.approx(0.1)}
+    assert raised[5] == {"ds_torque_margin": pytest.approx(0.1),
+                         "liftoff_torque_margin": pytest.approx(0.1),
                          "torque_margin": pytest.approx(WALKABLE.torque_margin + 0.05)}
 
 
@@ -299,7 +305,8 @@ def test_a_raise_that_leaves_no_feasible_gait_is_undone_too(monkeypatch, tmp_pat
 
     monkeypatch.setattr(design, "run_optimiser", optimiser)
     result = design_speed(1, 0.5, profile="walkable", out=tmp_path / "out.json", max_rounds=4)
-    assert [c[0] for c in calls] == [None, "infeasible", "round1.json"]
+    # The raise leaves no gait on the paper's knots nor on any other count: it is undone.
+    assert [c[0] for c in calls] == [None] + ["infeasible"] * 4 + ["round1.json"]
     assert result.validated and result.margins == {"swing_clearance": pytest.approx(0.015)}
 
 
@@ -313,10 +320,12 @@ def test_every_relief_row_lowers_an_optimiser_margin_to_a_floor_below_the_walkab
         assert 0 <= floor < getattr(WALKABLE, margin), margin
 
 
-def _infeasible_below(monkeypatch, robust_gait1_path, calls, feasible, knots_help=False):
+def _infeasible_below(monkeypatch, robust_gait1_path, calls, feasible, knots_help=False,
+                      feasible_on=None):
     """Make the faked optimiser write an infeasible gait file (as the real one does, with its
     design margins and knots) and fail, unless ``feasible(margins)``, or, with ``knots_help``,
-    unless it is run on knots other than the paper's."""
+    unless it is run on knots other than the paper's, or unless ``feasible_on(margins, knots)``
+    if that is given."""
     import json
 
     from optimise.problem import WALKABLE
@@ -326,7 +335,11 @@ def _infeasible_below(monkeypatch, robust_gait1_path, calls, feasible, knots_hel
     copying = design.run_optimiser
 
     def optimiser(gait, speed, out, *, margins, **kwargs):
-        if feasible(margins) or (knots_help and kwargs.get("knots") is not None):
+        if feasible_on is not None:
+            found = feasible_on(margins, kwargs.get("knots"))
+        else:
+            found = feasible(margins) or (knots_help and kwargs.get("knots") is not None)
+        if found:
             return copying(gait, speed, out, margins=margins, **kwargs)
         calls.append(("infeasible", dict(margins), None, kwargs.get("knots")))
         doc = json.loads(Path(robust_gait1_path).read_text())
@@ -474,3 +487,32 @@ def test_a_refinement_that_passes_ends_the_search(monkeypatch, tmp_path, robust_
     first = (4 + KNOT_REFINEMENTS[0][0], 2 + KNOT_REFINEMENTS[0][1])
     assert [c[3] for c in calls] == [None, first]
     assert result.validated and result.rounds == 1 and result.knots["to"] == list(first)
+
+
+def test_a_raise_that_leaves_no_gait_on_the_rounds_knots_is_solved_on_the_other_counts(
+        monkeypatch, tmp_path, robust_gait1_path):
+    import json
+
+    from validate.design import design_speed
+
+    def verdicts(start, margins, split):
+        knots = calls[-1][3]
+        if knots == (6, 2):
+            return set() if margins else {"impact: touchdown time", "slip: rear/swing foot speed"}
+        return {"impact: touchdown time"}
+
+    calls = _fake_loop(monkeypatch, robust_gait1_path, verdicts)
+    # The paper's knots: no gait; 5,3 only without a raise; 6,2 always (6,3 never).
+    _infeasible_below(monkeypatch, robust_gait1_path, calls, None,
+                      feasible_on=lambda margins, knots: knots == (6, 2)
+                      or (knots == (5, 3) and not margins))
+    result = design_speed(1, 0.8, profile="walkable", out=tmp_path / "out.json")
+    knots = [c[3] for c in calls]
+    # Round 1 keeps 5,3 (one check failed, against two on 6,2); round 2's raise has no gait on
+    # 5,3, and on the other counts walks on 6,2.
+    assert knots == [None, (5, 3), (6, 2), (6, 3), (5, 3), (6, 2)]
+    assert calls[-1][:2] == ("round1.json", {"min_landing_descent": LANDING_DESCENT})
+    assert result.validated and result.rounds == 2
+    assert result.knots == {"round": 2, "from": [4, 2], "to": [6, 2],
+                            "because": ["no feasible gait (infeasible; binding torque, clearance)"]}
+    assert json.loads((tmp_path / "out.json").read_text())["design"]["knots"] == result.knots

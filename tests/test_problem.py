@@ -79,6 +79,27 @@ def test_the_double_support_reserve_lowers_only_the_double_support_limits(plan):
     assert np.allclose(both[:n_ds], expected.reshape(-1), atol=1e-12)
 
 
+def test_the_lift_off_reserve_lowers_single_supports_first_limits_and_fades(plan):
+    from optimise.problem import LIFTOFF_TRANSIENT
+
+    problem, params, ev = plan
+    limit = ROBOT.limits.torque
+    base = _with(problem, torque_margin=0.1).evaluate(params).constraints["torque"]
+    both = _with(problem, torque_margin=0.1, liftoff_torque_margin=0.2).evaluate(params)
+    n_ds = 2 * ev.torques_ds.size
+    assert np.array_equal(both.constraints["torque"][:n_ds], base[:n_ds])  # double support alone
+    # Each single-support sample plans with 1 - 0.1 - 0.2 w of each limit, w = 1 for the first
+    # 0.12 s after lift-off, 0 from 0.16 s, linear between (written out here by hand).
+    full, gone = LIFTOFF_TRANSIENT
+    since = ev.trajectory.times_ss - ev.trajectory.t_ds
+    share = np.array([1.0 if t <= full else 0.0 if t >= gone else (gone - t) / (gone - full)
+                      for t in since])
+    assert share[0] == 1.0 and share[-1] == 0.0
+    ratio = ev.torques_ss / ((0.9 - 0.2 * share[:, None]) * limit)
+    expected = np.concatenate([1 - ratio, 1 + ratio], -1)
+    assert np.allclose(both.constraints["torque"][n_ds:], expected.reshape(-1), atol=1e-12)
+
+
 def test_the_lift_off_load_cap_bounds_only_the_rear_foot_at_its_planned_lift_off(plan):
     problem, params, ev = plan
     base = ev.constraints["unilateral"]

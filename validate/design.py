@@ -22,11 +22,12 @@ For one gait and speed, starting from a profile's margins (``optimise --profile`
    checks, is the result;
 4. where the margins in force leave no feasible gait at all (a gait's top speeds), the same
    round first gives the trajectory more freedom: it solves again on each ``KNOT_REFINEMENTS``
-   spline knot count, from the same starts, and keeps the best replay; later rounds keep those
-   knots. Only where that finds no gait either is the next ``MARGIN_RELIEF`` margin lowered to
-   its floor, one a round, and the loop goes on from there (unless ``relief`` is off:
-   ``validate range`` first tries other starts); the judge then decides whether the leaner gait
-   walks, on the same terms as any other;
+   spline knot count, from the same starts, and keeps the best replay. Each later round is
+   solved on the knots of the round it builds on, and where its raised margin leaves no gait
+   there, on the other counts (and the paper's) the same way. Only where no count finds a gait
+   is the next ``MARGIN_RELIEF`` margin lowered to its floor, one a round, and the loop goes on
+   from there (unless ``relief`` is off: ``validate range`` first tries other starts); the
+   judge then decides whether the leaner gait walks, on the same terms as any other;
 5. if no round validated, steps 1-4 run again with the paper's double-support split
    (``FALLBACK_SPLITS``), and the better of the two results is kept.
 
@@ -98,9 +99,11 @@ MARGIN_FOR_CHECK = (
     ("SS stance foot", "zmp_margin", "add", 0.01, 0.05),
     # No authority left for the feedback: more torque reserve, first in double support, where
     # the landing transient's feedback saturates the joints (on top of the torque reserve), in
-    # two half steps: at a gait's top speeds the full step leaves no feasible gait. Before the
-    # slips: a foot held by a joint at its limit slides for that reason.
+    # two half steps: at a gait's top speeds the full step leaves no feasible gait; then just
+    # after the rear foot leaves, where the leaving leg's feedback transient does; then
+    # everywhere. Before the slips: a foot held by a joint at its limit slides for that reason.
     ("torque: time at a limit", "ds_torque_margin", "add", 0.05, 0.1),
+    ("torque: time at a limit", "liftoff_torque_margin", "add", 0.05, 0.1),
     ("torque: time at a limit", "torque_margin", "add", 0.05, 0.3),
     # A slide: first of a rear foot that the swing pulls off the floor while it still carries
     # load (gait 1's rear toe may leave with a fifth of the weight on it), so let it leave
@@ -305,6 +308,10 @@ class _Round:
     design_margins: dict
     split: str | None
     clock: str
+    #: The spline knots it was solved on (None: the optimiser's own, the paper's), and where
+    #: they are not the paper's, the move that set them (``DesignResult.knots``).
+    knots: tuple[int, int] | None = None
+    knots_change: dict | None = None
 
     @property
     def score(self) -> tuple[bool, int]:
@@ -330,8 +337,7 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
     infeasible = None
     in_force: dict = {}    # the design margins of the last infeasible attempt's gait file
     first_start = None
-    knots: tuple[int, int] | None = None   # None: the optimiser's own (the paper's)
-    refined: dict | None = None
+    paper_knots: tuple[int, int] | None = None   # the optimiser's own, from its gait files
     with tempfile.TemporaryDirectory() as tmp:
         for round_ in range(1, max_rounds + 1):
             attempt = Path(tmp) / f"round{round_}.json"
@@ -342,17 +348,18 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
                 starts = [warm_start, None] if warm_start is not None else [None]
             else:
                 starts = [base.path] + ([warm_start] if warm_start is not None else [])
+            knots = base.knots if base is not None else None
             entries, failures = _solve_round(
                 gait, speed, attempt, starts, round_=round_, profile=profile, overrides=overrides,
                 split=split, knots=knots, options=options, failed_runs=failed_runs,
                 warm_start=warm_start, log=log)
             for verdict, margins, _ in failures:
                 infeasible, in_force = verdict or infeasible, margins or in_force
-            own = next((k for _, _, k in failures if k is not None), None)
-            if not entries and base is None and knots is None and own is not None:
-                # No gait on the paper's knots: the same margins on richer trajectories.
-                for add_ss, add_ds in KNOT_REFINEMENTS:
-                    trial = (own[0] + add_ss, own[1] + add_ds)
+            if knots is None:
+                paper_knots = paper_knots or next((k for _, _, k in failures if k is not None), None)
+            if not entries and paper_knots is not None:
+                # No gait on these knots: the same margins on the other knot counts.
+                for trial in _knot_counts(paper_knots, exclude=knots):
                     more, _ = _solve_round(
                         gait, speed, attempt, starts, round_=round_, profile=profile,
                         overrides=overrides, split=split, knots=trial, options=options,
@@ -361,21 +368,31 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
                     if any(entry[0][0] for entry in more):
                         break  # a pass: no other count can do better
                 if entries:
-                    knots = max(entries, key=lambda entry: entry[0])[5]
-                    refined = {"round": round_, "from": list(own), "to": list(knots),
-                               "because": [_no_gait(infeasible)]}
-                    log(f"round {round_}: knots {own[0]},{own[1]} -> {knots[0]},{knots[1]} "
-                        f"(single, double support): {refined['because'][0]}")
+                    moved = max(entries, key=lambda entry: entry[0])[5]
+                    log(f"round {round_}: knots {_knots_text(knots or paper_knots)} -> "
+                        f"{_knots_text(moved or paper_knots)} (single, double support): "
+                        f"{_no_gait(infeasible)}")
             rounds = round_
             if entries:
-                _, chosen_path, validation, begin, clock, _ = max(entries, key=lambda entry: entry[0])
+                _, chosen_path, validation, begin, clock, chosen_knots = max(
+                    entries, key=lambda entry: entry[0])
                 chosen_path.replace(attempt)
                 if base is None:
                     first_start = "cold" if begin is None else "warm"
                 doc = json.loads(attempt.read_text())
                 solver = doc.get("solver", {})
+                if chosen_knots is None:
+                    paper_knots = paper_knots or _file_knots(attempt)
+                if chosen_knots == knots:  # the base's knots, and how they were reached
+                    change = base.knots_change if base is not None else None
+                elif chosen_knots is None:
+                    change = None
+                else:
+                    change = {"round": round_, "from": list(paper_knots), "to": list(chosen_knots),
+                              "because": [_no_gait(infeasible)]}
                 this = _Round(attempt, validation, dict(overrides), chain,
-                              dict(solver.get("design_margins", {})), solver.get("split"), clock)
+                              dict(solver.get("design_margins", {})), solver.get("split"), clock,
+                              chosen_knots, change)
                 log(f"round {round_}: {validation.status.value} {validation.passed_count}/"
                     f"{len(validation.checks)} with {overrides or 'the profile'}"
                     + (f" on the {clock} clock" if clock != options.clock else "")
@@ -383,7 +400,7 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
                 if best is None or this.score > best.score:
                     best = this
                     _write(out, doc, profile, list(chain), lowered, round_, validation, clock,
-                           refined)
+                           this.knots_change)
                 if base is None or this.score >= base.score:
                     base, tried = this, set()
                 if this.score[0]:
@@ -411,7 +428,7 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
     return DesignResult(gait=gait, speed=speed, profile=profile, rounds=rounds, feasible=True,
                         path=out, validation=best.validation, raises=best.raises,
                         margins=best.margins, first_start=first_start, split=best.split,
-                        clock=best.clock, lowered=lowered, knots=refined)
+                        clock=best.clock, lowered=lowered, knots=best.knots_change)
 
 
 def _solve_round(gait: int, speed: float, attempt: Path, starts, *, round_: int, profile: str,
@@ -447,6 +464,20 @@ def _solve_round(gait: int, speed: float, attempt: Path, starts, *, round_: int,
         if validation.status is CheckStatus.PASS:
             break  # no start can do better
     return entries, failures
+
+
+def _knot_counts(paper: tuple[int, int], *, exclude: tuple[int, int] | None):
+    """The knot counts a round without a gait tries next, in order: the ``KNOT_REFINEMENTS`` of
+    the ``paper``'s, then (for a round that was on refined knots) the paper's own (None);
+    never ``exclude``, the knots just tried."""
+    counts = [(paper[0] + ss, paper[1] + ds) for ss, ds in KNOT_REFINEMENTS]
+    if exclude is not None:
+        counts = [c for c in counts if c != exclude] + [None]
+    return counts
+
+
+def _knots_text(knots: tuple[int, int] | None) -> str:
+    return "the optimiser's own" if knots is None else f"{knots[0]},{knots[1]}"
 
 
 def _file_knots(path: Path) -> tuple[int, int] | None:
