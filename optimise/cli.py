@@ -336,10 +336,9 @@ def summary_lines(sol) -> list[str]:
 
 def _run_solve(args) -> int:
     from .gaitfile import gait_document, write_gait_file
+    from .layout import GaitLayout
     from .problem import GaitProblem
     from .sweep import solve_speed
-
-    from .layout import GaitLayout
 
     limits = _torque_limits(args)
     robot = _robot(limits)

@@ -367,11 +367,6 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
                     entries += more
                     if any(entry[0][0] for entry in more):
                         break  # a pass: no other count can do better
-                if entries:
-                    moved = max(entries, key=lambda entry: entry[0])[5]
-                    log(f"round {round_}: knots {_knots_text(knots or paper_knots)} -> "
-                        f"{_knots_text(moved or paper_knots)} (single, double support): "
-                        f"{_no_gait(infeasible)}")
             rounds = round_
             if entries:
                 _, chosen_path, validation, begin, clock, chosen_knots = max(
@@ -382,7 +377,11 @@ def _design_loop(gait: int, speed: float, *, profile: str, out: Path, split: str
                 doc = json.loads(attempt.read_text())
                 solver = doc.get("solver", {})
                 if chosen_knots is None:
-                    paper_knots = paper_knots or _file_knots(attempt)
+                    paper_knots = paper_knots or _solver_knots(solver)
+                if chosen_knots != knots:
+                    log(f"round {round_}: knots {_knots_text(knots or paper_knots)} -> "
+                        f"{_knots_text(chosen_knots or paper_knots)} (single, double support): "
+                        f"{_no_gait(infeasible)}")
                 if chosen_knots == knots:  # the base's knots, and how they were reached
                     change = base.knots_change if base is not None else None
                 elif chosen_knots is None:
@@ -439,8 +438,8 @@ def _solve_round(gait: int, speed: float, attempt: Path, starts, *, round_: int,
     replay each gait found, until one passes.
 
     Returns (entries, failures): per gait found, (score, gait file, verdict, start, clock,
-    knots); per start that found none, the optimiser's verdict and design margins from the gait
-    file it wrote (``_infeasible_attempt``) and that file's knots (``_file_knots``)."""
+    knots); per start that found none, the optimiser's verdict, design margins and knots from
+    the gait file it wrote (``_infeasible_attempt``)."""
     entries, failures = [], []
     seeds_tried = False
     tag = "" if knots is None else f"k{knots[0]}-{knots[1]}."
@@ -455,7 +454,7 @@ def _solve_round(gait: int, speed: float, attempt: Path, starts, *, round_: int,
         except (GaitSourceError, GaitFileError) as exc:
             log(f"round {round_}: no feasible gait from {_start_name(begin, warm_start)}"
                 + ("" if knots is None else f" on knots {knots[0]},{knots[1]}") + f" ({exc})")
-            failures.append((*_infeasible_attempt(path, overrides), _file_knots(path)))
+            failures.append(_infeasible_attempt(path, overrides))
             # The optimiser tries the shipped seeds after a failed warm start itself.
             seeds_tried = True
             continue
@@ -480,12 +479,12 @@ def _knots_text(knots: tuple[int, int] | None) -> str:
     return "the optimiser's own" if knots is None else f"{knots[0]},{knots[1]}"
 
 
-def _file_knots(path: Path) -> tuple[int, int] | None:
-    """(single, double support) spline knots a gait file was solved on, None if it says not."""
+def _solver_knots(solver: dict) -> tuple[int, int] | None:
+    """(single, double support) spline knots a gait file's ``solver`` entry was solved on, None
+    if it says not."""
     try:
-        solver = json.loads(Path(path).read_text())["solver"]
         return int(solver["n_ss"]), int(solver["n_ds"])
-    except (OSError, ValueError, KeyError, TypeError):
+    except (KeyError, TypeError, ValueError):
         return None
 
 
@@ -558,14 +557,14 @@ def _next_relief(in_force: dict, round_: int, infeasible: dict | None) -> Raise 
     return None
 
 
-def _infeasible_attempt(attempt: Path, overrides: dict) -> tuple[dict | None, dict | None]:
+def _infeasible_attempt(attempt: Path, overrides: dict):
     """From an infeasible attempt's gait file, read once: the optimiser's status and binding
-    families (with the ``overrides`` tried), and the design margins it was solved with; None for
-    what the file does not hold."""
+    families (with the ``overrides`` tried), the design margins it was solved with, and its
+    spline knots (``_solver_knots``); None for what the file does not hold."""
     try:
         solver = json.loads(Path(attempt).read_text())["solver"]
     except (OSError, ValueError, KeyError, TypeError):
-        return None, None
+        return None, None, None
     try:
         verdict = {"status": str(solver["status"]), "binding": [str(b) for b in solver["binding"]],
                    "margins": dict(overrides)}
@@ -575,7 +574,7 @@ def _infeasible_attempt(attempt: Path, overrides: dict) -> tuple[dict | None, di
         margins = {str(k): v for k, v in solver["design_margins"].items()}
     except (KeyError, TypeError, AttributeError):
         margins = None
-    return verdict, margins
+    return verdict, margins, _solver_knots(solver)
 
 
 def walking_verdict(plan, options: ReplayOptions) -> tuple[Validation, str]:

@@ -267,18 +267,24 @@ def load_replay_model(*, model_path: str | Path = DEFAULT_MODEL_PATH,
     contact settings of a ``CONTACT_VARIANTS`` entry, and other actuator torque limits:
     ``mujoco_model.with_torque_limits``). A fresh copy each call: the compiled model is kept per
     file (by its modification time) and settings, since replays load it often."""
-    path = Path(model_path)
     limits = dict(torque_limits or {})
-    key = (str(path.resolve()), path.stat().st_mtime_ns if path.is_file() else None, friction,
-           contact, tuple(limits.items()))
+    key = (*_file_key(model_path), friction, contact, tuple(limits.items()))
     if key not in _COMPILED:
         _COMPILED.clear()  # one model at a time: a changed file or other settings replace it
         _COMPILED[key] = with_torque_limits(
-            _compile_replay_model(model_path=path, friction=friction, contact=contact), limits)
+            _compile_replay_model(model_path=Path(model_path), friction=friction, contact=contact),
+            limits)
     return copy.deepcopy(_COMPILED[key])
 
 
 _COMPILED: dict = {}
+
+
+def _file_key(model_path: str | Path) -> tuple:
+    """A model file as the caches know it: its resolved path and modification time, so that an
+    edited file is compiled again."""
+    path = Path(model_path)
+    return str(path.resolve()), path.stat().st_mtime_ns if path.is_file() else None
 
 
 def _compile_replay_model(*, model_path: Path, friction: float | None,
@@ -389,10 +395,9 @@ def _servo_models(options: ReplayOptions, error: ModelError):
     models are only read by the rollouts, so replays on several threads may share them."""
     if error is not NOMINAL:
         return _build_servo_models(options, error)
-    path = Path(options.model_path)
-    key = (str(path.resolve()), path.stat().st_mtime_ns if path.is_file() else None,
-           options.friction, options.contact, options.torque_limits, options.kp, options.kd,
-           options.rear_compliance, options.swing_ankle)
+    key = (*_file_key(options.model_path), options.friction, options.contact,
+           options.torque_limits, options.kp, options.kd, options.rear_compliance,
+           options.swing_ankle)
     with _SERVO_LOCK:
         if key not in _SERVO_MODELS:
             built = _build_servo_models(options, error)
@@ -433,14 +438,14 @@ class _Part:
     step: int
     samples: StepSamples
     ds: bool
-
-    @property
-    def tau(self) -> np.ndarray:
-        return self.samples.tau
     ctrl: np.ndarray
     feedforward: np.ndarray
     kp: np.ndarray
     kd: np.ndarray
+
+    @property
+    def tau(self) -> np.ndarray:
+        return self.samples.tau
 
 
 class _Replayer:
@@ -681,13 +686,13 @@ def _trace(replayer: _Replayer, parts: list[_Part], step_start: np.ndarray,
     columns = [np.concatenate([np.arange(sl[m].start, sl[m].stop) for m in names])
                for names in groups.values()]
     gathered = sd[:, np.concatenate(columns)]
-    bounds = dict(zip(groups, np.cumsum([0] + [c.size for c in columns])[:-1]))
+    edges = np.cumsum([0] + [c.size for c in columns])
+    spans = {group: (a, b) for group, a, b in zip(groups, edges[:-1], edges[1:])}
 
     def stack(group):
         """(n, sensors of the group, dim): the group's sensors side by side."""
-        a = bounds[group]
-        size = sum(sl[m].stop - sl[m].start for m in groups[group])
-        return gathered[:, a:a + size].reshape(n, len(groups[group]), -1)
+        a, b = spans[group]
+        return gathered[:, a:b].reshape(n, len(groups[group]), -1)
 
     contact = stack("contact")  # (n, 2, 10): found, force, torque, pos
     return SimTrace(
