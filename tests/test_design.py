@@ -221,7 +221,7 @@ def test_a_margin_at_its_bound_gives_way_to_the_next_row(monkeypatch, tmp_path,
     assert not result.validated and result.first_start == "cold" and result.raises == ()
 
 
-def test_joints_at_their_limit_raise_the_double_support_reserve_in_half_steps_then_the_reserve(
+def test_joints_at_their_limit_raise_both_transients_reserves_in_half_steps_then_the_reserve(
         monkeypatch, tmp_path, robust_gait1_path):
     from optimise.problem import WALKABLE
     from validate.design import design_speed
@@ -233,9 +233,11 @@ def test_joints_at_their_limit_raise_the_double_support_reserve_in_half_steps_th
     design_speed(1, 0.5, profile="walkable", out=tmp_path / "out.json", max_rounds=6)
     raised = [c[1] for c in calls[:6]]
     assert raised[0] == {}
+    # The first half step in double support, then just after lift-off; then the second halves
+    # in the same order; then the reserve everywhere.
     assert raised[1] == {"ds_torque_margin": pytest.approx(0.05)}
-    assert raised[2] == {"ds_torque_margin": pytest.approx(0.1)}
-    # Then the reserve just after lift-off, in the same half steps, then the reserve everywhere.
+    assert raised[2] == {"ds_torque_margin": pytest.approx(0.05),
+                         "liftoff_torque_margin": pytest.approx(0.05)}
     assert raised[3] == {"ds_torque_margin": pytest.approx(0.1),
                          "liftoff_torque_margin": pytest.approx(0.05)}
     assert raised[4] == {"ds_torque_margin": pytest.approx(0.1),

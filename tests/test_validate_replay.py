@@ -234,3 +234,43 @@ def test_replay_options_reject_bad_torque_limits(limits, message):
     with pytest.raises(ValueError) as err:
         ReplayOptions(torque_limits=limits)
     assert str(err.value) == message
+
+
+def test_replays_keep_the_plans_samples_and_their_data_without_changing_a_bit(gait1):
+    from validate.model_errors import sample_model_errors
+    from validate.replay import _PLAN_SAMPLES
+
+    def arrays(trace):
+        out = {f: getattr(trace, f) for f in ("qpos", "qvel", "torque", "foot_force", "foot_cop",
+                                              "foot_contacts", "floor_contacts", "points",
+                                              "point_vel", "ctrl", "feedforward", "kp", "kd")}
+        out.update({f"ref.{f}": getattr(trace.ref, f) for f in ("qpos", "qvel", "joint_q",
+                                                                 "torque", "step", "tau")})
+        return out
+
+    options = ReplayOptions(steps=2)
+    _PLAN_SAMPLES.clear()
+    first = arrays(replay(gait1, options))           # evaluates the plan
+    again = arrays(replay(gait1, options))           # from the kept samples and data
+    replay(gait1, options, error=sample_model_errors(1)[0])  # another model on this thread
+    after_other = arrays(replay(gait1, options))
+    for name, value in first.items():
+        assert np.array_equal(value, again[name]), name
+        assert np.array_equal(value, after_other[name]), name
+
+
+def test_sensor_columns_are_a_view_where_adjacent_and_gathered_elsewhere():
+    from validate.replay import sensor_columns
+
+    sd = np.arange(40.0).reshape(4, 10)
+    adjacent = np.array([[2, 3, 4], [5, 6, 7]])
+    view = sensor_columns(sd, adjacent)
+    assert view.shape == (4, 2, 3) and np.shares_memory(view, sd)
+    apart = np.array([[2, 3, 4], [8, 9, 0]])
+    gathered = sensor_columns(sd, apart)
+    assert not np.shares_memory(gathered, sd)
+    for index, got in ((adjacent, view), (apart, gathered)):
+        for i in range(4):  # row by row, element by element
+            for j in range(2):
+                for k in range(3):
+                    assert got[i, j, k] == 10 * i + index[j, k]

@@ -11,7 +11,9 @@ The replay alone is then compared with MuJoCo's bare rollout of the same model: 
 controls. Both are medians of ``--repeat`` runs of processor time (``time.process_time``: what
 this process computed, not what other jobs on a shared machine took) measured alternately in
 the same loop; the event clock's replay should run at no less
-than ``TARGET_RATE_RATIO`` of the bare rate. No timing is asserted anywhere.
+than ``TARGET_RATE_RATIO`` of the bare rate. A plan's first replay evaluates the plan at the
+controller's time grids, which its later replays (the other clock's, the weak plans', an
+ensemble's) reuse; its rate is shown too. No timing is asserted anywhere.
 """
 
 from __future__ import annotations
@@ -26,8 +28,10 @@ TARGET_RECORDED = 20.0  # x real time with a Rerun recording
 TARGET_RATE_RATIO = 0.9  # the replay's rate against the bare rollout's
 
 
-def _replay_against_bare(plan, options, repeat: int) -> tuple[float, float, float]:
-    """Median processor times (s) of the replay and of the bare rollout, and the simulated time."""
+def _replay_against_bare(plan, options, repeat: int) -> tuple[float, float, float, float]:
+    """Median processor times (s) of the replay, of a plan's first replay (the plan's samples
+    evaluated, ``replay._PLAN_SAMPLES``, where later replays of the plan reuse them) and of the
+    bare rollout, and the simulated time."""
     import statistics
     import time
 
@@ -35,7 +39,7 @@ def _replay_against_bare(plan, options, repeat: int) -> tuple[float, float, floa
     import mujoco.rollout
     import numpy as np
 
-    from .replay import initial_state, load_replay_model, replay
+    from .replay import _PLAN_SAMPLES, initial_state, load_replay_model, replay
     from .servo import with_pd
 
     trace = replay(plan, options)
@@ -48,16 +52,22 @@ def _replay_against_bare(plan, options, repeat: int) -> tuple[float, float, floa
     state = np.empty(mujoco.mj_stateSize(model, spec))
     mujoco.mj_getState(model, data, state, spec)
     ctrl = np.ascontiguousarray(trace.ctrl)[None]
-    replays, bares = [], []
+    replays, firsts, bares = [], [], []
     for _ in range(repeat):
         t0 = time.process_time()
         replay(plan, options)
         t1 = time.process_time()
         mujoco.rollout.rollout(model, data, state[None], ctrl)
         t2 = time.process_time()
+        _PLAN_SAMPLES.clear()
+        t3 = time.process_time()
+        replay(plan, options)
+        t4 = time.process_time()
         replays.append(t1 - t0)
         bares.append(t2 - t1)
-    return statistics.median(replays), statistics.median(bares), float(trace.t.size * trace.timestep)
+        firsts.append(t4 - t3)
+    return (statistics.median(replays), statistics.median(firsts), statistics.median(bares),
+            float(trace.t.size * trace.timestep))
 
 
 def _best(fn, repeat: int):
@@ -107,13 +117,14 @@ def main(argv: list[str] | None = None) -> int:
               f"recording {outcome.record_time * 1e3:.1f} ms")
     print(f"  recording size {size / 1e6:.1f} MB")
     for clock in ("event", "plan"):
-        replay_time, bare_time, simulated = _replay_against_bare(
+        replay_time, first_time, bare_time, simulated = _replay_against_bare(
             plan, ReplayOptions(steps=args.steps, clock=clock), max(args.repeat, 5))
         ratio = bare_time / replay_time
         print(f"  replay alone, {clock} clock: {simulated / replay_time:6.1f}x real time; bare "
               f"rollout of the same {simulated:.2f} s {simulated / bare_time:6.1f}x; replay rate "
-              f"{ratio:.0%} of the bare rate (target {TARGET_RATE_RATIO:.0%}: "
-              f"{'met' if ratio >= TARGET_RATE_RATIO else 'NOT met'}; medians of processor time)")
+              f"{ratio:.1%} of the bare rate (target {TARGET_RATE_RATIO:.0%}: "
+              f"{'met' if ratio >= TARGET_RATE_RATIO else 'NOT met'}; medians of processor time); "
+              f"a plan's first replay {bare_time / first_time:.1%}")
     return 0
 
 

@@ -97,11 +97,15 @@ MARGIN_FOR_CHECK = (
     # A flat foot rolling onto an edge: keep its centre of pressure further inside.
     ("DS front foot", "zmp_margin", "add", 0.01, 0.05),
     ("SS stance foot", "zmp_margin", "add", 0.01, 0.05),
-    # No authority left for the feedback: more torque reserve, first in double support, where
-    # the landing transient's feedback saturates the joints (on top of the torque reserve), in
-    # two half steps: at a gait's top speeds the full step leaves no feasible gait; then just
-    # after the rear foot leaves, where the leaving leg's feedback transient does; then
-    # everywhere. Before the slips: a foot held by a joint at its limit slides for that reason.
+    # No authority left for the feedback: more torque reserve (on top of the torque reserve)
+    # where the feedback transients saturate the joints, first in double support, where the
+    # landing's does, then just after the rear foot leaves, where the leaving leg's does; in
+    # half steps, each transient's first half before either's second (at a gait's top speeds
+    # a full step leaves no feasible gait, and the two transients' feedback is alike in size);
+    # then everywhere. Before the slips: a foot held by a joint at its limit slides for that
+    # reason.
+    ("torque: time at a limit", "ds_torque_margin", "add", 0.05, 0.05),
+    ("torque: time at a limit", "liftoff_torque_margin", "add", 0.05, 0.05),
     ("torque: time at a limit", "ds_torque_margin", "add", 0.05, 0.1),
     ("torque: time at a limit", "liftoff_torque_margin", "add", 0.05, 0.1),
     ("torque: time at a limit", "torque_margin", "add", 0.05, 0.3),
@@ -537,8 +541,9 @@ def _next_raise(gait: int, base: _Round, tried: set, round_: int) -> Raise | Non
         margin = acting_margin(margin, gait, current)
         before = current.get(margin)
         after = raise_margin(before, how, amount, bound)
-        if before is not None and math.isfinite(before) and after == before:
-            continue  # at its bound already: the next row's margin
+        if (before is not None and math.isfinite(before)
+                and (after <= before if how == "add" else after >= before)):
+            continue  # at or past its bound already: the next row's margin
         if (margin, after) in tried:
             continue  # made the replay worse from this base: the next row's margin
         return Raise(round=round_, margin=margin, before=before, after=after,

@@ -31,6 +31,8 @@ SWAP_COORDINATES = np.array(gaitspec.SWAP_COORDINATES)
 SWAP_JOINTS = np.array(gaitspec.SWAP_JOINTS)
 #: Index in MuJoCo's qpos of each actuated joint, in the actuator order.
 ACTUATOR_QPOS = np.array([MUJOCO_JOINTS.index(j) for j in ACTUATED_JOINTS])
+#: Index in MuJoCo's qpos of the trunk's x.
+ROOT_X = MUJOCO_JOINTS.index("root_x")
 CONTACT_CODES = {"none": 0, "heel": 1, "toe": 2, "flat": 3}
 #: A time that rounding puts a hair before a step boundary still belongs to the new step.
 BOUNDARY_EPS = 1e-9  # s
@@ -141,8 +143,9 @@ class StepSamples:
     are placed one after another (``place``): x from each step's own origin.
 
     tau (m,), ds (m,) bool; q_abs, dq_abs (m, 9); torque (m, 6); grf (m, 2, 3); contact (m, 2):
-    as in ``Reference``. A step's samples depend on the step only through its parity, so a
-    replay evaluates them once per parity and phase and places them on every step.
+    as in ``Reference``; qpos, qvel (m, 9): q_abs, dq_abs in MuJoCo's coordinates. A step's
+    samples depend on the step only through its parity, so a replay evaluates them once per
+    parity and phase and places them on every step.
     """
 
     tau: np.ndarray
@@ -152,15 +155,19 @@ class StepSamples:
     torque: np.ndarray
     grf: np.ndarray
     contact: np.ndarray
+    qpos: np.ndarray
+    qvel: np.ndarray
 
     def take(self, samples: slice) -> "StepSamples":
         """The ``samples`` (a slice) of these."""
         return StepSamples(*(getattr(self, f.name)[samples] for f in fields(self)))
 
     @staticmethod
-    def concatenate(parts) -> "StepSamples":
-        """The samples of ``parts`` one after another."""
-        return StepSamples(*(np.concatenate([getattr(p, f.name) for p in parts])
+    def concatenate(parts, counts=None) -> "StepSamples":
+        """The samples of ``parts`` one after another (with ``counts``: the first
+        ``counts[i]`` of part i)."""
+        ends = [None] * len(parts) if counts is None else counts
+        return StepSamples(*(np.concatenate([getattr(p, f.name)[:m] for p, m in zip(parts, ends)])
                              for f in fields(StepSamples)))
 
 
@@ -189,7 +196,7 @@ def step_samples(plan: GaitPlan, tau, *, ds, odd) -> StepSamples:
     grf[odd] = grf[odd][:, ::-1]
     contact[odd] = contact[odd][:, ::-1]
     return StepSamples(tau=tau, ds=ds, q_abs=q, dq_abs=dq, torque=torque, grf=grf,
-                       contact=contact)
+                       contact=contact, qpos=absolute_to_mujoco(q), qvel=absolute_to_mujoco(dq))
 
 
 def place(plan: GaitPlan, t, step, samples: StepSamples) -> Reference:
@@ -198,12 +205,14 @@ def place(plan: GaitPlan, t, step, samples: StepSamples) -> Reference:
     k = np.asarray(step, dtype=int)
     q = samples.q_abs.copy()
     q[:, gaitspec.X] += k * plan.step_length
-    qpos = absolute_to_mujoco(q)
-    qvel = absolute_to_mujoco(samples.dq_abs)
-    return Reference(t=np.asarray(t, dtype=float), qpos=qpos, qvel=qvel, q_abs=q,
+    # MuJoCo's x is the paper's x alone (``coordinates``), so the step's advance moves it only.
+    qpos = samples.qpos.copy()
+    qpos[:, ROOT_X] = q[:, gaitspec.X]
+    return Reference(t=np.asarray(t, dtype=float), qpos=qpos, qvel=samples.qvel, q_abs=q,
                      dq_abs=samples.dq_abs, joint_q=qpos[:, ACTUATOR_QPOS],
-                     joint_qd=qvel[:, ACTUATOR_QPOS], torque=samples.torque, grf=samples.grf,
-                     contact=samples.contact, step=k, tau=samples.tau, ds=samples.ds)
+                     joint_qd=samples.qvel[:, ACTUATOR_QPOS], torque=samples.torque,
+                     grf=samples.grf, contact=samples.contact, step=k, tau=samples.tau,
+                     ds=samples.ds)
 
 
 def stance_leg(step: np.ndarray | int) -> np.ndarray | int:

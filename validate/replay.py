@@ -33,6 +33,7 @@ from __future__ import annotations
 import copy
 import math
 import threading
+import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -333,8 +334,10 @@ def sensor_slices(model: mujoco.MjModel) -> dict[str, slice]:
     return out
 
 
-def initial_state(model: mujoco.MjModel, plan: GaitPlan) -> tuple[np.ndarray, np.ndarray, float]:
-    """qpos, qvel (9,) of the first sample, with the planned contact points exactly on the floor.
+def initial_state(model: mujoco.MjModel, plan: GaitPlan, *, data: mujoco.MjData | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, float]:
+    """qpos, qvel (9,) of the first sample, with the planned contact points exactly on the floor
+    (``data``: a MjData of ``model`` to compute in, reset first; default a new one).
 
     The hip height is shifted so that the lowest planned-loaded site (heel and/or toe of each
     foot per the file's contact labels) is at z = 0; the returned float is the largest height of
@@ -342,7 +345,10 @@ def initial_state(model: mujoco.MjModel, plan: GaitPlan) -> tuple[np.ndarray, np
     """
     qpos = absolute_to_mujoco(plan.q[0])
     qvel = absolute_to_mujoco(plan.dq[0])
-    data = mujoco.MjData(model)
+    if data is None:
+        data = mujoco.MjData(model)
+    else:
+        mujoco.mj_resetData(model, data)
     data.qpos[:] = qpos
     mujoco.mj_kinematics(model, data)
     heights = []
@@ -420,6 +426,46 @@ def _runner() -> mujoco.rollout.Rollout:
     return _RUNNERS.rollout
 
 
+def _thread_data(model: mujoco.MjModel) -> mujoco.MjData:
+    """This thread's MjData for ``model``, kept while replays run on the same model (the
+    nominal robot's servo models are kept, ``_servo_models``): creating one costs as much as
+    dozens of simulated steps. Every use sets the whole state it reads first."""
+    kept = getattr(_RUNNERS, "data", None)
+    if kept is None or kept[0] is not model:
+        kept = _RUNNERS.data = (model, mujoco.MjData(model))
+    return kept[1]
+
+
+class _PlanSamples:
+    """The plan's samples (``StepSamples``, and what is made of them alone) at the controller's
+    time grids, kept for the plan last replayed: its replays (both clocks, the weak plans', an
+    ensemble's) evaluate the same grids, and evaluating the plan costs more than everything
+    else a replay does in Python. A plan is immutable (read-only arrays), so its samples are
+    too."""
+
+    def __init__(self):
+        self._plan = None
+        self._grids: dict = {}
+        self._lock = threading.Lock()
+
+    def get(self, plan: GaitPlan, key: tuple, evaluate):
+        """What ``evaluate()`` gives for grid ``key`` of ``plan``, evaluated once."""
+        with self._lock:
+            if self._plan is None or self._plan() is not plan:
+                self._plan, self._grids = weakref.ref(plan), {}
+            grids = self._grids
+        if key not in grids:
+            grids[key] = evaluate()
+        return grids[key]
+
+    def clear(self) -> None:
+        with self._lock:
+            self._plan, self._grids = None, {}
+
+
+_PLAN_SAMPLES = _PlanSamples()
+
+
 #: Samples simulated in one go while the controller waits for an event near a phase's planned
 #: end: each rollout call costs about as much as a few simulated steps, and every sample past
 #: the event is simulated in vain, so a few milliseconds balance the two.
@@ -430,9 +476,11 @@ DETECTION_LOOKAHEAD = 4
 
 @dataclass(frozen=True)
 class _Part:
-    """Samples of one phase as replayed: sensordata (m, nsensor), the reference's step index,
-    the plan's samples at its plan times (``StepSamples``, tau (m,)), phase, controls (m, 6) and
-    the servo gains in force (m, 6) each."""
+    """The first ``count`` samples of one phase as replayed: sensordata (count, nsensor), the
+    reference's step index, the plan's samples at its plan times (``StepSamples``, at least
+    ``count``), phase, controls and the feedforward sent (at least count, 6) each, and the
+    servo gains in force: ``gains`` (Kp, Kd (6,)), the first ``n_window`` samples at
+    ``window_gains`` (an impact window's)."""
 
     sensordata: np.ndarray
     step: int
@@ -440,12 +488,10 @@ class _Part:
     ds: bool
     ctrl: np.ndarray
     feedforward: np.ndarray
-    kp: np.ndarray
-    kd: np.ndarray
-
-    @property
-    def tau(self) -> np.ndarray:
-        return self.samples.tau
+    count: int
+    gains: tuple[np.ndarray, np.ndarray]
+    window_gains: tuple[np.ndarray, np.ndarray]
+    n_window: int
 
 
 class _Replayer:
@@ -453,7 +499,9 @@ class _Replayer:
 
     Each phase is one or a few ``mujoco.rollout`` calls on the servo model with that phase's
     gains; the state at a phase's last kept sample starts the next one, so the physics runs in C
-    throughout and Python only cuts it at the controller's events.
+    throughout and Python only cuts it at the controller's events. The rollouts write the
+    sensors straight into one buffer for the whole replay (``sensordata``), each phase after the
+    samples kept of the phase before.
     """
 
     def __init__(self, plan: GaitPlan, options: ReplayOptions, error: ModelError):
@@ -464,13 +512,36 @@ class _Replayer:
         self.weight = robot_weight(self.base)
         self.offset = np.asarray(error.joint_offset, dtype=float)
         self.n_window = int(round(options.impact_window / self.dt))
-        self.data = mujoco.MjData(self.models[(True, 1)])
-        self.scratch = mujoco.MjData(self.models[(True, 1)])
-        self.sl = sensor_slices(self.models[(True, 1)])
+        model = self.models[(True, 1)]
+        self.data = _thread_data(model)
+        self.sl = sensor_slices(model)
+        # Per event and stance leg: the sensordata column the controller watches, and its
+        # threshold (``_event``).
+        self.events = {}
+        for st in (1, 2):
+            self.events[("touchdown", st)] = (self.sl[f"contact_foot{3 - st}"].start + 3,
+                                              TOUCHDOWN_LOAD_FRACTION * self.weight)
+            self.events[("forefoot", st)] = (self.sl[f"pos_toe{st}"].start + 2,
+                                             FOREFOOT_TOE_HEIGHT)
         self.reaction = REACTION_SAMPLES + int(round(error.delay / self.dt))
         self._control_cache: dict = {}
-        self.nstate = mujoco.mj_stateSize(self.models[(True, 1)],
-                                          mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        self.nstate = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        self.n_ds = max(1, int(round(plan.t_ds / self.dt)))
+        self.n_ss = max(1, int(round(plan.t_ss / self.dt)))
+        self.n_late = int(round(LATE_LIMIT / self.dt))
+        self.n_tail = int(round(POST_LANDING_TIME / self.dt))
+        self.n_plan_clock = int(round((options.steps * plan.step_time + POST_LANDING_TIME)
+                                      / self.dt))
+        # Samples the replay may simulate: every phase to its latest end (or the plan clock's
+        # grid), and the states of the longest rollout (a phase's, or the plan clock's piece).
+        if options.clock == "plan":
+            capacity = longest = self.n_plan_clock
+        else:
+            longest = max(self.n_ds, self.n_ss) + self.n_late
+            capacity = options.steps * (self.n_ds + self.n_ss + 2 * self.n_late) + self.n_tail
+        self.sensordata = np.empty((capacity, model.nsensordata))
+        self.states = np.empty((longest, self.nstate))
+        self.filled = 0  # samples of ``sensordata`` kept so far
 
     # --- one phase -------------------------------------------------------------------------
     def _controls(self, step: int, ds: bool, tau: np.ndarray):
@@ -483,60 +554,67 @@ class _Replayer:
         key = (step % 2, ds, float(tau[0]), tau.size)
         if key not in self._control_cache:
             p, d = self.gains[(ds, int(stance_leg(step)))]
-            parity = np.full(tau.size, step % 2)
-            samples = step_samples(self.plan, tau, ds=np.full(tau.size, ds), odd=parity == 1)
-            ref = place(self.plan, tau, parity, samples)
+            samples, ref = _PLAN_SAMPLES.get(
+                self.plan, (step % 2, ds, float(tau[0]), tau.size, self.dt),
+                lambda: self._phase_samples(step % 2, ds, tau))
             scale = self.options.torque_scale
             ctrl = control_sequence(ref, p, d, torque_scale=scale, joint_offset=self.offset)
             self._control_cache[key] = (ctrl, scale * ref.torque, d * ref.joint_qd, samples)
         return self._control_cache[key]
 
-    def _rollout(self, model, state: np.ndarray, ctrl: np.ndarray):
+    def _phase_samples(self, parity: int, ds: bool, tau: np.ndarray):
+        """The plan's samples at ``tau`` (m,) of a phase of steps of ``parity``, and those
+        placed on a step of that parity (``Reference``, for the controls)."""
+        steps = np.full(tau.size, parity)
+        samples = step_samples(self.plan, tau, ds=np.full(tau.size, ds), odd=steps == 1)
+        return samples, place(self.plan, tau, steps, samples)
+
+    def _rollout(self, model, state: np.ndarray, ctrl: np.ndarray, states: np.ndarray,
+                 sensordata: np.ndarray) -> None:
+        """Roll ``ctrl`` (m, 6) out from ``state`` (nstate,) into ``states`` (m, nstate) and
+        ``sensordata`` (m, nsensordata), C-contiguous views of the replay's buffers (``state``
+        may be a row of ``self.states`` outside ``states``: it is read before any is written)."""
         # Shapes and types are right by construction, so MuJoCo's own checks are skipped.
-        n = ctrl.shape[0]
-        states = np.empty((1, n, self.nstate))
-        sensordata = np.empty((1, n, model.nsensordata))
-        _runner().rollout([model], [self.data], np.ascontiguousarray(state, dtype=float)[None],
-                         np.ascontiguousarray(ctrl, dtype=float)[None], skip_checks=True,
-                         nstep=n, state=states, sensordata=sensordata,
-                         control_spec=mujoco.mjtState.mjSTATE_CTRL.value)
-        return states[0], sensordata[0]
-
-    def _rollout_window(self, key, n_window: int, state: np.ndarray, ctrl: np.ndarray):
-        """``_rollout`` of ``ctrl`` on phase ``key``'s servo model, its first ``n_window``
-        samples on the same phase's impact-window model."""
-        if n_window <= 0:
-            return self._rollout(self.models[key], state, ctrl)
-        s1, d1 = self._rollout(self.models[(*key, "impact")], state, ctrl[:n_window])
-        if ctrl.shape[0] <= n_window:
-            return s1, d1
-        s2, d2 = self._rollout(self.models[key], s1[-1], ctrl[n_window:])
-        return np.concatenate([s1, s2]), np.concatenate([d1, d2])
-
-    def _gains_in_force(self, key, n: int, n_window: int):
-        """Kp, Kd (n, 6) of the servo models phase ``key``'s n samples ran on (its first
-        ``n_window`` in the impact window)."""
-        kp, kd = (np.tile(g, (n, 1)) for g in self.gains[key])
-        kp[:n_window], kd[:n_window] = self.gains[(*key, "impact")]
-        return kp, kd
+        _runner().rollout([model], [self.data], state[None], ctrl[None], skip_checks=True,
+                          nstep=ctrl.shape[0], state=states[None], sensordata=sensordata[None],
+                          control_spec=mujoco.mjtState.mjSTATE_CTRL.value)
 
     def _event(self, step: int, detect: str, sensordata: np.ndarray) -> np.ndarray:
         """(m,) bool: samples at which the controller senses ``detect``."""
-        st = int(stance_leg(step))
-        if detect == "touchdown":
-            force_z = self.sl[f"contact_foot{3 - st}"].start + 3  # found, force xyz, ...
-            return -sensordata[:, force_z] > TOUCHDOWN_LOAD_FRACTION * self.weight
-        toe_z = self.sl[f"pos_toe{st}"].start + 2
-        return sensordata[:, toe_z] <= FOREFOOT_TOE_HEIGHT
+        column, limit = self.events[(detect, int(stance_leg(step)))]
+        # Touchdown: the swing sole's load (the sensor's force is the sole's on the floor);
+        # forefoot: the stance toe's height.
+        return (-sensordata[:, column] > limit if detect == "touchdown"
+                else sensordata[:, column] <= limit)
 
     def angle_error(self, state: np.ndarray, *, step: int, ds: bool, tau: float) -> np.ndarray:
         """(6,) the joint angles the controller measures in ``state`` less the reference's at
         plan time ``tau`` of ``step``'s phase, actuator order: an event correction's error."""
-        mujoco.mj_setState(self.models[(True, 1)], self.scratch, state,
+        mujoco.mj_setState(self.models[(True, 1)], self.data, state,
                            mujoco.mjtState.mjSTATE_FULLPHYSICS)
         ref = reference(self.plan, np.array([tau]), step=np.array([step % 2]),
                         tau=np.array([tau]), ds=np.array([ds]))
-        return self.scratch.qpos[ACTUATOR_QPOS] + self.offset - ref.joint_q[0]
+        return self.data.qpos[ACTUATOR_QPOS] + self.offset - ref.joint_q[0]
+
+    def _roll_phase(self, key, n_window: int, state: np.ndarray, ctrl: np.ndarray) -> np.ndarray:
+        """Samples 0..m of the phase in progress (``ctrl`` (m, 6)) from ``state`` on phase
+        ``key``'s servo model, its first ``n_window`` on the same phase's impact-window model,
+        into the buffers; returns the state after them."""
+        m, at = ctrl.shape[0], self.filled
+        first = min(n_window, m)
+        if first:
+            self._rollout(self.models[(*key, "impact")], state, ctrl[:first], self.states[:first],
+                          self.sensordata[at:at + first])
+            state = self.states[first - 1]
+        if m > first:
+            self._more(key, first, state, ctrl[first:])
+        return self.states[m - 1]
+
+    def _more(self, key, begin: int, state: np.ndarray, ctrl: np.ndarray) -> None:
+        """Samples begin..begin+m of the phase in progress on phase ``key``'s servo model."""
+        end, at = begin + ctrl.shape[0], self.filled
+        self._rollout(self.models[key], state, ctrl, self.states[begin:end],
+                      self.sensordata[at + begin:at + end])
 
     def phase(self, state: np.ndarray, *, step: int, ds: bool, tau0: float, n_planned: int,
               detect: str | None, correction: tuple[float, np.ndarray] | None = None,
@@ -550,13 +628,12 @@ class _Replayer:
         at an impact, so its first ``impact_window`` gets no velocity feedback.
         """
         dt = self.dt
-        leg = int(stance_leg(step))
-        model = self.models[(ds, leg)]
-        n_max = n_planned + (int(round(LATE_LIMIT / dt)) if detect else 0)
+        key = (ds, int(stance_leg(step)))
+        n_max = n_planned + (self.n_late if detect else 0)
         tau = tau0 + np.arange(n_max) * dt
         ctrl, ff, damping_ref, samples = self._controls(step, ds, tau)
         if correction is not None:
-            p, d = self.gains[(ds, leg)]
+            p, d = self.gains[key]
             shift, rate = event_correction(tau, correction[0], correction[1],
                                            blend=self.options.event_blend)
             ctrl = ctrl + p * shift + d * rate
@@ -566,64 +643,66 @@ class _Replayer:
             ctrl[:n_window] -= damping_ref[:n_window]
             if correction is not None:
                 ctrl[:n_window] -= d * rate[:n_window]
+        sd = self.sensordata[self.filled:self.filled + n_max]
         if detect is None:
-            states, sd = self._rollout_window((ds, leg), n_window, state, ctrl)
+            self._roll_phase(key, n_window, state, ctrl)
             end = n_max
         else:
             guard = int(EVENT_GUARD_FRACTION * n_planned)
             stop = min(n_max, max(guard + 1, n_planned - DETECTION_LOOKAHEAD, n_window))
-            states, sd = self._rollout_window((ds, leg), n_window, state, ctrl[:stop])
+            self._roll_phase(key, n_window, state, ctrl[:stop])
             found = None
-            scanned = guard
+            scanned, done = guard, stop
             while True:
-                hits = np.flatnonzero(self._event(step, detect, sd[scanned:]))
+                hits = np.flatnonzero(self._event(step, detect, sd[scanned:done]))
                 if hits.size:
                     found = scanned + int(hits[0])
                     break
-                scanned = len(sd)
+                scanned = done
                 if scanned >= n_max:
                     break
-                more = min(n_max, scanned + DETECTION_CHUNK)
-                s2, d2 = self._rollout(model, states[-1], ctrl[scanned:more])
-                states, sd = np.concatenate([states, s2]), np.concatenate([sd, d2])
+                more = min(n_max, done + DETECTION_CHUNK)
+                self._more(key, done, self.states[done - 1], ctrl[done:more])
+                done = more
             end = n_max if found is None else min(found + 1 + self.reaction, n_max)
-            if len(sd) < end:
-                s2, d2 = self._rollout(model, states[-1], ctrl[len(sd):end])
-                states, sd = np.concatenate([states, s2]), np.concatenate([sd, d2])
-        kp, kd = self._gains_in_force((ds, leg), end, min(n_window, end))
-        part = _Part(sensordata=sd[:end], step=step, samples=samples.take(slice(end)), ds=ds,
-                     ctrl=ctrl[:end], feedforward=ff[:end], kp=kp, kd=kd)
-        return part, states[end - 1]
+            if done < end:
+                self._more(key, done, self.states[done - 1], ctrl[done:end])
+        part = _Part(sensordata=sd[:end], step=step, samples=samples, ds=ds, ctrl=ctrl,
+                     feedforward=ff, count=end, gains=self.gains[key],
+                     window_gains=self.gains[(*key, "impact")], n_window=min(n_window, end))
+        self.filled += end
+        return part, self.states[end - 1].copy()
 
     # --- the whole replay ------------------------------------------------------------------
     def _run_plan_clock(self, state: np.ndarray) -> list[_Part]:
         """Every phase on the plan's clock: the reference of the whole replay at once, cut where
         the step or the phase changes, each piece rolled out on its phase's servo model."""
-        plan, dt = self.plan, self.dt
-        nstep = int(round((self.options.steps * plan.step_time + POST_LANDING_TIME) / dt))
+        plan, dt, nstep = self.plan, self.dt, self.n_plan_clock
         t = np.arange(nstep) * dt
         k, tau = step_and_phase_time(plan, t)
-        samples = step_samples(plan, tau, ds=tau < plan.t_ds, odd=(k % 2) == 1)
+        samples = _PLAN_SAMPLES.get(plan, ("plan clock", nstep, dt), lambda: step_samples(
+            plan, tau, ds=tau < plan.t_ds, odd=(k % 2) == 1))
         ref = place(plan, t, k, samples)
-        key = ref.step * 2 + (~ref.ds)
-        cuts = np.flatnonzero(np.diff(key)) + 1
+        cut_key = ref.step * 2 + (~ref.ds)
+        cuts = np.flatnonzero(np.diff(cut_key)) + 1
         scale = self.options.torque_scale
         parts = []
         for a, b in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [nstep]])):
             step, ds = int(ref.step[a]), bool(ref.ds[a])
-            leg = int(stance_leg(step))
-            p, d = self.gains[(ds, leg)]
+            key = (ds, int(stance_leg(step)))
+            p, d = self.gains[key]
             ff = scale * ref.torque[a:b]
             ctrl = ff + p * (ref.joint_q[a:b] - self.offset) + d * ref.joint_qd[a:b]
             # The planned impacts: each step's landing, and gait 2's forefoot impact.
             impact = a > 0 and (ds or plan.gait == 2)
             n_window = min(self.n_window if impact else 0, b - a)
             ctrl[:n_window] -= d * ref.joint_qd[a:a + n_window]
-            states, sd = self._rollout_window((ds, leg), n_window, state, ctrl)
-            state = states[-1]
-            kp, kd = self._gains_in_force((ds, leg), b - a, n_window)
-            parts.append(_Part(sensordata=sd, step=step, samples=samples.take(slice(a, b)), ds=ds,
-                               ctrl=ctrl, feedforward=ff, kp=kp, kd=kd))
+            state = self._roll_phase(key, n_window, state, ctrl).copy()
+            parts.append(_Part(sensordata=self.sensordata[a:b], step=step,
+                               samples=samples.take(slice(a, b)), ds=ds, ctrl=ctrl,
+                               feedforward=ff, count=b - a, gains=self.gains[key],
+                               window_gains=self.gains[(*key, "impact")], n_window=n_window))
+            self.filled = b
         return parts
 
     def _correction(self, state: np.ndarray, *, step: int, ds: bool, tau: float):
@@ -638,80 +717,85 @@ class _Replayer:
                     np.arange(steps) * plan.step_time + plan.t_ds)
         parts: list[_Part] = []
         step_start, ss_start = [], []
-        count = 0
-        n_ds = max(1, int(round(plan.t_ds / dt)))
-        n_ss = max(1, int(round(plan.t_ss / dt)))
         for k in range(steps + 1):
-            step_start.append(count * dt)
+            step_start.append(self.filled * dt)
             if k == steps:  # after the last touchdown: the next step's start, for the landing
-                n_tail = int(round(POST_LANDING_TIME / dt))
-                part, state = self.phase(state, step=k, ds=True, tau0=0.0, n_planned=n_tail,
-                                         detect=None, impact=True)
+                part, state = self.phase(state, step=k, ds=True, tau0=0.0,
+                                         n_planned=self.n_tail, detect=None, impact=True)
                 parts.append(part)
                 break
             correction = self._correction(state, step=k, ds=True, tau=0.0)
-            part, state = self.phase(state, step=k, ds=True, tau0=0.0, n_planned=n_ds,
+            part, state = self.phase(state, step=k, ds=True, tau0=0.0, n_planned=self.n_ds,
                                      detect="forefoot" if plan.gait == 2 else None,
                                      correction=correction, impact=k > 0)
             parts.append(part)
-            count += part.tau.size
-            ss_start.append(count * dt)
+            ss_start.append(self.filled * dt)
             if plan.gait == 2:  # single support starts at the sensed forefoot impact
                 correction = self._correction(state, step=k, ds=False, tau=plan.t_ds)
-            part, state = self.phase(state, step=k, ds=False, tau0=plan.t_ds, n_planned=n_ss,
-                                     detect="touchdown", correction=correction,
-                                     impact=plan.gait == 2)
+            part, state = self.phase(state, step=k, ds=False, tau0=plan.t_ds,
+                                     n_planned=self.n_ss, detect="touchdown",
+                                     correction=correction, impact=plan.gait == 2)
             parts.append(part)
-            count += part.tau.size
         return parts, np.array(step_start), np.array(ss_start)
+
+
+def sensor_columns(sensordata: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """``sensordata[:, index]`` (n, *index.shape) for an int array ``index`` of any shape: a
+    view where the columns are adjacent and in order (as ``_sensor_plan`` adds each foot's
+    sensors and each kind's), else a gathered copy."""
+    flat = np.asarray(index).ravel()
+    if np.array_equal(flat, np.arange(flat[0], flat[0] + flat.size)):
+        block = sensordata[:, flat[0]:flat[0] + flat.size]
+        return block.reshape(sensordata.shape[0], *np.shape(index))
+    return sensordata[:, index]
 
 
 def _trace(replayer: _Replayer, parts: list[_Part], step_start: np.ndarray,
            ss_start: np.ndarray, sink: float) -> SimTrace:
     plan, options, dt = replayer.plan, replayer.options, replayer.dt
-    sd = np.concatenate([p.sensordata for p in parts])
-    n = sd.shape[0]
+    n = replayer.filled
+    sd = replayer.sensordata[:n]
     t = np.arange(n) * dt
-    step = np.concatenate([np.full(p.tau.size, p.step) for p in parts])
+    counts = [p.count for p in parts]
+    step = np.repeat([p.step for p in parts], counts)
     # The plan's samples the controls were computed from, placed on their steps.
-    ref = place(plan, t, step, StepSamples.concatenate([p.samples for p in parts]))
+    ref = place(plan, t, step, StepSamples.concatenate([p.samples for p in parts], counts))
+    kp, kd = np.empty((n, 6)), np.empty((n, 6))
+    at = 0
+    for p in parts:
+        kp[at:at + p.count], kd[at:at + p.count] = p.gains
+        kp[at:at + p.n_window], kd[at:at + p.n_window] = p.window_gains
+        at += p.count
     sl = replayer.sl
-    groups = {
-        "qpos": [f"qpos_{j}" for j in MUJOCO_JOINTS], "qvel": [f"qvel_{j}" for j in MUJOCO_JOINTS],
-        "torque": [f"torque_{a}" for a in ACTUATED_JOINTS],
-        "contact": [f"contact_foot{i}" for i in FEET], "floor": ["contact_floor_all"],
-        **{f"points{i}": [f"pos_{p}{i}" for p in FOOT_POINTS] for i in FEET},
-        **{f"vel{i}": [f"vel_{p}{i}" for p in ("heel", "toe")] for i in FEET}}
-    # Every sensor the trace keeps, gathered from the samples in one pass, then cut by group.
-    columns = [np.concatenate([np.arange(sl[m].start, sl[m].stop) for m in names])
-               for names in groups.values()]
-    gathered = sd[:, np.concatenate(columns)]
-    edges = np.cumsum([0] + [c.size for c in columns])
-    spans = {group: (a, b) for group, a, b in zip(groups, edges[:-1], edges[1:])}
 
-    def stack(group):
-        """(n, sensors of the group, dim): the group's sensors side by side."""
-        a, b = spans[group]
-        return gathered[:, a:b].reshape(n, len(groups[group]), -1)
+    def columns(names):
+        return np.concatenate([np.arange(sl[m].start, sl[m].stop) for m in names])
 
-    contact = stack("contact")  # (n, 2, 10): found, force, torque, pos
+    def take(index):
+        return sensor_columns(sd, index)
+
+    # Per foot: its contact (found, force, torque, pos: 10), its points' positions (3 x 3) and
+    # its heel's and toe's velocities (2 x 3).
+    foot = take(np.stack([columns([f"contact_foot{i}", *(f"pos_{p}{i}" for p in FOOT_POINTS),
+                                   *(f"vel_{p}{i}" for p in ("heel", "toe"))]) for i in FEET]))
+    contact, n_points = foot[..., :10], 3 * len(FOOT_POINTS)
     return SimTrace(
         t=t,
-        qpos=stack("qpos")[..., 0],
-        qvel=stack("qvel")[..., 0],
-        torque=stack("torque")[..., 0],
+        qpos=take(columns([f"qpos_{j}" for j in MUJOCO_JOINTS])),
+        qvel=take(columns([f"qvel_{j}" for j in MUJOCO_JOINTS])),
+        torque=take(columns([f"torque_{a}" for a in ACTUATED_JOINTS])),
         foot_force=-contact[..., 1:4],  # the sensor gives the sole's force on the floor
         foot_cop=contact[..., 7:10],
         foot_contacts=np.rint(contact[..., 0]).astype(int),
-        floor_contacts=np.rint(stack("floor")[:, 0, 0]).astype(int),
-        points=np.stack([stack(f"points{i}") for i in FEET], axis=1),
-        point_vel=np.stack([stack(f"vel{i}") for i in FEET], axis=1),
-        ctrl=np.concatenate([p.ctrl for p in parts]), ref=ref, timestep=dt, steps=options.steps,
-        torque_limit=replayer.base.actuator_forcerange[:, 1].copy(), initial_sink=sink,
-        weight=replayer.weight, feedforward=np.concatenate([p.feedforward for p in parts]),
+        floor_contacts=np.rint(sd[:, sl["contact_floor_all"].start]).astype(int),
+        points=foot[..., 10:10 + n_points].reshape(n, len(FEET), len(FOOT_POINTS), 3),
+        point_vel=foot[..., 10 + n_points:].reshape(n, len(FEET), 2, 3),
+        ctrl=np.concatenate([p.ctrl[:p.count] for p in parts]), ref=ref, timestep=dt,
+        steps=options.steps, torque_limit=replayer.base.actuator_forcerange[:, 1].copy(),
+        initial_sink=sink, weight=replayer.weight,
+        feedforward=np.concatenate([p.feedforward[:p.count] for p in parts]),
         step_start=step_start, ss_start=ss_start,
-        clock=options.clock, kp=np.concatenate([p.kp for p in parts]),
-        kd=np.concatenate([p.kd for p in parts]))
+        clock=options.clock, kp=kp, kd=kd)
 
 
 def replay(plan: GaitPlan, options: ReplayOptions = ReplayOptions(), *,
@@ -722,8 +806,9 @@ def replay(plan: GaitPlan, options: ReplayOptions = ReplayOptions(), *,
         raise ValueError(f"steps must be at least 1, got {options.steps}")
     replayer = _Replayer(plan, options, error)
     model = replayer.models[(True, 1)]
-    qpos0, qvel0, sink = initial_state(model, plan)
-    data = mujoco.MjData(model)
+    data = replayer.data
+    qpos0, qvel0, sink = initial_state(model, plan, data=data)
+    mujoco.mj_resetData(model, data)
     data.qpos[:], data.qvel[:] = qpos0, qvel0
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     state = np.empty(mujoco.mj_stateSize(model, spec))
