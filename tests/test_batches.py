@@ -198,11 +198,9 @@ def test_ctrl_c_stops_a_sweep_keeps_its_journal_and_resume_gives_the_uninterrupt
 
 
 def test_a_scheduler_that_does_not_answer_is_one_line_and_exit_2(tmp_path):
-    t0 = time.monotonic()
     proc = _optimise("sweep", "--gait", "1", "--speeds", "0.5:0.5:0.1", "--scheduler",
                      "tcp://127.0.0.1:9", "--out", str(tmp_path / "f.json"))
     _, err = proc.communicate(timeout=60)
-    assert time.monotonic() - t0 < 10
     assert proc.returncode == 2
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(
@@ -258,3 +256,20 @@ def test_the_validated_range_hook_adds_a_range_per_cell_and_gait(monkeypatch):
     doc = study_document(result, validated_range=validated)
     assert seen == [(10.0, 2, 3), (20.0, 2, 3)]
     assert doc["cells"][0]["gaits"]["2"]["validated_range"] == [0.7, 0.7]
+
+
+#: Dask's own connect timeout (``distributed.comm.timeouts.connect``), which a client not given
+#: ``cluster.CONNECT_TIMEOUT`` would wait out: the bound that tells the two apart.
+DASK_DEFAULT_CONNECT_TIMEOUT = 30.0  # s
+
+
+def test_a_scheduler_that_does_not_answer_is_given_up_on_after_the_connect_timeout():
+    import distributed  # noqa: F401 - imported before the clock starts: only the connecting counts
+
+    from optimise.cluster import CONNECT_TIMEOUT, ClusterError, dask_client
+
+    t0 = time.monotonic()
+    with pytest.raises(ClusterError, match=f"within {CONNECT_TIMEOUT:g} s"):
+        with dask_client(scheduler="tcp://127.0.0.1:9"):
+            pass
+    assert time.monotonic() - t0 < DASK_DEFAULT_CONNECT_TIMEOUT / 2

@@ -9,8 +9,14 @@ from pathlib import Path
 import pytest
 
 
+# Guards against a hung command only (a solve or a replay takes seconds; a loaded machine many
+# times longer), never a measure of speed.
+HANG_TIMEOUT_S = 900
+
+
 def run(*args):
-    return subprocess.run([sys.executable, "-m", *args], capture_output=True, text=True, timeout=120)
+    return subprocess.run([sys.executable, "-m", *args], capture_output=True, text=True,
+                          timeout=HANG_TIMEOUT_S)
 
 
 @pytest.mark.parametrize("module", ["optimise.cli", "validate.cli"])
@@ -84,7 +90,7 @@ def test_optimise_infeasible_speed_exits_1_and_names_the_binding_constraints(tmp
     runs = [subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                              cwd=cwd)
             for args, cwd in ((command, plain_dir), (command + ["--out", str(out)], tmp_path))]
-    (stdout, stderr), (_, _) = (p.communicate(timeout=600) for p in runs)
+    (stdout, stderr), (_, _) = (p.communicate(timeout=HANG_TIMEOUT_S) for p in runs)
     assert runs[0].returncode == 1, stdout + stderr
     assert stderr.startswith("optimise: no feasible converged gait 2 at 1.2 m/s")
     assert "binding" in stderr and "torque" in stderr
@@ -103,7 +109,7 @@ def test_output_piped_into_a_reader_that_stops_ends_quietly(buffered):
                             stderr=subprocess.PIPE, env=env)
     proc.stdout.close()
     stderr = proc.stderr.read().decode()
-    assert proc.wait(timeout=120) == 0 and stderr == ""
+    assert proc.wait(timeout=HANG_TIMEOUT_S) == 0 and stderr == ""
 
 
 def test_optimise_robot_reports_the_model():
@@ -173,7 +179,7 @@ def test_subcommand_help_exits_zero(args):
 ])
 def test_bad_batch_options_are_one_line_and_exit_2(args, expected, tmp_path):
     result = subprocess.run([sys.executable, "-m", "optimise.cli", *args], capture_output=True,
-                            text=True, timeout=120, cwd=tmp_path)
+                            text=True, timeout=HANG_TIMEOUT_S, cwd=tmp_path)
     assert result.returncode == 2, result.stdout + result.stderr
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(expected), result.stderr
@@ -255,7 +261,7 @@ def test_optimise_plans_for_other_torque_limits(tmp_path):
 
     result = subprocess.run([sys.executable, "-m", "optimise.cli", "--gait", "1", "--speed", "0.5",
                              "--torque-limit", "knee=12.5"], capture_output=True, text=True,
-                            timeout=120, cwd=tmp_path)
+                            timeout=HANG_TIMEOUT_S, cwd=tmp_path)
     assert result.returncode == 0, result.stdout + result.stderr
     written = tmp_path / "gait1_v0.500_knee12.5.json"
     assert f"wrote {written.name}" in result.stdout

@@ -3,6 +3,8 @@ the optimised gaits: gait 1 at 0.5 m/s and (when its file exists) gait 2 at 0.8 
 every check over 6 steps."""
 
 
+import dataclasses
+
 import mujoco
 import numpy as np
 import pytest
@@ -257,6 +259,30 @@ def test_replays_keep_the_plans_samples_and_their_data_without_changing_a_bit(ga
     for name, value in first.items():
         assert np.array_equal(value, again[name]), name
         assert np.array_equal(value, after_other[name]), name
+
+
+def test_a_columnar_trace_holds_the_same_numbers_and_the_checks_see_no_difference(gait1):
+    from validate.checks import validate_trace
+
+    trace = replay(gait1, ReplayOptions(steps=2))
+    n = trace.t.size
+    sampled = [f.name for f in dataclasses.fields(trace)
+               if isinstance(getattr(trace, f.name), np.ndarray)
+               and getattr(trace, f.name).ndim > 1 and getattr(trace, f.name).shape[0] == n]
+    assert {"qpos", "torque", "points", "foot_cop"} <= set(sampled)
+    assert any(getattr(trace, name).strides[0] != getattr(trace, name).itemsize
+               for name in sampled), "the sensed arrays are row-major views of the sensor buffer"
+    copy = trace.columnar()
+    for name in sampled:
+        value, column = getattr(trace, name), getattr(copy, name)
+        assert np.array_equal(column, value), name
+        # Sample k of a column sits right after its sample k - 1; the next column after its last.
+        flat = column.reshape(n, -1)
+        assert flat.strides == (column.itemsize, n * column.itemsize), name
+    assert copy.columnar() is copy
+    # validate_trace makes its own copy: the verdicts of both are the same, measure by measure.
+    assert ([(c.name, c.status, c.measured) for c in validate_trace(gait1, trace).checks]
+            == [(c.name, c.status, c.measured) for c in validate_trace(gait1, copy).checks])
 
 
 def test_sensor_columns_are_a_view_where_adjacent_and_gathered_elsewhere():

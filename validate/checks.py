@@ -534,6 +534,7 @@ def robustness_check(members) -> CheckResult:
 
 def validate_trace(plan: GaitPlan, trace: SimTrace) -> Validation:
     """Every check of one replay."""
+    trace = trace.columnar()
     sig = foot_signals(trace, weight=trace.weight)
     events = step_events(plan, trace, sig)
     impacts = impact_mask(trace, events)

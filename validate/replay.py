@@ -31,6 +31,7 @@ sensors in ``rollout`` are those computed inside ``mj_step`` number k, i.e. at t
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import threading
 import weakref
@@ -259,6 +260,27 @@ class SimTrace:
     def inside(self) -> np.ndarray:
         """(n,) bool: the samples of the replayed steps (before the final touchdown)."""
         return self.t < self.end_time - 1e-9
+
+    def columnar(self) -> "SimTrace":
+        """This trace with each sampled array (n, ...) stored column by column: each
+        quantity's n samples adjacent in memory (the transpose of a C-contiguous (..., n)
+        array). The sensed arrays are strided views of the replay's sensor buffer, one row per
+        sample; the checks read whole time series of single columns, many times over, and run
+        faster on one columnar copy."""
+        n = self.t.shape[0]
+        copies = {f.name: _columnar(value) for f in dataclasses.fields(self)
+                  if isinstance(value := getattr(self, f.name), np.ndarray)
+                  and value.ndim > 1 and value.shape[0] == n and not _is_columnar(value)}
+        return dataclasses.replace(self, **copies) if copies else self
+
+
+def _columnar(array: np.ndarray) -> np.ndarray:
+    """``array`` (n, ...) copied so that its first axis is the fastest in memory."""
+    return np.moveaxis(np.ascontiguousarray(np.moveaxis(array, 0, -1)), -1, 0)
+
+
+def _is_columnar(array: np.ndarray) -> bool:
+    return np.moveaxis(array, 0, -1).flags.c_contiguous
 
 
 def load_replay_model(*, model_path: str | Path = DEFAULT_MODEL_PATH,
