@@ -498,16 +498,14 @@ DETECTION_LOOKAHEAD = 4
 
 @dataclass(frozen=True)
 class _Part:
-    """The first ``count`` samples of one phase as replayed: sensordata (count, nsensor), the
-    reference's step index, the plan's samples at its plan times (``StepSamples``, at least
-    ``count``), phase, controls and the feedforward sent (at least count, 6) each, and the
-    servo gains in force: ``gains`` (Kp, Kd (6,)), the first ``n_window`` samples at
-    ``window_gains`` (an impact window's)."""
+    """The first ``count`` samples of one phase as replayed (their sensors are the replayer's
+    ``sensordata`` rows after the parts before): the reference's step index, the plan's samples
+    at its plan times (``StepSamples``, at least ``count``), controls and the feedforward sent
+    (at least count, 6) each, and the servo gains in force: ``gains`` (Kp, Kd (6,)), the first
+    ``n_window`` samples at ``window_gains`` (an impact window's)."""
 
-    sensordata: np.ndarray
     step: int
     samples: StepSamples
-    ds: bool
     ctrl: np.ndarray
     feedforward: np.ndarray
     count: int
@@ -689,9 +687,9 @@ class _Replayer:
             end = n_max if found is None else min(found + 1 + self.reaction, n_max)
             if done < end:
                 self._more(key, done, self.states[done - 1], ctrl[done:end])
-        part = _Part(sensordata=sd[:end], step=step, samples=samples, ds=ds, ctrl=ctrl,
-                     feedforward=ff, count=end, gains=self.gains[key],
-                     window_gains=self.gains[(*key, "impact")], n_window=min(n_window, end))
+        part = _Part(step=step, samples=samples, ctrl=ctrl, feedforward=ff, count=end,
+                     gains=self.gains[key], window_gains=self.gains[(*key, "impact")],
+                     n_window=min(n_window, end))
         self.filled += end
         return part, self.states[end - 1].copy()
 
@@ -720,8 +718,7 @@ class _Replayer:
             n_window = min(self.n_window if impact else 0, b - a)
             ctrl[:n_window] -= d * ref.joint_qd[a:a + n_window]
             state = self._roll_phase(key, n_window, state, ctrl).copy()
-            parts.append(_Part(sensordata=self.sensordata[a:b], step=step,
-                               samples=samples.take(slice(a, b)), ds=ds, ctrl=ctrl,
+            parts.append(_Part(step=step, samples=samples.take(slice(a, b)), ctrl=ctrl,
                                feedforward=ff, count=b - a, gains=self.gains[key],
                                window_gains=self.gains[(*key, "impact")], n_window=n_window))
             self.filled = b
