@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 MODEL_STAMP := $(VENV)/.installed-model
 
-.PHONY: setup demo lint test model check-model sweep study seeds golden golden-paper range range-knee split-table shapes report bench clean
+.PHONY: setup demo lint test test-portable model check-model sweep study seeds golden golden-paper range range-knee split-table shapes report bench clean
 
 setup: $(STAMP)
 
@@ -16,10 +16,12 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-# The main job: optimise (or reuse the cached) walkable gait 1 at 0.5 m/s, validate it in MuJoCo
-# and record the replay for Rerun; it fails unless every check passes.
+# The main job: replay the designed gait 1 at 0.5 m/s of the committed validated range on the
+# nominal robot, under the robot's servo, check it and record the replay for Rerun; it fails
+# unless every check passes. (Without --ensemble 0 the command also replays the range's
+# ensemble of robots with model errors and gives the range's verdict.)
 demo: setup
-	$(BIN)/validate --gait 1 --speed 0.5 --rrd build/demo.rrd
+	$(BIN)/validate --gait 1 --speed 0.5 --ensemble 0 --rrd build/demo.rrd
 
 # Style and static errors (ruff, configured in pyproject.toml); `make test` runs it first.
 lint: setup
@@ -28,16 +30,24 @@ lint: setup
 test: lint
 	$(BIN)/python -m pytest -q
 
+# make test under each of the BLAS kernels a user's CPU may select (OpenBLAS's Haswell, SkylakeX
+# and Sandybridge): no result may tip on how a kernel rounds.
+test-portable: lint
+	for kernel in Haswell SkylakeX Sandybridge; do \
+		echo "== OPENBLAS_CORETYPE=$$kernel"; \
+		OPENBLAS_CORETYPE=$$kernel $(BIN)/python -m pytest -q || exit 1; \
+	done
+
 # The model builder needs dm_control, an optional extra installed only for these two targets.
 $(MODEL_STAMP): $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[test,model]'
 	touch $(MODEL_STAMP)
 
 model: $(MODEL_STAMP)
-	$(BIN)/python -m validate.model_builder
+	$(BIN)/python -m design.model_builder
 
 check-model: $(MODEL_STAMP)
-	$(BIN)/python -m validate.model_builder --check
+	$(BIN)/python -m design.model_builder --check
 
 # Feasible-speed map of both gaits by continuation (reports/feasibility.json and its Fig. 8,
 # reports/figures/cost_vs_speed.png; the golden table is reports/golden_feasibility.json).
@@ -66,25 +76,26 @@ seeds: setup
 golden: golden-paper range
 
 golden-paper: setup
-	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --profile paper --out reports/golden_feasibility.json \
+	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --profile paper --perturbations 5 --out reports/golden_feasibility.json \
 		--gait-files build/golden_gaits
 	$(BIN)/validate table --feasibility reports/golden_feasibility.json --gait-files build/golden_gaits \
 		--out reports/golden_validation.json --figure reports/figures/cost_vs_speed_golden.png
 
-# The validated speed range of the walkable profile (reports/validated_range.json and
-# reports/figures/validated_range.png): at each 0.05 m/s speed the design loop (optimise,
-# validate over 10 steps, raise the margin a failed check maps to; 4 rounds; a stepping stone
-# halfway to the neighbour where a speed does not validate), the strict-clock
-# verdict, the weak-plan replays, the model-error ensemble and the cost against the paper's
-# optimum. Long: about a minute per round and speed on 2 cores.
+# The validated speed range of the walkable profile (reports/validated_range.json, the designed
+# gait files reports/gaits/ and reports/figures/validated_range.png): at each 0.05 m/s speed the
+# designer (optimise, judge with the nominal robot, the model-error ensemble, a 3 ms delay and
+# the weak plans; raise the margin a failed check maps to, at most 5 times), the robustness
+# radii and the cost against the paper's optimum. Both cores; deterministic.
 range: setup
-	$(BIN)/validate range --gait 1 2 --speeds 0.2:0.9:0.05
+	$(BIN)/design range --gait 1 2 --speeds 0.2:0.9:0.05
 
 # The same range on the robot with 12.5 N*m knee actuators instead of Table IV's 10 (the optimiser
 # plans for them, the MuJoCo knees clamp there), from the same anchor and one speed further:
-# reports/validated_range_knee12.5.json and its figure, which make report sets beside the range.
+# reports/validated_range_knee12.5.json, its gait files and figure, which make report sets
+# beside the range.
 range-knee: setup
-	$(BIN)/validate range --gait 1 2 --speeds 0.2:0.95:0.05 --anchor 0.55 --torque-limit knee=12.5
+	$(BIN)/design range --gait 1 2 --speeds 0.2:0.95:0.05 --anchor 0.55 --torque-limit knee=12.5 \
+		--gait-dir reports/gaits_knee12.5
 
 # The same table with the constrained double-support split (the report compares the two; ~8 min).
 split-table: setup

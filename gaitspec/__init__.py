@@ -8,12 +8,14 @@ Everything both halves must agree on, and nothing else, lives here, so that each
 - the name of a gait file in a directory of gait files (``gait_file_name``);
 - which of a gait file's design margins bounds its landing contact's speed
   (``landing_limit_field``): the optimiser reads it, the validator's design loop raises it;
-- the speeds a user may ask either command for (``parse_speed``, ``MAX_SPEED``);
+- the speeds a user may ask either command for (``parse_speed``, ``MAX_SPEED``), and the one
+  line a number argument that is not a number gets (``parse_number``);
 - the actuator torque limits a user may give the robot in place of Table IV's, which the
   optimiser plans with and the validator's model clamps at (``parse_torque_limit``,
   ``torque_limit_suffix``);
 - the schema of the validator's verdicts on a feasibility table, which the optimiser's figures
-  and report read (``VALIDATION_TABLE_SCHEMA``).
+  and report read (``VALIDATION_TABLE_SCHEMA``), and of the designer's validated-range document,
+  which the validator and the report read (``RANGE_SCHEMA``).
 
 It imports only the standard library: ``validate`` uses it without importing ``optimise``, and
 ``optimise`` without pulling in MuJoCo. docs/conventions.md describes the file itself.
@@ -29,6 +31,11 @@ SCHEMA = "biped-gait/1"
 
 #: The ``schema`` of ``validate table``'s output (validate/table.py describes its layout).
 VALIDATION_TABLE_SCHEMA = "biped-validation-table/1"
+
+#: The ``schema`` of the designer's validated-range document (design/range.py describes it),
+#: which ``validate --gait G --speed V`` reads to replay a designed gait file and quote its
+#: verdict.
+RANGE_SCHEMA = "biped-validated-range/2"
 
 #: Generalised coordinates, paper order, absolute angles (docs/conventions.md).
 COORDINATE_NAMES: tuple[str, ...] = ("qf1", "qf2", "q1", "q2", "q3", "q4", "q5", "x", "y")
@@ -61,11 +68,28 @@ def gait_file_name(gait: int, speed: float, profile: str = "paper",
 
     Speeds are written to 3 decimals (two speeds that round alike are the same gait); a design
     profile other than the paper's adds its name, and torque limits other than Table IV's
-    theirs (``torque_limit_suffix``): ``gait1_v0.500.json``, ``gait2_v0.600_robust.json``,
+    theirs (``torque_limit_suffix``): ``gait1_v0.500.json``, ``gait2_v0.600_walkable.json``,
     ``gait1_v0.800_walkable_knee12.5.json``.
     """
     suffix = "" if profile == "paper" else f"_{profile}"
     return f"gait{gait}_v{speed:.3f}{suffix}{torque_limit_suffix(torque_limits)}.json"
+
+
+def parse_number(text: str, must_be: str) -> float:
+    """``text`` as a number, for an ``argparse`` type: else ``argparse.ArgumentTypeError`` with
+    the one-line message ``"{must_be}, got {text!r}"``."""
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{must_be}, got {text!r}") from None
+
+
+def _positive_quantity(text: str, what: str, unit: str) -> float:
+    """``text`` as a finite positive number of ``unit``, else a one-line error naming ``what``."""
+    value = parse_number(text, f"{what} must be a number of {unit}")
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"{what} must be a positive number of {unit}, got {text!r}")
+    return value
 
 
 def parse_torque_limit(text: str) -> tuple[str, float]:
@@ -80,13 +104,7 @@ def parse_torque_limit(text: str) -> tuple[str, float]:
     if joint not in TORQUE_LIMIT_JOINTS:
         raise argparse.ArgumentTypeError(
             f"torque limit joint must be one of {', '.join(TORQUE_LIMIT_JOINTS)}, got {joint!r}")
-    try:
-        limit = float(value)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"torque limit must be a number of N*m, got {value!r}") from None
-    if not math.isfinite(limit) or limit <= 0:
-        raise argparse.ArgumentTypeError(f"torque limit must be a positive number of N*m, got {value!r}")
-    return joint, limit
+    return joint, _positive_quantity(value, "torque limit", "N*m")
 
 
 def torque_limits(pairs) -> dict[str, float]:
@@ -127,12 +145,7 @@ def parse_speed(text: str) -> float:
 
     An ``argparse`` type: bad input raises ``argparse.ArgumentTypeError`` with a one-line message.
     """
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"speed must be a number of m/s, got {text!r}") from None
-    if not math.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"speed must be a positive number of m/s, got {text!r}")
+    value = _positive_quantity(text, "speed", "m/s")
     if value > MAX_SPEED:
         raise argparse.ArgumentTypeError(f"speed {value:g} m/s exceeds {MAX_SPEED:g} m/s")
     return value
@@ -147,10 +160,7 @@ def parse_speed_range(text: str) -> list[float]:
     if len(parts) != 3:
         raise argparse.ArgumentTypeError(f"speed range must be START:STOP:STEP, got {text!r}")
     start, stop = (parse_speed(p) for p in parts[:2])
-    try:
-        step = float(parts[2])
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"range step must be a number, got {parts[2]!r}") from None
+    step = parse_number(parts[2], "range step must be a number")
     if not math.isfinite(step) or step <= 0:
         raise argparse.ArgumentTypeError(f"range step must be positive, got {parts[2]!r}")
     if stop < start:

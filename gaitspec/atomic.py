@@ -36,15 +36,36 @@ def atomic_path(path: str | Path):
 def write_text_atomic(path: str | Path, text: str) -> Path:
     """Write ``text`` to ``path`` atomically (flushed to disk before the rename)."""
     path = Path(path)
-    with atomic_path(path) as tmp:
-        with open(tmp, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
+    with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
     return path
 
 
 def write_json_atomic(path: str | Path, document, *, indent: int | None = 1,
                       sort_keys: bool = False) -> Path:
-    """Write ``document`` as JSON (one trailing newline) to ``path`` atomically."""
-    return write_text_atomic(path, json.dumps(document, indent=indent, sort_keys=sort_keys) + "\n")
+    """Write ``document`` as JSON (one trailing newline) to ``path`` atomically; a path ending
+    in ``.gz`` is gzip-compressed, with no time stamp in the header (the same document gives
+    the same bytes)."""
+    text = json.dumps(document, indent=indent, sort_keys=sort_keys) + "\n"
+    path = Path(path)
+    if path.suffix != ".gz":
+        return write_text_atomic(path, text)
+    import gzip
+
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
+        f.write(gzip.compress(text.encode("utf-8"), mtime=0))
+        f.flush()
+        os.fsync(f.fileno())
+    return path
+
+
+def read_json(path: str | Path):
+    """The JSON document in ``path`` (gzip-compressed where it ends in ``.gz``)."""
+    path = Path(path)
+    if path.suffix == ".gz":
+        import gzip
+
+        return json.loads(gzip.decompress(path.read_bytes()).decode("utf-8"))
+    return json.loads(path.read_text())

@@ -91,6 +91,75 @@ def _study_runs(params_text: list[str], speeds_text: str) -> None:
           f"{'identical' if same else 'DIFFERENT'} bit for bit")
 
 
+def _gait_runs(gait: int, v0: float, v1: float, options: ProblemOptions, repeats: int) -> None:
+    """One gait's solve, derivative and Jacobian timings (a warm solve from v0 to v1 m/s)."""
+    base = solve_speed(DEFAULT_ROBOT, gait, v0, options=options)
+    problem = GaitProblem(DEFAULT_ROBOT, gait, v1, options=base.result.options)
+    start = rescale_to_speed(problem.layout, base.result.params, v0, v1)
+    warm, outs = _median_time(lambda: solve(problem, start), repeats)
+    grid = f"{problem.options.n_ds_samples}/{problem.options.n_ss_samples}"
+    print(f"gait {gait}: warm solve {v0:.2f} -> {v1:.2f} m/s on the {grid} grid: median "
+          f"{warm:.2f} s (target 0.1 s), {outs[0].iterations} iterations, {outs[0].status.value}")
+    exact_problem = problem.with_options(
+        dataclasses.replace(problem.options, derivatives="complex_step"))
+    exact, exact_outs = _median_time(lambda: solve(exact_problem, start), repeats)
+    print(f"gait {gait}: the same warm solve with complex-step derivatives: median "
+          f"{exact:.2f} s, {exact_outs[0].iterations} iterations, "
+          f"{exact_outs[0].status.value}, cost {exact_outs[0].cost:.2f} against "
+          f"{outs[0].cost:.2f} ({exact / warm:.2f}x the differences' time)")
+    plain, plain_outs = _median_time(lambda: solve(problem, start, precondition=False),
+                                     repeats)
+    print(f"gait {gait}: the same warm solve in the plain scaled variables (no Gauss-Newton "
+          f"preconditioning): median {plain:.2f} s, {plain_outs[0].iterations} iterations, "
+          f"{plain_outs[0].status.value} ({plain / warm:.1f}x the preconditioned time)")
+    cold_times = []
+    for v in COLD_SPEEDS[gait]:
+        t, outs = _median_time(lambda v=v: solve_speed(DEFAULT_ROBOT, gait, v, options=options), 1)
+        cold_times.append(t)
+        print(f"gait {gait}: cold solve at {v:.2f} m/s: {t:.2f} s, {outs[0].result.status.value} "
+              f"(from {outs[0].start})")
+    print(f"gait {gait}: cold solve median {statistics.median(cold_times):.2f} s (target 10 s)")
+    n = problem.layout.n_params
+    z = start / problem.layout.scale
+    t_one, _ = _median_time(lambda: problem.evaluate(start), 20)
+    cached = {central: _Cached(problem, "cost", np.ones(1, bool), central=central)
+              for central in (False, True)}
+    times = {}
+    for central, c in cached.items():
+        # A fresh point each call, so the cache never answers.
+        points = iter(z + 1e-3 * k for k in range(1, 100))
+        times[central], _ = _median_time(lambda c=c, points=points: c._jacobian(next(points)), 5)
+    exact_cached = _Cached(exact_problem, "cost", np.ones(1, bool))
+    points = iter(z + 1e-3 * k for k in range(1, 100))
+    t_exact, _ = _median_time(lambda: exact_cached._jacobian(next(points)), 5)
+    print(f"gait {gait}: Jacobian (cost and every constraint): forward, batched "
+          f"{times[False] * 1e3:.1f} ms (the closed-form split's); central, batched "
+          f"{times[True] * 1e3:.1f} ms ({times[True] / times[False]:.1f}x the forward); "
+          f"central as {2 * n + 1} single evaluations {(2 * n + 1) * t_one * 1e3:.1f} ms "
+          f"({(2 * n + 1) * t_one / times[True]:.1f}x the batched); exact by the complex "
+          f"step, batched {t_exact * 1e3:.1f} ms ({t_exact / times[False]:.2f}x the forward; "
+          f"target 2 ms)")
+
+
+def _sweep_runs(options: ProblemOptions, repeats: int) -> None:
+    """The full sweep of both gaits, as ``optimise sweep`` runs it, ``repeats`` times."""
+    speeds = [round(0.1 + 0.02 * k, 2) for k in range(56)]
+    walls = []
+    for run in range(repeats):
+        t0 = time.perf_counter()
+        # As ``optimise sweep`` runs it: each gait's two directions as chains on two workers.
+        with dask_client(workers=2) as client:
+            results = sweep(DEFAULT_ROBOT, (1, 2), speeds, options=options, client=client,
+                            progress=False)
+        walls.append(time.perf_counter() - t0)
+        solves = ", ".join(f"gait {g} {sum(s.result.feasible for s in sols)}/{len(speeds)} "
+                           f"feasible in {sum(s.wall_time for s in sols):.0f} s of solves"
+                           for g, sols in results.items())
+        print(f"full sweep run {run + 1}: {walls[-1]:.0f} s ({solves})")
+    print(f"full sweep, both gaits, 0.1:1.2:0.02 m/s on 2 workers: median "
+          f"{statistics.median(walls):.0f} s of {len(walls)} runs (target 15 s)")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m optimise.bench")
     parser.add_argument("--repeats", type=int, default=3)
@@ -109,68 +178,9 @@ def main(argv=None) -> int:
         return 0
     options = ProblemOptions()
     for gait, (v0, v1) in CASES.items():
-        base = solve_speed(DEFAULT_ROBOT, gait, v0, options=options)
-        problem = GaitProblem(DEFAULT_ROBOT, gait, v1, options=base.result.options)
-        start = rescale_to_speed(problem.layout, base.result.params, v0, v1)
-        warm, outs = _median_time(lambda: solve(problem, start), args.repeats)
-        grid = f"{problem.options.n_ds_samples}/{problem.options.n_ss_samples}"
-        print(f"gait {gait}: warm solve {v0:.2f} -> {v1:.2f} m/s on the {grid} grid: median "
-              f"{warm:.2f} s (target 0.1 s), {outs[0].iterations} iterations, {outs[0].status.value}")
-        exact_problem = problem.with_options(
-            dataclasses.replace(problem.options, derivatives="complex_step"))
-        exact, exact_outs = _median_time(lambda: solve(exact_problem, start), args.repeats)
-        print(f"gait {gait}: the same warm solve with complex-step derivatives: median "
-              f"{exact:.2f} s, {exact_outs[0].iterations} iterations, "
-              f"{exact_outs[0].status.value}, cost {exact_outs[0].cost:.2f} against "
-              f"{outs[0].cost:.2f} ({exact / warm:.2f}x the differences' time)")
-        plain, plain_outs = _median_time(lambda: solve(problem, start, precondition=False),
-                                         args.repeats)
-        print(f"gait {gait}: the same warm solve in the plain scaled variables (no Gauss-Newton "
-              f"preconditioning): median {plain:.2f} s, {plain_outs[0].iterations} iterations, "
-              f"{plain_outs[0].status.value} ({plain / warm:.1f}x the preconditioned time)")
-        cold_times = []
-        for v in COLD_SPEEDS[gait]:
-            t, outs = _median_time(lambda: solve_speed(DEFAULT_ROBOT, gait, v, options=options), 1)
-            cold_times.append(t)
-            print(f"gait {gait}: cold solve at {v:.2f} m/s: {t:.2f} s, {outs[0].result.status.value} "
-                  f"(from {outs[0].start})")
-        print(f"gait {gait}: cold solve median {statistics.median(cold_times):.2f} s (target 10 s)")
-        n = problem.layout.n_params
-        z = start / problem.layout.scale
-        t_one, _ = _median_time(lambda: problem.evaluate(start), 20)
-        cached = {central: _Cached(problem, "cost", np.ones(1, bool), central=central)
-                  for central in (False, True)}
-        times = {}
-        for central, c in cached.items():
-            # A fresh point each call, so the cache never answers.
-            points = iter(z + 1e-3 * k for k in range(1, 100))
-            times[central], _ = _median_time(lambda: c._jacobian(next(points)), 5)
-        exact_cached = _Cached(exact_problem, "cost", np.ones(1, bool))
-        points = iter(z + 1e-3 * k for k in range(1, 100))
-        t_exact, _ = _median_time(lambda: exact_cached._jacobian(next(points)), 5)
-        print(f"gait {gait}: Jacobian (cost and every constraint): forward, batched "
-              f"{times[False] * 1e3:.1f} ms (the closed-form split's); central, batched "
-              f"{times[True] * 1e3:.1f} ms ({times[True] / times[False]:.1f}x the forward); "
-              f"central as {2 * n + 1} single evaluations {(2 * n + 1) * t_one * 1e3:.1f} ms "
-              f"({(2 * n + 1) * t_one / times[True]:.1f}x the batched); exact by the complex "
-              f"step, batched {t_exact * 1e3:.1f} ms ({t_exact / times[False]:.2f}x the forward; "
-              f"target 2 ms)")
+        _gait_runs(gait, v0, v1, options, args.repeats)
     if not args.no_sweep:
-        speeds = [round(0.1 + 0.02 * k, 2) for k in range(56)]
-        walls = []
-        for run in range(args.sweep_repeats):
-            t0 = time.perf_counter()
-            # As ``optimise sweep`` runs it: each gait's two directions as chains on two workers.
-            with dask_client(workers=2) as client:
-                results = sweep(DEFAULT_ROBOT, (1, 2), speeds, options=options, client=client,
-                                progress=False)
-            walls.append(time.perf_counter() - t0)
-            solves = ", ".join(f"gait {g} {sum(s.result.feasible for s in sols)}/{len(speeds)} "
-                               f"feasible in {sum(s.wall_time for s in sols):.0f} s of solves"
-                               for g, sols in results.items())
-            print(f"full sweep run {run + 1}: {walls[-1]:.0f} s ({solves})")
-        print(f"full sweep, both gaits, 0.1:1.2:0.02 m/s on 2 workers: median "
-              f"{statistics.median(walls):.0f} s of {len(walls)} runs (target 15 s)")
+        _sweep_runs(options, args.sweep_repeats)
     if not args.no_study:
         _study_runs(args.study_param or [STUDY_PARAM], args.study_speeds)
     return 0

@@ -50,28 +50,30 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import logging
 import math
-import os
 import signal
 import sys
 import time
 from pathlib import Path
 
-from gaitspec import MAX_SPEED, Y, gait_file_name  # noqa: F401  (MAX_SPEED: part of the CLI's API)
+from gaitspec import MAX_SPEED, Y, gait_file_name, parse_number, parse_torque_limit  # noqa: F401  (MAX_SPEED: part of the CLI's API)
 from gaitspec import parse_speed as speed_value
-from gaitspec import parse_torque_limit, torque_limits
 from gaitspec import parse_speed_range as speed_range
+from gaitspec.atomic import read_json
+from gaitspec.cli import (
+    EXIT_FAIL,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    BadUsage,
+    Parser,
+    run_main,
+    show_progress,
+    torque_limit_args,
+    whole_number,
+)
 
-EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+EXIT_INFEASIBLE = EXIT_FAIL
 SUBCOMMANDS = ("solve", "sweep", "table", "study", "figure", "robot")
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse with a one-line error message and exit status 2 on bad usage."""
-
-    def error(self, message: str):  # noqa: D401 - argparse API
-        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see --help)\n")
 
 
 def _problem_options(args):
@@ -93,10 +95,7 @@ def margin_value(text: str) -> tuple[str, float]:
     if not sep or name not in MARGIN_FIELDS:
         raise argparse.ArgumentTypeError(
             f"margin must be NAME=VALUE with NAME one of {', '.join(MARGIN_FIELDS)}, got {text!r}")
-    try:
-        number = float(value)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"margin {name} must be a number, got {value!r}") from None
+    number = parse_number(value, f"margin {name} must be a number")
     if math.isnan(number) or number < 0:
         raise argparse.ArgumentTypeError(f"margin {name} must be non-negative, got {value!r}")
     return name, number
@@ -129,8 +128,8 @@ def _add_split(p: argparse.ArgumentParser) -> None:
                    help="double-support torque split: closed_form (the paper's, Eqs. 19, 26: least "
                    "squares in Gamma), constrained (the same with the contact constraints, per "
                    "sample) or limit_weighted (least squares in each torque as a fraction of its "
-                   "Table IV limit); default: the profile's (walkable: limit_weighted, paper and "
-                   "robust: closed_form)")
+                   "Table IV limit); default: the profile's (walkable: limit_weighted, paper: "
+                   "closed_form)")
 
 
 def _add_derivatives(p: argparse.ArgumentParser) -> None:
@@ -143,20 +142,12 @@ def _add_derivatives(p: argparse.ArgumentParser) -> None:
 
 
 def _add_profile(p: argparse.ArgumentParser) -> None:
-    from .problem import PROFILES, ROBUST
+    from .problem import PROFILES
 
-    # Said from ROBUST itself, so the help cannot drift from the profile.
     p.add_argument("--profile", choices=tuple(PROFILES), default="walkable",
                    help="walkable (default): design margins for walking in physics, one value "
                    "for every speed (optimise.problem.WALKABLE); paper: the paper's constraints "
-                   "only; robust: plus design "
-                   f"margins for running the plan on a robot (min T_DS "
-                   f"{ROBUST.min_ds_duration * 1e3:g} ms, {ROBUST.swing_clearance * 1e2:g} cm "
-                   f"swing clearance, landing contact under {ROBUST.max_landing_speed:g} m/s "
-                   f"({ROBUST.heel_landing_speed:g} m/s for gait 2's heel), "
-                   f"{ROBUST.friction_margin * 100:g} %% friction reserve, friction held with "
-                   f"{ROBUST.friction_load_reserve * 100:g} %% of the weight less normal force, "
-                   f"{ROBUST.torque_margin * 100:g} %% torque reserve; optimise.problem.ROBUST)")
+                   "only")
     p.add_argument("--margin", type=margin_value, action="append", metavar="NAME=VALUE",
                    help="override one design margin of the profile (repeatable), e.g. "
                         "torque_margin=0.1")
@@ -183,14 +174,6 @@ def _add_solve_args(p: argparse.ArgumentParser) -> None:
                    "are limited to NM N*m instead of Table IV's (repeatable), e.g. knee=12.5; "
                    "the gait file records the limits, and validate --torque-limit replays it on "
                    "that robot")
-
-
-def _torque_limits(args) -> dict[str, float]:
-    """``--torque-limit``'s limits, {joint: N*m}; a joint given twice is bad input."""
-    try:
-        return torque_limits(args.torque_limit)
-    except ValueError as exc:
-        raise _BadInput(str(exc)) from None
 
 
 def _robot(limits: dict[str, float]):
@@ -238,7 +221,7 @@ SOLVE_DESCRIPTION = ("Optimal periodic gaits of the seven-link planar biped with
 
 def _solve_parser() -> argparse.ArgumentParser:
     """The plain form, ``optimise --gait G --speed V``."""
-    p = _Parser(prog="optimise", description=SOLVE_DESCRIPTION + " Other commands: "
+    p = Parser(prog="optimise", description=SOLVE_DESCRIPTION + " Other commands: "
                 "optimise {sweep,table,study,figure,robot} --help.")
     _add_solve_args(p)
     return p
@@ -246,13 +229,21 @@ def _solve_parser() -> argparse.ArgumentParser:
 
 def build_parser() -> argparse.ArgumentParser:
     """``optimise COMMAND ...``: every subcommand."""
-    top = _Parser(prog="optimise", description=SOLVE_DESCRIPTION,
+    top = Parser(prog="optimise", description=SOLVE_DESCRIPTION,
                   epilog="Without a command, 'optimise --gait G --speed V' is 'optimise solve'.")
-    sub = top.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser,
+    sub = top.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser,
                              required=True)
     p = sub.add_parser("solve", help="one gait at one speed", description=SOLVE_DESCRIPTION)
     _add_solve_args(p)
+    _add_sweep_parser(sub)
+    _add_table_parser(sub)
+    _add_study_parser(sub)
+    _add_figure_parser(sub)
+    _add_robot_parser(sub)
+    return top
 
+
+def _add_sweep_parser(sub) -> None:
     p = sub.add_parser("sweep", help="feasible speeds by continuation (Fig. 8)",
                        description="Map the feasible speeds of each gait by continuation and "
                        "draw the paper's Fig. 8.")
@@ -266,6 +257,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also replace the shipped seeds (optimise/seeds/) by the feasible points")
     _add_run_args(p)
 
+
+def _add_table_parser(sub) -> None:
     p = sub.add_parser("table", help="every grid speed solved cold (the golden table)",
                        description="Solve every grid speed cold from the shipped seeds "
                        "(reproducible, row by row) and write the feasibility table; the golden "
@@ -276,8 +269,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gait-files", type=Path, help="also write a gait file per feasible row here")
     p.add_argument("--write-seeds", action="store_true",
                    help="also replace the shipped seeds (optimise/seeds/) by the feasible rows")
+    p.add_argument("--perturbations", type=whole_number("perturbations", 0, 20), default=0,
+                   metavar="N", help="also solve each speed from its starts perturbed by a "
+                   "relative 1e-9 in N seeded draws, and record whether the verdict and cost "
+                   "agree (a speed where they do not is marginal: its verdict depends on the "
+                   "machine's rounding; make golden uses 5)")
     _add_run_args(p)
 
+
+def _add_study_parser(sub) -> None:
     p = sub.add_parser("study", help="feasible speeds against robot parameters (heat map)",
                        description="Map each gait's feasible speeds (by continuation, as sweep) "
                        "against one or two robot parameters; write a JSON table and a heat map.")
@@ -292,6 +292,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="heat map to draw (default reports/figures/study_NAMES.png)")
     _add_run_args(p)
 
+
+def _add_figure_parser(sub) -> None:
     p = sub.add_parser("figure", help="redraw Fig. 8 from a feasibility table",
                        description="Draw Fig. 8 (cost against speed, feasible and validated "
                        "points) from a feasibility table.")
@@ -299,15 +301,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--validation", type=Path, help="validate table's verdicts on it (validated points)")
     p.add_argument("--out", type=Path, default=Path("reports/figures/cost_vs_speed_golden.png"))
 
+
+def _add_robot_parser(sub) -> None:
     p = sub.add_parser("robot", help="the robot's parameters and analytic model",
                        description="Print Table I, Table IV and mu as the optimiser uses them, "
                        "and the analytic model evaluated at the standing pose.")
     p.add_argument("--json", action="store_true", help="print the parameters as JSON")
-    return top
-
-
-class _BadInput(Exception):
-    """Bad input found after parsing: one line, exit 2."""
 
 
 def summary_lines(sol) -> list[str]:
@@ -340,7 +339,7 @@ def _run_solve(args) -> int:
     from .problem import GaitProblem
     from .sweep import solve_speed
 
-    limits = _torque_limits(args)
+    limits = torque_limit_args(args)
     robot = _robot(limits)
     n_ss, n_ds = args.knots or (None, None)
     layout = GaitLayout.for_gait(args.gait, n_ss=n_ss, n_ds=n_ds)
@@ -365,8 +364,7 @@ def _run_solve(args) -> int:
 
 def _warm_start(args, robot, layout):
     """((speed, P on ``layout``), (N_ds, N_ss)) of the gait file ``--warm-start`` names, or
-    _BadInput. A solution on other knots is moved onto ``layout``'s (``trajectory.reknot``)."""
-    import json
+    BadUsage. A solution on other knots is moved onto ``layout``'s (``trajectory.reknot``)."""
 
     import numpy as np
 
@@ -375,23 +373,23 @@ def _warm_start(args, robot, layout):
 
     path = args.warm_start
     try:
-        doc = json.loads(Path(path).read_text())
+        doc = read_json(path)   # a designed gait file may be gzip-compressed
         gait, speed = int(doc["gait"]), float(doc["speed"])
         solver = doc["solver"]
         params = np.asarray(solver["P"], dtype=float)
         grid = tuple(int(n) for n in solver["grid"])
         # Gait files record their knots; the paper's where they do not.
         n_ss, n_ds = (int(solver[k]) if k in solver else None for k in ("n_ss", "n_ds"))
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise _BadInput(f"--warm-start {path}: not a readable gait file ({exc})") from None
+    except (OSError, EOFError, ValueError, KeyError, TypeError) as exc:
+        raise BadUsage(f"--warm-start {path}: not a readable gait file ({exc})") from None
     if gait != args.gait:
-        raise _BadInput(f"--warm-start {path} is a gait {gait} file, not gait {args.gait}")
+        raise BadUsage(f"--warm-start {path} is a gait {gait} file, not gait {args.gait}")
     try:
         own = GaitLayout.for_gait(gait, n_ss=n_ss, n_ds=n_ds)
     except ValueError as exc:
-        raise _BadInput(f"--warm-start {path}: {exc}") from None
+        raise BadUsage(f"--warm-start {path}: {exc}") from None
     if params.shape != (own.n_params,) or not np.all(np.isfinite(params)) or len(grid) != 2:
-        raise _BadInput(f"--warm-start {path}: its solution is not a finite gait {gait} "
+        raise BadUsage(f"--warm-start {path}: its solution is not a finite gait {gait} "
                         f"decision vector of {own.n_params} entries")
     if own != layout:
         params = reknot(robot, own, params, speed, layout)
@@ -431,7 +429,7 @@ def _run_identity(args, **more):
 def _batch(args, command: str, identity, compute):
     """Run ``compute(client, journal)`` journaled beside ``args.out``, on the cluster the run
     options name; returns its result and the journal, or raises SystemExit with the exit status
-    (130: interrupted, after saying what was finished and where it is) or _BadInput.
+    (130: interrupted, after saying what was finished and where it is) or BadUsage.
 
     The cluster is reached before anything slow is imported, so that a scheduler that does not
     answer is reported within seconds; a journal left by an interrupted run is noticed before.
@@ -441,10 +439,10 @@ def _batch(args, command: str, identity, compute):
 
     prog = f"optimise {command}"
     if args.workers is not None and args.workers < 1:
-        raise _BadInput("--workers must be at least 1")
+        raise BadUsage("--workers must be at least 1")
     path = journal_path(args.out)
     if path.exists() and not args.resume:
-        raise _BadInput(refusal(path))
+        raise BadUsage(refusal(path))
     where = (contextlib.nullcontext(None) if args.serial
              else dask_client(scheduler=args.scheduler, workers=args.workers))
     journal = None
@@ -458,7 +456,7 @@ def _batch(args, command: str, identity, compute):
     except (ClusterError, JournalError) as exc:
         if journal is not None:
             journal.close()
-        raise _BadInput(str(exc)) from None
+        raise BadUsage(str(exc)) from None
     except KeyboardInterrupt:
         signal.signal(signal.SIGINT, signal.SIG_IGN)   # a second Ctrl-C: no traceback
         if journal is None:
@@ -477,7 +475,7 @@ def _batch(args, command: str, identity, compute):
         if journal is not None:
             journal.close()
         if isinstance(exc, ReplayMismatch):
-            raise _BadInput(f"{exc}: delete {journal.path} to start again") from None
+            raise BadUsage(f"{exc}: delete {journal.path} to start again") from None
         raise
     return result, journal
 
@@ -489,6 +487,9 @@ def _print_ranges(results) -> None:
         rng = feasible_range(sols)
         print(f"gait {gait}: feasible {f'{rng[0]:.2f}-{rng[1]:.2f} m/s' if rng else 'none'} "
               f"({sum(s.result.feasible for s in sols)}/{len(sols)} speeds)")
+        marginal = [f"{s.speed:.2f}" for s in sols if s.rounding is not None and not s.rounding.agree]
+        if any(s.rounding is not None for s in sols):
+            print(f"  marginal to rounding: {', '.join(marginal) or 'none'}")
 
 
 def _run_sweep(args) -> int:
@@ -502,7 +503,7 @@ def _run_sweep(args) -> int:
     t0 = time.perf_counter()
     results, journal = _batch(args, "sweep", _run_identity(args), compute)
     from .feasibility import feasibility_document, write_feasibility
-    from .report import plot_cost_vs_speed   # matplotlib: after the batch, not before it
+    from .report import plot_cost_vs_speed  # matplotlib: after the batch, not before it
 
     doc = feasibility_document(results, _grid(args.speeds),
                                extra={"split": _problem_options(args).split, "profile": args.profile})
@@ -521,10 +522,12 @@ def _run_table(args) -> int:
         from .table import solve_grid
 
         return solve_grid(sorted(set(args.gait)), args.speeds, options=_problem_options(args),
-                          client=client, journal=journal, progress=True)
+                          client=client, journal=journal, progress=True,
+                          perturbations=args.perturbations)
 
     t0 = time.perf_counter()
-    results, journal = _batch(args, "table", _run_identity(args), compute)
+    identity = _run_identity(args, perturbations=args.perturbations)
+    results, journal = _batch(args, "table", identity, compute)
     from .feasibility import feasibility_document, write_feasibility
     from .table import write_gait_files
 
@@ -544,15 +547,22 @@ def _run_table(args) -> int:
 
 def _run_study(args) -> int:
     from gaitspec.atomic import write_json_atomic
+
     from .parameters import DEFAULT_ROBOT
-    from .study import (check_parameters, default_stem, parse_parameter, plot_study, run_study,
-                        study_document)   # plot_study imports matplotlib only when drawing
+    from .study import (
+        check_parameters,
+        default_stem,
+        parse_parameter,
+        plot_study,
+        run_study,
+        study_document,  # plot_study imports matplotlib only when drawing
+    )
 
     try:
         params = [parse_parameter(text) for text in args.param]
         check_parameters(DEFAULT_ROBOT, params)
     except ValueError as exc:
-        raise _BadInput(str(exc)) from None
+        raise BadUsage(str(exc)) from None
     stem = default_stem(params)
     args.out = args.out or Path("reports") / f"{stem}.json"
     args.figure = args.figure or Path("reports/figures") / f"{stem}.png"
@@ -582,7 +592,7 @@ def _run_figure(args) -> int:
     try:
         doc = read_feasibility(args.feasibility, args.validation)
     except (OSError, ValueError) as exc:
-        raise _BadInput(str(exc)) from None
+        raise BadUsage(str(exc)) from None
     print(f"wrote {plot_cost_vs_speed(doc, args.out)}")
     return EXIT_OK
 
@@ -620,23 +630,11 @@ def _run_robot(args) -> int:
     return EXIT_OK
 
 
-def _show_progress() -> None:
-    """The library logs its progress (logger "optimise"); the command shows it, bare, on stderr."""
-    log = logging.getLogger("optimise")
-    if not log.handlers:
-        handler = logging.StreamHandler(sys.stderr)
-        handler.setFormatter(logging.Formatter("%(message)s"))
-        log.addHandler(handler)
-        log.setLevel(logging.INFO)
-
-
 RUNNERS = {"solve": _run_solve, "sweep": _run_sweep, "table": _run_table, "study": _run_study,
            "figure": _run_figure, "robot": _run_robot}
 
 
-def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
-    _show_progress()
+def _dispatch(argv: list[str]) -> int:
     if argv and (argv[0] in SUBCOMMANDS or argv[0] in ("-h", "--help")):
         args = build_parser().parse_args(argv)
         prog = "optimise" if args.command == "solve" else f"optimise {args.command}"
@@ -644,21 +642,18 @@ def main(argv: list[str] | None = None) -> int:
         args = _solve_parser().parse_args(argv)
         args.command, prog = "solve", "optimise"
     try:
-        status = RUNNERS[args.command](args)
-        sys.stdout.flush()  # a pipe closed early fails here, inside the handler below
-        return status
-    except BrokenPipeError:  # output piped into e.g. head: stop quietly
-        # What is still buffered goes nowhere, so that the exit's flush cannot fail again.
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return EXIT_OK
-    except _BadInput as exc:
-        print(f"{prog}: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except SystemExit as exc:
-        return int(exc.code or 0)
+        return RUNNERS[args.command](args)
+    except BadUsage as exc:
+        raise BadUsage(str(exc), prog=prog) from None
     except KeyboardInterrupt:
         print(f"\n{prog}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+
+
+def main(argv: list[str] | None = None) -> int:
+    # The progress goes to stderr: a solve's stdout is its summary.
+    show_progress("optimise", stderr=True)
+    return run_main("optimise", _dispatch, argv)
 
 
 if __name__ == "__main__":

@@ -19,9 +19,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from .kinematics import (BODY_ANGLE, BODY_NAMES, INPUT_MATRIX, N_COORDS, as_state, body_com_levers,
-                         body_inertias, body_masses, lever_jacobians, lever_jdot_qdot,
-                         lever_positions)
+from .kinematics import (
+    BODY_ANGLE,
+    BODY_NAMES,
+    INPUT_MATRIX,
+    N_COORDS,
+    as_state,
+    body_com_levers,
+    body_inertias,
+    body_masses,
+    lever_jacobians,
+    lever_jdot_qdot,
+    lever_positions,
+)
 from .parameters import RobotParameters
 
 _ANGLE_OF_BODY = np.array([BODY_ANGLE[b] for b in BODY_NAMES])

@@ -20,8 +20,8 @@ import json
 from pathlib import Path
 
 from gaitspec import VALIDATION_TABLE_SCHEMA
-
 from gaitspec.atomic import write_json_atomic
+
 from .layout import GaitLayout
 from .sweep import SpeedSolution, feasible_range
 
@@ -41,9 +41,14 @@ def speed_entry(sol: SpeedSolution) -> dict:
     slices = GaitLayout.for_gait(sol.gait).slices
     step_length = float(r.params[slices["step_length"]][0])
     t_ds = float(r.params[slices["ds_fraction"]][0]) * step_length / sol.speed
-    return {"feasible": r.feasible, "status": r.status.value, "cost": round(r.cost, COST_DECIMALS),
-            "step_length": round(step_length, LENGTH_DECIMALS), "t_ds": round(t_ds, TIME_DECIMALS),
-            "binding": list(r.binding)}
+    entry = {"feasible": r.feasible, "status": r.status.value, "cost": round(r.cost, COST_DECIMALS),
+             "step_length": round(step_length, LENGTH_DECIMALS), "t_ds": round(t_ds, TIME_DECIMALS),
+             # By name: at the optimum several families sit at zero to rounding, and their order
+             # by margin would change with the machine's BLAS kernel.
+             "binding": sorted(r.binding)}
+    if sol.rounding is not None:
+        entry["rounding"] = sol.rounding.to_json()
+    return entry
 
 
 def feasibility_document(results: dict[int, list[SpeedSolution]], grid: tuple[float, float, float],

@@ -20,11 +20,12 @@ from pathlib import Path
 import numpy as np
 
 from gaitspec import COORDINATE_NAMES, JOINT_NAMES, SCHEMA, SWAP_COORDINATES
-
 from gaitspec.atomic import write_json_atomic
+
 from .impact import point_force_moment
 from .problem import FAMILIES, GaitProblem
 from .solver import SolveResult
+
 
 def _wrench(robot, q, force, foot, point):
     """[r_x, r_y, M about the sole point] of a point force at a heel or toe, (..., 3)."""
@@ -37,48 +38,6 @@ def gait_document(problem: GaitProblem, result: SolveResult) -> dict:
     fine = problem.on_written_grid(result.params)
     ev = fine.evaluate(result.params)
     tr = ev.trajectory
-    ds, ss = tr.ds, tr.ss
-    n_ds, n_ss = ds.q.shape[0], ss.q.shape[0]
-
-    if gait == 1:
-        grf1_ds = ev.grf1_ds
-        contact1_ds = "flat"
-    else:
-        grf1_ds = _wrench(robot, ds.q, ev.grf1_ds, 1, "heel")
-        contact1_ds = "heel"
-    grf2_ds = _wrench(robot, ds.q, ev.grf2_ds, 2, "toe")
-    samples = {
-        "t": np.concatenate([tr.times_ds, tr.times_ss]),
-        "phase": ["ds"] * n_ds + ["ss"] * n_ss,
-        "q": np.concatenate([ds.q, ss.q]),
-        "dq": np.concatenate([ds.dq, ss.dq]),
-        "ddq": np.concatenate([ds.ddq, ss.ddq]),
-        "torque": np.concatenate([ev.torques_ds, ev.torques_ss]),
-        "grf1": np.concatenate([grf1_ds, ev.grf1_ss]),
-        "grf2": np.concatenate([grf2_ds, np.zeros((n_ss, 3))]),
-        "contact1": [contact1_ds] * n_ds + ["flat"] * n_ss,
-        "contact2": ["toe"] * n_ds + ["none"] * n_ss,
-    }
-
-    impacts = []
-    if gait == 2:
-        ff = tr.forefoot
-        impacts.append({"t": float(tr.t_ds), "kind": "forefoot", "dq_minus": ds.dq[-1],
-                        "dq_plus": ff.dq_plus, "impulse1": ff.impulse1, "impulse2": np.zeros(3),
-                        "energy_loss": float(ff.energy_loss)})
-    land = tr.landing
-    # In the step's own labels the landing foot is foot 2 and the old stance foot is foot 1;
-    # the impact model was solved after the swap (landing foot = 1), so swap back.
-    if gait == 1:
-        landing_foot_impulse = land.impulse1
-    else:
-        landing_foot_impulse = _wrench(robot, tr.start_q, land.impulse1, 1, "heel")
-    rear_toe_impulse = _wrench(robot, tr.start_q, land.impulse2, 2, "toe")
-    impacts.append({"t": float(tr.step_time), "kind": "flat" if gait == 1 else "heel",
-                    "dq_minus": tr.landing_dq_minus, "dq_plus": land.dq_plus[list(SWAP_COORDINATES)],
-                    "impulse1": rear_toe_impulse, "impulse2": landing_foot_impulse,
-                    "energy_loss": float(land.energy_loss)})
-
     worst = ev.worst()
     doc = _jsonable({
         "schema": SCHEMA,
@@ -93,29 +52,12 @@ def gait_document(problem: GaitProblem, result: SolveResult) -> dict:
         "robot": robot.to_dict(),
         "coordinates": list(COORDINATE_NAMES),
         "joints": list(JOINT_NAMES),
-        "samples": samples,
-        "impacts": impacts,
+        "samples": _samples(robot, gait, ev),
+        "impacts": _impacts(robot, gait, tr),
         "constraints": {f: max(0.0, -worst[f]) for f in FAMILIES},
         "constraint_units": "scaled as in optimise/problem.py: actuator families as a fraction of "
                             "the limit, forces per robot weight, heights per cm",
-        "solver": {
-            "status": result.status.value,
-            "message": result.message,
-            "iterations": result.iterations,
-            "evaluations": result.evaluations,
-            "wall_time": result.wall_time,
-            "binding": list(result.binding),
-            "margins": result.margins,
-            "written_margins": result.written_margins,
-            "backoff": result.backoff,
-            "split": problem.options.split,
-            "design_margins": problem.options.margins(),
-            "grid": [result.options.n_ds_samples, result.options.n_ss_samples],
-            "n_ss": problem.layout.n_ss,
-            "n_ds": problem.layout.n_ds,
-            "P_names": list(problem.layout.entry_names),
-            "P": result.params,
-        },
+        "solver": _solver_record(problem, result),
     })
     if math.isfinite(problem.options.max_ds_duration):
         # Not a design margin (it fixes a double support for a comparison, optimise.shapes), so
@@ -125,6 +67,76 @@ def gait_document(problem: GaitProblem, result: SolveResult) -> dict:
         # Likewise absent for the default: the derivatives the solver worked with.
         doc["solver"]["derivatives"] = problem.options.derivatives
     return doc
+
+
+def _samples(robot, gait: int, ev) -> dict:
+    """The step's samples, double support then single support, with each foot's reaction and
+    contact."""
+    tr = ev.trajectory
+    ds, ss = tr.ds, tr.ss
+    n_ds, n_ss = ds.q.shape[0], ss.q.shape[0]
+    if gait == 1:
+        grf1_ds = ev.grf1_ds
+        contact1_ds = "flat"
+    else:
+        grf1_ds = _wrench(robot, ds.q, ev.grf1_ds, 1, "heel")
+        contact1_ds = "heel"
+    grf2_ds = _wrench(robot, ds.q, ev.grf2_ds, 2, "toe")
+    return {
+        "t": np.concatenate([tr.times_ds, tr.times_ss]),
+        "phase": ["ds"] * n_ds + ["ss"] * n_ss,
+        "q": np.concatenate([ds.q, ss.q]),
+        "dq": np.concatenate([ds.dq, ss.dq]),
+        "ddq": np.concatenate([ds.ddq, ss.ddq]),
+        "torque": np.concatenate([ev.torques_ds, ev.torques_ss]),
+        "grf1": np.concatenate([grf1_ds, ev.grf1_ss]),
+        "grf2": np.concatenate([grf2_ds, np.zeros((n_ss, 3))]),
+        "contact1": [contact1_ds] * n_ds + ["flat"] * n_ss,
+        "contact2": ["toe"] * n_ds + ["none"] * n_ss,
+    }
+
+
+def _impacts(robot, gait: int, tr) -> list[dict]:
+    """The step's impacts in time order: gait 2's forefoot impact, then the landing."""
+    impacts = []
+    if gait == 2:
+        ff = tr.forefoot
+        impacts.append({"t": float(tr.t_ds), "kind": "forefoot", "dq_minus": tr.ds.dq[-1],
+                        "dq_plus": ff.dq_plus, "impulse1": ff.impulse1, "impulse2": np.zeros(3),
+                        "energy_loss": float(ff.energy_loss)})
+    land = tr.landing
+    # In the step's own labels the landing foot is foot 2 and the old stance foot is foot 1;
+    # the impact model was solved after the swap (landing foot = 1), so swap back.
+    landing_foot_impulse = (land.impulse1 if gait == 1
+                            else _wrench(robot, tr.start_q, land.impulse1, 1, "heel"))
+    rear_toe_impulse = _wrench(robot, tr.start_q, land.impulse2, 2, "toe")
+    impacts.append({"t": float(tr.step_time), "kind": "flat" if gait == 1 else "heel",
+                    "dq_minus": tr.landing_dq_minus, "dq_plus": land.dq_plus[list(SWAP_COORDINATES)],
+                    "impulse1": rear_toe_impulse, "impulse2": landing_foot_impulse,
+                    "energy_loss": float(land.energy_loss)})
+    return impacts
+
+
+def _solver_record(problem: GaitProblem, result: SolveResult) -> dict:
+    """The document's ``solver`` record: how the solve went and the problem it solved."""
+    return {
+        "status": result.status.value,
+        "message": result.message,
+        "iterations": result.iterations,
+        "evaluations": result.evaluations,
+        "wall_time": result.wall_time,
+        "binding": list(result.binding),
+        "margins": result.margins,
+        "written_margins": result.written_margins,
+        "backoff": result.backoff,
+        "split": problem.options.split,
+        "design_margins": problem.options.margins(),
+        "grid": [result.options.n_ds_samples, result.options.n_ss_samples],
+        "n_ss": problem.layout.n_ss,
+        "n_ds": problem.layout.n_ds,
+        "P_names": list(problem.layout.entry_names),
+        "P": result.params,
+    }
 
 
 def _jsonable(obj):

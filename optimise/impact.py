@@ -45,9 +45,7 @@ from gaitspec import SWAP_COORDINATES
 
 from .complex_step import zeros
 from .dynamics import kinetic_energy, mass_matrix
-
-from .kinematics import (CONTACT_ROWS, X, ModelInputError, as_state, point_position,
-                         stacked_contact_jacobian)
+from .kinematics import CONTACT_ROWS, ModelInputError, X, as_state, point_position, stacked_contact_jacobian
 from .parameters import RobotParameters
 
 

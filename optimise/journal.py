@@ -103,7 +103,8 @@ class Journal:
                 f.write(json.dumps(header) + "\n")
                 f.flush()
                 os.fsync(f.fileno())
-        self._file = open(self.path, "a", encoding="utf-8")
+        # Open for the journal's life: each finished solve is appended and synced as it comes.
+        self._file = open(self.path, "a", encoding="utf-8")  # noqa: SIM115
 
     def summary(self) -> str:
         """What the journal holds, in words: "12 solves (gait 1 up: 3, to 0.56 m/s; ...)"."""

@@ -247,15 +247,20 @@ def _check_kind(kind: str) -> str:
     return kind
 
 
+def _contact_point(foot: int, kind: str) -> str:
+    """The named point a contact of ``kind`` on ``foot`` constrains: its heel, toe or sole point."""
+    _check_foot(foot)
+    _check_kind(kind)
+    return {"heel": "heel", "toe": "toe", "flat": "sole"}[kind] + str(foot)
+
+
 def contact_position(robot: RobotParameters, q, foot: int, kind: str) -> np.ndarray:
     """Constrained quantities of a contact, shape (..., 2) or (..., 3).
 
     heel / toe: that point's (x, y) (A1, A5). flat: the sole point's (x, y) and the foot angle
     qf (A9). A rigid contact holds them constant (y = 0 and qf = 0 on flat ground).
     """
-    _check_foot(foot)
-    _check_kind(kind)
-    point = {"heel": "heel", "toe": "toe", "flat": "sole"}[kind] + str(foot)
+    point = _contact_point(foot, kind)
     pos = point_position(robot, q, point)
     if kind != "flat":
         return pos
@@ -269,9 +274,7 @@ def contact_jacobian(robot: RobotParameters, q, foot: int, kind: str) -> np.ndar
     ``J^T r`` is the generalised force of the ground wrench ``r = [r_x, r_y(, M)]`` acting on the
     foot at the heel, the toe, or (flat) at the sole point with moment M about it.
     """
-    _check_foot(foot)
-    _check_kind(kind)
-    point = {"heel": "heel", "toe": "toe", "flat": "sole"}[kind] + str(foot)
+    point = _contact_point(foot, kind)
     jac = point_jacobian(robot, q, point)
     if kind != "flat":
         return jac
@@ -282,9 +285,7 @@ def contact_jacobian(robot: RobotParameters, q, foot: int, kind: str) -> np.ndar
 
 def contact_jdot_qdot(robot: RobotParameters, q, dq, foot: int, kind: str) -> np.ndarray:
     """J-dot q-dot of a contact, shape (..., 2) or (..., 3) (A4, A8, A12)."""
-    _check_foot(foot)
-    _check_kind(kind)
-    point = {"heel": "heel", "toe": "toe", "flat": "sole"}[kind] + str(foot)
+    point = _contact_point(foot, kind)
     acc = point_jdot_qdot(robot, q, dq, point)
     if kind != "flat":
         return acc

@@ -156,7 +156,7 @@ class GaitLayout:
         if missing or extra:
             raise ValueError(f"blocks missing {missing}, unknown {extra}")
         parts = [np.asarray(blocks[b.name], dtype=float) for b in self.blocks]
-        for b, part in zip(self.blocks, parts):
+        for b, part in zip(self.blocks, parts, strict=True):
             if part.shape[-1:] != (b.size,):
                 raise ValueError(f"block {b.name} must have {b.size} entries, got shape {part.shape}")
         lead = np.broadcast_shapes(*(p.shape[:-1] for p in parts))
@@ -166,6 +166,6 @@ class GaitLayout:
         """The layout as a table: offset, block, entry."""
         lines = [f"gait {self.gait}: n_ss={self.n_ss}, n_ds={self.n_ds}, {self.n_params} parameters"]
         for i, (name, entry) in enumerate(zip(
-                sum(((b.name,) * b.size for b in self.blocks), ()), self.entry_names)):
+                sum(((b.name,) * b.size for b in self.blocks), ()), self.entry_names, strict=True)):
             lines.append(f"  P[{i:2d}]  {name:<19} {entry}")
         return "\n".join(lines)

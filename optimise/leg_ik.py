@@ -127,7 +127,7 @@ def _sample_arrays(names: tuple[str, ...], values: tuple, vector_name: str,
     """
     samples = vector.shape[:-1]
     arrays = []
-    for name, value in zip(names, values):
+    for name, value in zip(names, values, strict=True):
         try:
             arr = as_array(value)
         except (TypeError, ValueError) as exc:

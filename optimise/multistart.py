@@ -17,6 +17,7 @@ import numpy as np
 from .layout import GaitLayout
 from .parameters import RobotParameters
 from .problem import GaitProblem, ProblemOptions
+from .rounding import Perturbation, RoundingVerdict
 from .seeds import rescale_to_speed, start_points
 from .solver import SolveResult, solve
 
@@ -35,6 +36,8 @@ class SpeedSolution:
     start: str
     wall_time: float
     starts_tried: int
+    #: The same solve against its perturbed copies, where they were run (``optimise.rounding``).
+    rounding: RoundingVerdict | None = None
 
     @property
     def starts_text(self) -> str:
@@ -73,8 +76,12 @@ def solve_speed(robot: RobotParameters, gait: int, speed: float, *, options: Pro
                 warm: tuple[float, np.ndarray] | None = None, cold: bool = True,
                 layout: GaitLayout | None = None,
                 previous: tuple[float, np.ndarray] | None = None,
-                warm_grid: tuple[int, int] | None = None) -> SpeedSolution:
+                warm_grid: tuple[int, int] | None = None,
+                perturbation: Perturbation | None = None) -> SpeedSolution:
     """Solve one speed: from ``warm`` = (speed, P) if given, then the cold start points.
+
+    ``perturbation``: every start perturbed by it (``optimise.rounding``: is the verdict the
+    problem's or the rounding's?).
 
     With ``previous`` (the feasible point before ``warm`` along a continuation), the first start
     is the secant predictor through the two, extrapolated to ``speed``, unless it violates a
@@ -111,7 +118,9 @@ def solve_speed(robot: RobotParameters, gait: int, speed: float, *, options: Pro
     if cold or warm is None:
         starts += start_points(robot, problem.layout, speed)
     best, label, wall, tried = None, "", 0.0, 0
-    for name, start, grid in starts:
+    for index, (name, start, grid) in enumerate(starts):
+        if perturbation is not None:
+            start = perturbation.apply(start, index)
         # On the finer grid the seed converged on (refinement already found necessary).
         result = solve(_on_grid(problem, grid), start)
         wall, tried = wall + result.wall_time, tried + 1

@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from .impact import relabel
-from .kinematics import QF1, QF2, Q1, Q2, Q3, Q4, X, Y, point_position
+from .kinematics import Q1, Q2, Q3, Q4, QF1, QF2, X, Y, point_position
 from .layout import GaitLayout
 from .parameters import RobotParameters
 from .phases import DOUBLE_SUPPORT, SINGLE_SUPPORT, _rot, landing_configuration, solve_leg

@@ -1,7 +1,7 @@
 """Physical parameters of the seven-link planar biped: the one home of Table I and Table IV.
 
 Everything else reads the robot from here: the analytic model in this package, and the MJCF
-generator (`validate.model_builder`) that writes `models/biped_planar.xml`.
+generator (`design.model_builder`) that writes `models/biped_planar.xml`.
 
 Reading of Table I (docs/paper.md, errata 7 and 8; the paper's Fig. 5 is missing)
 ---------------------------------------------------------------------------------

@@ -28,9 +28,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kinematics import (QF1, QF2, Q1, Q2, Q3, Q4, Q5, X, Y, contact_jacobian, contact_jdot_qdot,
-                         stacked_contact_jacobian, stacked_contact_jdot_qdot)
 from .complex_step import as_array, maximum, norm, zeros
+from .kinematics import (
+    Q1,
+    Q2,
+    Q3,
+    Q4,
+    Q5,
+    QF1,
+    QF2,
+    X,
+    Y,
+    contact_jacobian,
+    contact_jdot_qdot,
+    stacked_contact_jacobian,
+    stacked_contact_jdot_qdot,
+)
 from .leg_ik import leg_angles
 from .parameters import RobotParameters
 

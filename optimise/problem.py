@@ -148,7 +148,7 @@ class ProblemOptions:
     split: str = "closed_form"
     min_reach_margin: float = 2e-4
     min_ss_duration: float = 0.1
-    # Design margins beyond the paper (all off by default; ``ROBUST`` sets them). A plan that
+    # Design margins beyond the paper (all off by default; ``WALKABLE`` sets them). A plan that
     # sits exactly on its constraints cannot survive soft contact and tracking error.
     min_ds_duration: float = 0.0       # s: shortest double support
     swing_clearance: float = 0.0       # m: swing heel and toe above c * sin(pi s) in SS
@@ -261,15 +261,6 @@ def _pm(value, limit):
 
 #: The paper's problem, nothing added.
 PAPER = ProblemOptions()
-#: Design margins fitted by replaying gait 1 at 0.5 m/s and gait 2 at 0.6 m/s in the validator:
-#: a double support of at least 30 ms, 1 cm of swing clearance at mid-swing, the landing contact
-#: under 0.2 m/s in each direction (gait 2's heel: 0.4 m/s), 15 % friction and 15 % torque
-#: reserve, and friction that holds with each normal force 2 % of the weight smaller. How each
-#: value was chosen is in docs/decisions.md ("Design margins"); ``WALKABLE`` is the profile with
-#: one physical reason per margin.
-ROBUST = ProblemOptions(min_ds_duration=0.03, swing_clearance=0.01, max_landing_speed=0.2,
-                        heel_landing_speed=0.4, friction_margin=0.15, friction_load_reserve=0.02,
-                        torque_margin=0.15)
 #: Margins for walking in physics, one value each for every speed, each from a physical reason
 #: and none fitted to a plan:
 #: - double support at least 30 ms: six 5 ms contact time constants, so the load can move from
@@ -294,7 +285,7 @@ WALKABLE = ProblemOptions(split="limit_weighted", min_ds_duration=0.03, swing_cl
                           heel_landing_speed=0.4, friction_margin=0.15,
                           friction_load_reserve=0.02, torque_margin=0.10, zmp_margin=0.02,
                           min_normal_load=0.02)
-PROFILES = {"walkable": WALKABLE, "paper": PAPER, "robust": ROBUST}
+PROFILES = {"walkable": WALKABLE, "paper": PAPER}
 
 
 class GaitProblem:

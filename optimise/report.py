@@ -14,8 +14,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from gaitspec import Q5, QF1, QF2  # noqa: E402
-
 from gaitspec.atomic import atomic_path  # noqa: E402
+
 from .layout import GaitLayout  # noqa: E402
 
 GAIT_COLOURS = {1: "tab:green", 2: "tab:red"}  # the paper's Fig. 8: gait 1 green, gait 2 red
@@ -67,7 +67,7 @@ def plot_cost_vs_speed(doc: dict, path: str | Path, *, walkable: dict | None = N
                     label=f"gait {g}: {walkable['profile']} profile, feasible")
         val = [(v, e["cost"]) for v, e in pts if e.get("validated")]
         if val:
-            v, c = zip(*val)
+            v, c = zip(*val, strict=True)
             ax.plot(v, c, "D", mfc="none", mec=GAIT_COLOURS[g], ms=8, mew=1.5,
                     label=f"gait {g}: {walkable['profile']}, validated in MuJoCo")
     for gait_key, gait in sorted(doc["gaits"].items()):
@@ -77,18 +77,18 @@ def plot_cost_vs_speed(doc: dict, path: str | Path, *, walkable: dict | None = N
         bad = [v for v, e in pts if not e["feasible"]]
         colour = GAIT_COLOURS[g]
         if ok:
-            v, c = zip(*ok)
+            v, c = zip(*ok, strict=True)
             ax.plot(v, c, "-o", color=colour, ms=4, label=f"gait {g}: feasible")
         collapsed = [(v, e["cost"]) for v, e in pts
                      if e["feasible"] and double_support_collapsed(g, v, e)]
         if collapsed:
-            v, c = zip(*collapsed)
+            v, c = zip(*collapsed, strict=True)
             ax.plot(v, c, "x", color="k", ms=6, mew=1.2,
                     label=f"gait {g}: double support collapsed "
                     f"(under {collapse_fraction(g):.0%} of the step)")
         val = [(float(v), e["cost"]) for v, e in pts if e.get("validated")]
         if val:
-            v, c = zip(*val)
+            v, c = zip(*val, strict=True)
             ax.plot(v, c, "s", mfc="none", mec="k", ms=8, label=f"gait {g}: validated in MuJoCo")
         if bad:
             # ticks just above (gait 1) or below (gait 2) the axis, so that they do not overlap

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from gaitspec.atomic import write_json_atomic
+
 from .layout import GaitLayout
 from .nominal import nominal_parameters
 from .parameters import RobotParameters

@@ -58,7 +58,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-
 from gaitspec.atomic import write_json_atomic
 
 from .multistart import SpeedSolution, solve_speed

@@ -62,10 +62,22 @@ RECHECK_FACTOR = 4        # re-check on a grid four times finer than the solve g
 RECHECK_TOL = 1e-2        # scaled: between solve samples a design margin may be eaten by 1 %
 WRITTEN_SAMPLE_TOL = 1e-6  # scaled: the paper's constraints on written samples (1e-6 of a limit)
 BACKOFF_BUFFER = 1e-5     # scaled: added to each shortfall, so that the next solve clears it
+#: scaled: each tightening is rounded up to a whole number of these. Two paths to one optimum
+#: leave shortfalls that differ in their last digits; unrounded, each tightens its own problem
+#: and ends at its own optimum, a relative 1e-6 apart in cost, so that the verdict's figures
+#: depend on the machine's rounding. Rounded, both tighten the same problem; 1e-4 of a limit is
+#: far below anything physical.
+BACKOFF_QUANTUM = 1e-4
 MAX_BACKOFF_ROUNDS = 4    # tightened solves tried on one grid before it is refined
 MAX_ITER = 400
 FEASIBILITY_MAX_ITER = 150  # a start this far from feasible after 150 SQP steps is abandoned
 FTOL = 1e-6               # on the scaled cost (~1): 1e-6 of a typical 1000 N^2*m*s is 0.001
+#: A converged solve is polished: SLSQP again from its point with this much tighter a goal,
+#: for at most POLISH_MAX_ITER steps, and its best feasible point kept if no costlier. At FTOL
+#: the last digits of the cost (about 1e-6 relative) depend on the path the iterates took, and
+#: so on the machine's rounding; polished, two paths to one optimum agree far below that.
+POLISH_FTOL = 1e-11
+POLISH_MAX_ITER = 100
 MAX_RESTARTS = 3          # SLSQP restarts from the best feasible point after a failed run
 RESTART_MIN_GAIN = 1e-4   # relative cost gain that makes another restart worth it
 MAX_REFINEMENTS = 2       # solve-grid doublings allowed when the fine re-check fails
@@ -243,8 +255,8 @@ class _StallMonitor:
     iterate whose largest working-set violation is lower by STALL_VIOLATION_GAIN relative than
     any before (in mode "feasibility": the slack s, which is that violation). A run without
     progress for STALL_ITERATIONS iterations is ended and counts as unconverged. (Judged on
-    every constraint instead, it ended gait 1's robust-profile solve at 0.5 m/s, whose first
-    round converges on its working set while outside constraints are still violated.)
+    every constraint instead, it ended solves whose first round converges on the working set
+    while outside constraints are still violated.)
     """
 
     def __init__(self, cached: "_Cached"):
@@ -309,7 +321,7 @@ class _Mapped:
 
 
 def _run(problem: GaitProblem, x0: np.ndarray, mode: str, max_iter: int, *,
-         precondition: bool = True):
+         precondition: bool = True, ftol: float = FTOL):
     """One SLSQP solve on a working set of constraints, grown until no other one is violated.
 
     SLSQP's own work grows with the number of constraints (it is most of a solve's time with
@@ -340,13 +352,13 @@ def _run(problem: GaitProblem, x0: np.ndarray, mode: str, max_iter: int, *,
             constraints = [{"type": "ineq", "fun": cached.cons, "jac": cached.cons_jac}]
             res = minimize(cached.fun, x0, jac=cached.grad, method="SLSQP",
                            bounds=Bounds(lower, upper), constraints=constraints,
-                           options={"maxiter": max_iter, "ftol": FTOL},
+                           options={"maxiter": max_iter, "ftol": ftol},
                            callback=monitor)
         else:
             mapped = _Mapped(cached, x0, mapping, lower, upper)
             res = minimize(mapped.fun, np.zeros_like(x0), jac=mapped.grad, method="SLSQP",
                            constraints=mapped.constraints(),
-                           options={"maxiter": max_iter, "ftol": FTOL},
+                           options={"maxiter": max_iter, "ftol": ftol},
                            callback=monitor)
             res.x = mapped.z(res.x)
         g = cached.all_constraints(res.x)
@@ -393,7 +405,7 @@ def solve(problem: GaitProblem, start_params, *, max_iter: int = MAX_ITER,
         problem = problem.with_options(problem.options.refined(2))
         start_params, skip_feasibility = result.params, True
     # Tightening last, on the grid the margins settled: tightened on coarser grids, the path
-    # through the refinements reaches other local optima (gait 2 at 0.6 m/s, robust: 18 % dearer).
+    # through the refinements reaches other local optima.
     backoff, used = {}, {}
     for _ in range(backoff_rounds if _margins_hold(result) else 0):
         more = tightening(problem, result.params) \
@@ -449,8 +461,9 @@ def written_margins(problem: GaitProblem, params) -> dict[str, float]:
 def tightening(problem: GaitProblem, params) -> dict[tuple[str, str], np.ndarray]:
     """Back-off (``GaitProblem(backoff=...)``) that would clear each shortfall of the paper's
     per-sample constraints on the written and fine samples at P: each short sample's shortfall
-    plus BACKOFF_BUFFER, on the same component of the solve samples on both sides of it (on the
-    solve sample itself where they coincide). Empty when nothing falls short."""
+    plus BACKOFF_BUFFER, rounded up to BACKOFF_QUANTUM, on the same component of the solve
+    samples on both sides of it (on the solve sample itself where they coincide). Empty when
+    nothing falls short."""
     solve_blocks = problem.sampled(params)
     out: dict[tuple[str, str], np.ndarray] = {}
     for checked in _checked_grids(problem, params):
@@ -459,7 +472,9 @@ def tightening(problem: GaitProblem, params) -> dict[tuple[str, str], np.ndarray
             short = -block.values
             if target is None or not np.any(short > WRITTEN_SAMPLE_TOL):
                 continue
-            amount = np.where(short > WRITTEN_SAMPLE_TOL, short + BACKOFF_BUFFER, 0.0)
+            amount = np.where(short > WRITTEN_SAMPLE_TOL,
+                              np.ceil((short + BACKOFF_BUFFER) / BACKOFF_QUANTUM) * BACKOFF_QUANTUM,
+                              0.0)
             grid, last = target.s, len(target.s) - 1
             before = np.clip(np.searchsorted(grid, block.s, side="right") - 1, 0, last)
             after = np.minimum(before + 1, last)
@@ -499,7 +514,7 @@ def _solve_on_grid(problem: GaitProblem, start_params, *, max_iter: int,
     # SLSQP may end a run on a line-search failure; restart it from the best feasible point seen,
     # which is the answer if no run converges.
     best_z, best_f, converged = None, np.inf, False
-    for attempt in range(MAX_RESTARTS + 1):
+    for _ in range(MAX_RESTARTS + 1):
         res, cached = _run(solving, x, "cost", max_iter, precondition=precondition)
         iterations, evaluations = iterations + res.nit, evaluations + cached.evaluations
         converged = bool(res.success) and float(np.min(cached.all_constraints(res.x))) >= -FEASIBILITY_TOL
@@ -513,6 +528,22 @@ def _solve_on_grid(problem: GaitProblem, start_params, *, max_iter: int,
     z = res.x if converged or best_z is None else best_z
     return _verdict(problem, z, converged=converged, message=str(res.message),
                     iterations=iterations, evaluations=evaluations, t0=t0)
+
+
+def _polish(problem: GaitProblem, z: np.ndarray, *, precondition: bool):
+    """(point, iterations, evaluations): the converged point ``z`` polished (``POLISH_FTOL``),
+    or ``z`` itself where the polished point is costlier or violates a constraint by more than
+    ``z`` does (the tolerance of "holds" is not a budget for cheaper, less feasible points)."""
+    def judged(point):
+        ev = problem.evaluate(point * problem.layout.scale)
+        return float(ev.cost), float(np.min(ev.stacked()))
+
+    res, cached = _run(problem, z, "cost", POLISH_MAX_ITER, precondition=precondition,
+                       ftol=POLISH_FTOL)
+    (cost, worst), (new_cost, new_worst) = judged(z), judged(res.x)
+    if new_cost <= cost and new_worst >= min(worst, 0.0):
+        return res.x, res.nit, cached.evaluations
+    return z, res.nit, cached.evaluations
 
 
 def _verdict(problem: GaitProblem, z, *, converged: bool, message: str, iterations: int,

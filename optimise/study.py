@@ -107,7 +107,7 @@ def with_values(robot: RobotParameters, values: dict[str, float]) -> RobotParame
 
 def cells(parameters: list[StudyParameter]) -> list[dict[str, float]]:
     """Every combination of the parameters' values, the first parameter varying slowest."""
-    return [dict(zip((p.name for p in parameters), combo))
+    return [dict(zip((p.name for p in parameters), combo, strict=True))
             for combo in itertools.product(*(p.values for p in parameters))]
 
 
@@ -227,7 +227,6 @@ def plot_study(doc: dict, path: str | Path) -> Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import numpy as np
 
     from .report import _save
 
@@ -236,46 +235,63 @@ def plot_study(doc: dict, path: str | Path) -> Path:
     fig, axes = plt.subplots(1, len(gaits), figsize=(5.2 * len(gaits), 4.6), dpi=120,
                              squeeze=False)
     grid = doc["grid"]
-    for ax, g in zip(axes[0], gaits):
+    for ax, g in zip(axes[0], gaits, strict=True):
         ax.set_facecolor("0.85")
         if len(params) == 1:
-            xs = params[0]["values"]
-            speeds = sorted({float(v) for c in doc["cells"] for v in c["gaits"][g]["speeds"]})
-            cost = np.full((len(speeds), len(xs)), np.nan)
-            for i, cell in enumerate(doc["cells"]):
-                for v, e in cell["gaits"][g]["speeds"].items():
-                    if e["feasible"]:
-                        cost[speeds.index(float(v)), i] = e["cost"]
-            dv = speeds[1] - speeds[0] if len(speeds) > 1 else 0.05
-            im = ax.imshow(cost, origin="lower", aspect="auto", cmap="viridis",
-                           extent=(-0.5, len(xs) - 0.5, speeds[0] - dv / 2, speeds[-1] + dv / 2))
-            fig.colorbar(im, ax=ax, label=r"sthenic cost $C_W$ (N$^2\cdot$m$\cdot$s)")
-            ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
-            ax.set_xlabel(axis_label(params[0]["name"]))
-            ax.set_ylabel("mean hip speed (m/s)")
-            for i, cell in enumerate(doc["cells"]):
-                r = cell["gaits"][g].get("validated_range")
-                if r:
-                    ax.plot([i, i], r, "k-", lw=3, solid_capstyle="butt",
-                            label="validated range" if i == 0 else None)
+            _plot_cost_panel(fig, ax, doc, g)
         else:
-            xs, ys = params[0]["values"], params[1]["values"]
-            top = np.full((len(ys), len(xs)), np.nan)
-            for cell in doc["cells"]:
-                i = xs.index(cell["values"][params[0]["name"]])
-                j = ys.index(cell["values"][params[1]["name"]])
-                r = cell["gaits"][g]["feasible_range"]
-                if r:
-                    top[j, i] = r[1]
-                ax.text(i, j, f"{r[0]:.2f}–\n{r[1]:.2f}" if r else "none", ha="center",
-                        va="center", fontsize=7, color="w" if r else "k")
-            im = ax.imshow(top, origin="lower", aspect="auto", cmap="viridis",
-                           vmin=grid["start"], vmax=grid["stop"])
-            fig.colorbar(im, ax=ax, label="highest feasible speed (m/s)")
-            ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
-            ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys])
-            ax.set_xlabel(axis_label(params[0]["name"]))
-            ax.set_ylabel(axis_label(params[1]["name"]))
+            _plot_top_speed_panel(fig, ax, doc, g)
         ax.set_title(f"gait {g}: feasible speeds" + (" (grey: none)" if len(params) == 1 else ""))
     fig.suptitle(f"Design study: speeds {grid['start']:g}:{grid['stop']:g}:{grid['step']:g} m/s")
     return _save(fig, path)
+
+
+def _plot_cost_panel(fig, ax, doc: dict, g: str) -> None:
+    """One parameter: gait ``g``'s cost at each value (across) and speed (up), with the validated
+    ranges as bars."""
+    import numpy as np
+
+    param = doc["parameters"][0]
+    xs = param["values"]
+    speeds = sorted({float(v) for c in doc["cells"] for v in c["gaits"][g]["speeds"]})
+    cost = np.full((len(speeds), len(xs)), np.nan)
+    for i, cell in enumerate(doc["cells"]):
+        for v, e in cell["gaits"][g]["speeds"].items():
+            if e["feasible"]:
+                cost[speeds.index(float(v)), i] = e["cost"]
+    dv = speeds[1] - speeds[0] if len(speeds) > 1 else 0.05
+    im = ax.imshow(cost, origin="lower", aspect="auto", cmap="viridis",
+                   extent=(-0.5, len(xs) - 0.5, speeds[0] - dv / 2, speeds[-1] + dv / 2))
+    fig.colorbar(im, ax=ax, label=r"sthenic cost $C_W$ (N$^2\cdot$m$\cdot$s)")
+    ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
+    ax.set_xlabel(axis_label(param["name"]))
+    ax.set_ylabel("mean hip speed (m/s)")
+    for i, cell in enumerate(doc["cells"]):
+        r = cell["gaits"][g].get("validated_range")
+        if r:
+            ax.plot([i, i], r, "k-", lw=3, solid_capstyle="butt",
+                    label="validated range" if i == 0 else None)
+
+
+def _plot_top_speed_panel(fig, ax, doc: dict, g: str) -> None:
+    """Two parameters: gait ``g``'s highest feasible speed in each cell, labelled with its range."""
+    import numpy as np
+
+    params, grid = doc["parameters"], doc["grid"]
+    xs, ys = params[0]["values"], params[1]["values"]
+    top = np.full((len(ys), len(xs)), np.nan)
+    for cell in doc["cells"]:
+        i = xs.index(cell["values"][params[0]["name"]])
+        j = ys.index(cell["values"][params[1]["name"]])
+        r = cell["gaits"][g]["feasible_range"]
+        if r:
+            top[j, i] = r[1]
+        ax.text(i, j, f"{r[0]:.2f}–\n{r[1]:.2f}" if r else "none", ha="center",
+                va="center", fontsize=7, color="w" if r else "k")
+    im = ax.imshow(top, origin="lower", aspect="auto", cmap="viridis",
+                   vmin=grid["start"], vmax=grid["stop"])
+    fig.colorbar(im, ax=ax, label="highest feasible speed (m/s)")
+    ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
+    ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys])
+    ax.set_xlabel(axis_label(params[0]["name"]))
+    ax.set_ylabel(axis_label(params[1]["name"]))

@@ -24,30 +24,44 @@ _log = logging.getLogger(__name__)  # progress lines; the optimise command shows
 
 
 def cold_chain(robot: RobotParameters, gait: int, speed: float, *, options: ProblemOptions,
-               progress: bool, counter: list[int] | None = None):
-    """One cold solve as a chain (``optimise.chains``): returns its SpeedSolution."""
-    from .chains import SolveRequest
+               progress: bool, counter: list[int] | None = None, perturbations: int = 0):
+    """One cold solve as a chain (``optimise.chains``): returns its SpeedSolution; with
+    ``perturbations``, the same solve again from that many perturbed starts, and their verdict
+    (``SpeedSolution.rounding``)."""
+    import dataclasses
 
-    sol = yield SolveRequest(robot=robot, gait=gait, speed=speed, options=options)
+    from .chains import SolveRequest
+    from .rounding import Perturbation, rounding_verdict
+
+    request = SolveRequest(robot=robot, gait=gait, speed=speed, options=options)
+    sol = yield request
+    if perturbations:
+        copies = []
+        for seed in range(perturbations):
+            copies.append((yield dataclasses.replace(request, perturbation=Perturbation(seed))))
+        sol = dataclasses.replace(sol, rounding=rounding_verdict(sol, copies))
     if progress:
         counter[0] += 1
         _log.info(f"[{counter[0]:3d}/{counter[1]}] gait {sol.gait} v={sol.speed:.2f} "
                   f"{sol.result.status.value:<14} C={sol.result.cost:8.1f} "
-                  f"{sol.wall_time:5.1f}s ({sol.starts_text})")
+                  f"{sol.wall_time:5.1f}s ({sol.starts_text})"
+                  + (f"; {sol.rounding.describe()}" if sol.rounding else ""))
     return sol
 
 
 def solve_grid(gaits, speeds, *, robot: RobotParameters = DEFAULT_ROBOT,
                options: ProblemOptions = ProblemOptions(), client=None, journal=None,
-               progress: bool = False) -> dict[int, list[SpeedSolution]]:
+               progress: bool = False, perturbations: int = 0) -> dict[int, list[SpeedSolution]]:
     """Cold solves of every (gait, speed), each an independent chain, on ``client``'s cluster or
-    here (None), journaled in ``journal`` if given; deterministic."""
+    here (None), journaled in ``journal`` if given; deterministic. ``perturbations``: each also
+    from that many perturbed starts (``cold_chain``)."""
     from .chains import run_chains
 
     keys = [(g, float(v)) for g in gaits for v in speeds]
     counter = [0, len(keys)]
     chains = {f"gait {g} {v:.2f}": cold_chain(robot, g, v, options=options, progress=progress,
-                                               counter=counter) for g, v in keys}
+                                               counter=counter, perturbations=perturbations)
+              for g, v in keys}
     done = run_chains(chains, client=client, journal=journal)
     out: dict[int, list[SpeedSolution]] = {g: [] for g in gaits}
     for g, v in keys:
@@ -74,19 +88,31 @@ STEP_LENGTH_TOLERANCE = 0.002    # m: 2 mm, well above rounding (0.1 mm), far be
 T_DS_TOLERANCE = 0.002           # s: 2 ms, a quarter of the file's sample spacing
 
 
+def marginal_rows(golden: dict) -> dict[int, dict[str, dict]]:
+    """{gait: {speed key: row}} of the golden table's rows whose verdict changed under perturbed
+    starts (``optimise.rounding``; ``make golden`` records it): a verdict that depends on the
+    machine's rounding, which the regression lists instead of comparing."""
+    return {int(g): {v: r for v, r in entry["speeds"].items()
+                     if len(set(r.get("rounding", {}).get("statuses", [r["status"]]))) > 1}
+            for g, entry in golden["gaits"].items()}
+
+
 def compare_with_golden(golden: dict, results: dict[int, list[SpeedSolution]]) -> list[str]:
     """What moved between a golden feasibility table and fresh results, one message per change.
 
     Each message names the gait, the speed and what moved, old value and new; the feasible
-    range of each gait over the compared speeds is compared too.
+    range of each gait over the compared speeds is compared too. Marginal rows
+    (``marginal_rows``) are not compared.
     """
     from .feasibility import speed_entry, speed_key
     from .sweep import feasible_range
 
     messages = []
+    marginal = marginal_rows(golden)
     for gait, sols in sorted(results.items()):
         rows = golden["gaits"][str(gait)]["speeds"]
         compared_old = []
+        sols = [s for s in sols if speed_key(s.speed) not in marginal.get(gait, {})]
         for sol in sols:
             key = speed_key(sol.speed)
             if key not in rows:

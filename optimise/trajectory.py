@@ -27,8 +27,7 @@ from .impact import ImpactKind, ImpactResult, impact, relabel
 from .kinematics import point_position
 from .layout import GaitLayout
 from .parameters import RobotParameters
-from .phases import (DOUBLE_SUPPORT, SINGLE_SUPPORT, PhaseMotion, complete_rates,
-                     landing_configuration, phase_motion)
+from .phases import DOUBLE_SUPPORT, SINGLE_SUPPORT, PhaseMotion, complete_rates, landing_configuration, phase_motion
 from .splines import spline_basis_normalised
 
 

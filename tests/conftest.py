@@ -1,90 +1,81 @@
-"""Shared fixtures: the optimised gait files the validator's tests replay."""
+"""Shared fixtures: the gait files the validator's tests replay. They are committed files, never
+fresh solves, so that a test's verdict cannot tip on how a machine's BLAS rounds a solve:
 
-import optimise  # noqa: F401  (first: it limits BLAS to one thread before numpy loads)
+- the paper profile's optima of gait 1 at 0.5 m/s and gait 2 at 0.8 m/s (``tests/data``, written
+  by ``optimise --profile paper`` and compacted as the designer writes its gait files);
+- the designed walkable gaits of the committed validated range (``reports/gaits``, written by
+  ``design range``).
+"""
+
+from pathlib import Path
+
 import pytest
 
+import optimise  # noqa: F401  (first: it limits BLAS to one thread before numpy loads)
 from gaitspec import gait_file_name
-from optimise.gaitfile import gait_document, write_gait_file
-from optimise.parameters import DEFAULT_ROBOT
-from optimise.problem import PAPER, ROBUST, WALKABLE, GaitProblem
-from optimise.sweep import solve_speed
 from validate.gaitfile import load_gait_file
 
-#: The paper-profile test speeds: gait 1 at 0.5 m/s (the main job), gait 2 at 0.8 m/s.
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT / "tests" / "data"
+DESIGNED = ROOT / "reports" / "gaits"
+#: The paper-profile test speeds: gait 1 at 0.5 m/s (the main job's speed), gait 2 at 0.8 m/s.
 VALIDATION_CASES = {1: 0.5, 2: 0.8}
+#: The designed walkable gaits the validator's tests replay: gait 1 at the main job's speed, and
+#: gait 2 at a speed its nominal robot walks.
+WALKABLE_CASES = {1: 0.5, 2: 0.7}
 
 
-def _write_optimised(out, gait: int, speed: float, options, *, feasible: bool = False,
-                     warm=None, warm_grid=None, layout=None):
-    """Optimise ``gait`` at ``speed`` with ``options`` (on ``layout``'s knots, default the
-    paper's) from the shipped seeds (after ``warm`` = (speed, P) on ``warm_grid`` if given) and
-    write the gait file ``out`` (asserting the result is feasible if ``feasible``)."""
-    sol = solve_speed(DEFAULT_ROBOT, gait, speed, options=options, warm=warm, warm_grid=warm_grid,
-                      layout=layout)
-    if feasible:
-        assert sol.result.feasible, sol.result.status
-    problem = GaitProblem(DEFAULT_ROBOT, gait, speed, layout=layout, options=sol.result.options)
-    write_gait_file(out, gait_document(problem, sol.result))
-    return out
+def paper_gait_path(gait: int) -> Path:
+    return DATA / (gait_file_name(gait, VALIDATION_CASES[gait]) + ".gz")
 
 
-@pytest.fixture(scope="session")
-def optimised_gaits(tmp_path_factory):
-    """A directory with gait1_v0.500.json and gait2_v0.800.json, optimised from the shipped seeds."""
-    out = tmp_path_factory.mktemp("optimised_gaits")
-    for gait, speed in VALIDATION_CASES.items():
-        _write_optimised(out / gait_file_name(gait, speed), gait, speed, PAPER)
-    return out
+def designed_gait_path(gait: int, speed: float) -> Path:
+    return DESIGNED / (gait_file_name(gait, speed, "walkable") + ".gz")
 
 
-@pytest.fixture(scope="session")
-def gait1_path(optimised_gaits):
-    """The paper-profile gait file of gait 1 at 0.5 m/s (the main job's gait)."""
-    return optimised_gaits / gait_file_name(1, 0.5)
+def _gait_file_fixtures(name: str, path: Path, what: str):
+    """The session fixtures of one committed gait file (``what``): ``{name}_path``, its path,
+    and ``{name}``, the file loaded by the validator (``GaitPlan`` is frozen: safe to share)."""
+    def path_fixture():
+        return path
+
+    def plan_fixture():
+        return load_gait_file(path)
+
+    path_fixture.__doc__ = f"The {what}."
+    plan_fixture.__doc__ = f"The {what}, loaded by the validator."
+    return (pytest.fixture(scope="session", name=f"{name}_path")(path_fixture),
+            pytest.fixture(scope="session", name=name)(plan_fixture))
 
 
-@pytest.fixture(scope="session")
-def gait1(gait1_path):
-    """That gait file, loaded by the validator (``GaitPlan`` is frozen: safe to share)."""
-    return load_gait_file(gait1_path)
+gait1_path, gait1 = _gait_file_fixtures(
+    "gait1", paper_gait_path(1), "paper-profile gait file of gait 1 at 0.5 m/s")
+gait2_path, gait2 = _gait_file_fixtures(
+    "gait2", paper_gait_path(2), "paper-profile gait file of gait 2 at 0.8 m/s")
+walkable_gait1_path, walkable_gait1 = _gait_file_fixtures(
+    "walkable_gait1", designed_gait_path(1, WALKABLE_CASES[1]),
+    "designed walkable gait 1 at 0.5 m/s (``validate --gait 1 --speed 0.5``, make demo)")
+walkable_gait2_path, walkable_gait2 = _gait_file_fixtures(
+    "walkable_gait2", designed_gait_path(2, WALKABLE_CASES[2]), "designed walkable gait 2 at 0.7 m/s")
 
 
-def _robust_gait(tmp_path_factory, gait: int, speed: float):
-    out = tmp_path_factory.mktemp("robust_gaits") / gait_file_name(gait, speed, "robust")
-    return _write_optimised(out, gait, speed, ROBUST, feasible=True)
+def _perfect_replay_fixture(gait: int):
+    """The module fixture ``synthetic_gait{gait}``: (plan, trace), the designed walkable gait
+    ``gait`` and its perfect replay (tests/synthetic_traces.py) of the requesting module's
+    ``STEPS`` steps."""
+    def replay_fixture(request):
+        from synthetic_traces import synthetic_trace
+
+        plan = load_gait_file(designed_gait_path(gait, WALKABLE_CASES[gait]))
+        return plan, synthetic_trace(plan, request.module.STEPS)
+
+    replay_fixture.__doc__ = (f"The designed walkable gait {gait} and its perfect replay of the "
+                              "module's STEPS steps: (plan, trace).")
+    return pytest.fixture(scope="module", name=f"synthetic_gait{gait}")(replay_fixture)
 
 
-#: The robust profile's test speeds: gait 1 at 0.5 m/s; gait 2 at 0.6 m/s, the nearest speed to
-#: its paper-profile test speed, 0.8 m/s, at which it is feasible (not at 0.65-0.8 m/s).
-ROBUST_CASES = {1: 0.5, 2: 0.6}
-
-
-@pytest.fixture(scope="session")
-def robust_gait1_path(tmp_path_factory):
-    """Gait 1 at 0.5 m/s with the robust profile's design margins (``optimise --profile robust``),
-    optimised from the shipped seeds: a replay that walks all 6 steps, so the base that the
-    failure cases are compared with (seconds)."""
-    return _robust_gait(tmp_path_factory, 1, ROBUST_CASES[1])
-
-
-@pytest.fixture(scope="session")
-def robust_gait2_path(tmp_path_factory):
-    """Gait 2 at 0.6 m/s with the robust profile's design margins, from the shipped seeds."""
-    return _robust_gait(tmp_path_factory, 2, ROBUST_CASES[2])
-
-
-@pytest.fixture(scope="session")
-def walkable_gait1_path(tmp_path_factory):
-    """Gait 1 at 0.5 m/s with the walkable profile, the default one (the main job's gait)."""
-    out = tmp_path_factory.mktemp("walkable_gaits") / "gait1_v0.500_walkable.json"
-    return _write_optimised(out, 1, 0.5, WALKABLE, feasible=True)
-
-
-def write_optimised(out, gait: int, speed: float, options, *, feasible: bool = False,
-                    warm=None, warm_grid=None, layout=None):
-    """``_write_optimised`` for the test modules (the validated-range regression)."""
-    return _write_optimised(out, gait, speed, options, feasible=feasible, warm=warm,
-                            warm_grid=warm_grid, layout=layout)
+synthetic_gait1 = _perfect_replay_fixture(1)
+synthetic_gait2 = _perfect_replay_fixture(2)
 
 
 @pytest.fixture(scope="session")

@@ -20,11 +20,10 @@ def test_a_write_replaces_the_file_and_leaves_no_temporary(tmp_path):
 def test_a_failed_write_keeps_the_old_file(tmp_path):
     target = tmp_path / "figure.png"
     target.write_text("old")
-    with pytest.raises(RuntimeError):
-        with atomic_path(target) as tmp:
-            assert tmp.parent == target.parent and tmp.suffix == ".png" and tmp != target
-            tmp.write_text("half")
-            raise RuntimeError("interrupted mid-write")
+    with pytest.raises(RuntimeError), atomic_path(target) as tmp:
+        assert tmp.parent == target.parent and tmp.suffix == ".png" and tmp != target
+        tmp.write_text("half")
+        raise RuntimeError("interrupted mid-write")
     assert target.read_text() == "old"
     assert os.listdir(tmp_path) == ["figure.png"]
 

@@ -81,7 +81,7 @@ def _scripted(monkeypatch):
     solved = []
 
     def scripted(robot, gait, speed, *, options, warm=None, cold=True, layout=None,
-                 previous=None, warm_grid=None):
+                 previous=None, warm_grid=None, perturbation=None):
         solved.append(speed)
         return _solution(speed, feasible=speed < 0.85, cost=speed * (1 if warm is None else 2),
                          gait=gait)
@@ -125,7 +125,7 @@ def test_chains_run_on_a_2_worker_local_cluster_equal_the_serial_run(dask_client
     dask = sweep(DEFAULT_ROBOT, [1], SPEEDS, options=PAPER, client=dask_client,
                  progress=False)[1]
     assert len(dask_client.scheduler_info()["workers"]) == 2
-    for a, b in zip(serial, dask):
+    for a, b in zip(serial, dask, strict=True):
         assert (a.speed, a.start, a.result.status, a.result.cost) == \
             (b.speed, b.start, b.result.status, b.result.cost)
         assert a.result.params.tobytes() == b.result.params.tobytes()
@@ -269,7 +269,7 @@ def test_a_scheduler_that_does_not_answer_is_given_up_on_after_the_connect_timeo
     from optimise.cluster import CONNECT_TIMEOUT, ClusterError, dask_client
 
     t0 = time.monotonic()
-    with pytest.raises(ClusterError, match=f"within {CONNECT_TIMEOUT:g} s"):
-        with dask_client(scheduler="tcp://127.0.0.1:9"):
-            pass
+    with pytest.raises(ClusterError, match=f"within {CONNECT_TIMEOUT:g} s"), \
+            dask_client(scheduler="tcp://127.0.0.1:9"):
+        pass
     assert time.monotonic() - t0 < DASK_DEFAULT_CONNECT_TIMEOUT / 2

@@ -7,20 +7,14 @@ at 0.9 the check passes (and, for a clean case, every other check too), at 1.1 i
 
 import numpy as np
 import pytest
-
 from synthetic_traces import DT, IMPULSE_SAMPLES, WEIGHT, replace, synthetic_trace
+
 from validate import checks
 from validate.checks import validate_trace
 from validate.gaitfile import load_gait_file
 from validate.reference import ACTUATOR_QPOS, stance_leg
 
-STEPS = 2
-
-
-@pytest.fixture(scope="module")
-def gait1(robust_gait1_path):
-    plan = load_gait_file(robust_gait1_path)
-    return plan, synthetic_trace(plan, STEPS)
+STEPS = 2  # of the synthetic replays (the synthetic_gait fixtures read it)
 
 
 def _index(t):
@@ -189,26 +183,22 @@ CASES = [
 ]
 
 
-def test_the_perfect_replay_passes_every_check(gait1):
-    plan, trace = gait1
+def test_the_perfect_replay_passes_every_check(synthetic_gait1):
+    plan, trace = synthetic_gait1
     validation = validate_trace(plan, trace)
     assert not validation.failed(), [c.name for c in validation.failed()]
 
 
-def test_the_perfect_replay_of_gait_2_passes_every_check_but_one(robust_gait2_path):
-    plan = load_gait_file(robust_gait2_path)
+def test_the_perfect_replay_of_gait_2_passes_every_check(walkable_gait2_path):
+    # Gait 2's events (heel landing, forefoot impact, both feet rotating) on the designed gait.
+    plan = load_gait_file(walkable_gait2_path)
     validation = validate_trace(plan, synthetic_trace(plan, STEPS))
-    # The synthetic hip velocity jumps at the planned forefoot impact in one sample, while the
-    # plan's centre of pressure leaves the heel's edge band (events.EDGE_FRACTION) 2.5 ms later;
-    # the check's window opens PRE_IMPACT_TIME (2 ms) before the detected impact, so it misses
-    # the jump. A soft contact spreads the jump over several milliseconds, and MuJoCo replays
-    # pass this check; the assertion records the synthetic case until the window changes.
-    assert [c.name for c in validation.failed()] == ["impact: forefoot hip velocity jump"]
+    assert not validation.failed(), [c.name for c in validation.failed()]
 
 
 @pytest.mark.parametrize("name, clean, perturb", CASES, ids=[c[0] for c in CASES])
-def test_each_threshold(gait1, name, clean, perturb):
-    plan, trace = gait1
+def test_each_threshold(synthetic_gait1, name, clean, perturb):
+    plan, trace = synthetic_gait1
     inside = validate_trace(plan, perturb(plan, trace, 0.9))
     assert inside.check(name).passed, inside.check(name).measured
     if clean:
@@ -217,17 +207,42 @@ def test_each_threshold(gait1, name, clean, perturb):
     assert not beyond.check(name).passed, beyond.check(name).measured
 
 
-def test_only_soles_may_touch(gait1):
-    plan, trace = gait1
+def test_only_soles_may_touch(synthetic_gait1):
+    plan, trace = synthetic_gait1
     floor = trace.floor_contacts.copy()
     floor[_index(0.3)] += 1
     validation = validate_trace(plan, replace(trace, floor_contacts=floor))
     assert [c.name for c in validation.failed()] == ["no fall: only soles touch"]
 
 
-def test_a_missing_touchdown_fails_its_timing(gait1):
-    plan, trace = gait1
+def test_a_missing_touchdown_fails_its_timing(synthetic_gait1):
+    plan, trace = synthetic_gait1
     force = trace.foot_force.copy()
     force[_index(plan.step_time):, 1 - _stance(0)] = 0.0  # the swing foot never lands
     check = validate_trace(plan, replace(trace, foot_force=force)).check("impact: touchdown time")
     assert not check.passed and check.measured.startswith("not found")
+
+
+def _member(fell=False, failed=False):
+    """A made-up robot's validation: it falls, or fails a check it stays up with, or passes."""
+    names = [(checks.FALL_CHECKS[0], fell), ("tracking: joint RMS error", failed and not fell)]
+    rows = tuple(checks.CheckResult(name=n, status=checks.CheckStatus.FAIL if bad else
+                                    checks.CheckStatus.PASS, measured="x", planned="", tolerance="")
+                 for n, bad in names)
+    return (None, checks.Validation(checks=rows, events=(), signals=None))
+
+
+@pytest.mark.parametrize("fell, failed, ok", [
+    (0, 4, True),     # 16 up, 12 pass: the rule's edge
+    (1, 3, True),     # 15 up, 12 pass
+    (2, 0, False),    # 14 up
+    (0, 5, False),    # 11 pass
+])
+def test_the_ensemble_rule_is_15_up_and_12_passing_in_16(fell, failed, ok):
+    members = ([_member(fell=True)] * fell + [_member(failed=True)] * failed
+               + [_member()] * (16 - fell - failed))
+    row = checks.robustness_check(members)
+    assert row.passed is ok and row.name == "robustness: model-error ensemble"
+    assert row.measured == f"{16 - fell}/16 stay up, {16 - fell - failed}/16 pass every check"
+    assert row.tolerance.startswith(">= 15 up and >= 12 pass")
+    assert checks.ensemble_requirement(8) == (8, 6) and checks.ensemble_requirement(16) == (15, 12)

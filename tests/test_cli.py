@@ -8,7 +8,6 @@ from pathlib import Path
 
 import pytest
 
-
 # Guards against a hung command only (a solve or a replay takes seconds; a loaded machine many
 # times longer), never a measure of speed.
 HANG_TIMEOUT_S = 900
@@ -73,8 +72,10 @@ def test_validate_model_stands():
 
 
 def test_optimise_writes_a_feasible_gait_file(tmp_path):
+    # The paper profile: the walkable cold solve at this speed ends on one of two optima with the
+    # BLAS kernel's rounding (tests/test_rounding.py holds the suite's solves to one answer).
     out = tmp_path / "g1.json"
-    result = run("optimise.cli", "--gait", "1", "--speed", "0.5", "--out", str(out))
+    result = run("optimise.cli", "--gait", "1", "--speed", "0.5", "--profile", "paper", "--out", str(out))
     assert result.returncode == 0, result.stdout + result.stderr
     assert "FEASIBLE" in result.stdout and "T_DS" in result.stdout
     doc = __import__("json").loads(out.read_text())
@@ -185,22 +186,22 @@ def test_bad_batch_options_are_one_line_and_exit_2(args, expected, tmp_path):
     assert len(lines) == 1 and lines[0].startswith(expected), result.stderr
 
 
-def test_optimise_warm_starts_from_a_gait_file(walkable_gait1_path, tmp_path):
+def test_optimise_warm_starts_from_a_gait_file(gait1_path, tmp_path):
+    # The paper's optimum at 0.5 m/s (gzip-compressed, as the designed gait files are).
     out = tmp_path / "g1.json"
-    result = run("optimise.cli", "solve", "--gait", "1", "--speed", "0.52", "--warm-start",
-                 str(walkable_gait1_path), "--out", str(out))
+    result = run("optimise.cli", "solve", "--gait", "1", "--speed", "0.52", "--profile", "paper",
+                 "--warm-start", str(gait1_path), "--out", str(out))
     assert result.returncode == 0, result.stdout + result.stderr
     assert "FEASIBLE (from warm from 0.50 m/s" in result.stdout
     assert __import__("json").loads(out.read_text())["speed"] == 0.52
 
 
-def test_optimise_solves_on_other_knots_from_a_gait_file_on_the_papers(walkable_gait1_path,
-                                                                       tmp_path):
+def test_optimise_solves_on_other_knots_from_a_gait_file_on_the_papers(gait1_path, tmp_path):
     import json
 
     out = tmp_path / "g1.json"
     result = run("optimise.cli", "solve", "--gait", "1", "--speed", "0.52", "--knots", "6,3",
-                 "--warm-start", str(walkable_gait1_path), "--out", str(out))
+                 "--profile", "paper", "--warm-start", str(gait1_path), "--out", str(out))
     assert result.returncode == 0, result.stdout + result.stderr
     assert "FEASIBLE (from warm from 0.50 m/s" in result.stdout
     solver = json.loads(out.read_text())["solver"]
@@ -295,8 +296,11 @@ def test_validate_model_describes_and_checks_the_robot_with_other_torque_limits(
     assert "actuator hip1   torque limit  30.0 N*m" in result.stdout
     assert result.stdout.strip().endswith("verdict: PASS")
     # The toe pivots run on the variant too: the pressing leg's knee clamp moves their figures.
-    pivot = lambda out: next(line for line in out.splitlines() if line.startswith("toe-pivot"))  # noqa: E731
-    assert pivot(result.stdout) != pivot(run("validate.cli", "model").stdout)
+    def pivots(out):
+        return [line for line in out.splitlines() if line.strip().startswith("toe-pivot")]
+
+    assert len(pivots(result.stdout)) == 3   # one per checked delay
+    assert pivots(result.stdout) != pivots(run("validate.cli", "model").stdout)
 
 
 def test_a_gait_planned_for_other_torque_limits_is_not_replayed_on_this_robot(walkable_gait1_path):

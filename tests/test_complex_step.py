@@ -91,7 +91,7 @@ def _richardson(problem, z):
     for j in range(len(z)):
         e = np.zeros(len(z))
         e[j] = REFERENCE_STEP
-        central = lambda s: (_values(problem, z + s) - _values(problem, z - s)) / (2 * s[j])  # noqa: E731
+        central = lambda s, j=j: (_values(problem, z + s) - _values(problem, z - s)) / (2 * s[j])  # noqa: E731
         rows.append((4 * central(e / 2) - central(e)) / 3)
     return np.array(rows)
 

@@ -1,13 +1,13 @@
-"""The robust profile's design margins hold in the gait file the optimiser writes: checked on the
-file's own contact forces, sample by sample, with the margins' definitions written out here."""
-
-import json
+"""The walkable profile's design margins hold in the designed gait files: checked on each file's
+own contact forces and landing, sample by sample, with the margins' definitions written out here
+and the values the file records (``solver.design_margins``)."""
 
 import numpy as np
 
+from gaitspec.atomic import read_json
 from optimise.kinematics import point_position
 from optimise.parameters import DEFAULT_ROBOT
-from optimise.problem import ROBUST
+from optimise.problem import WALKABLE
 
 
 def _friction_slack(doc, *, margin, reserve):
@@ -22,20 +22,21 @@ def _friction_slack(doc, *, margin, reserve):
     return float(np.min(np.concatenate(slack)))
 
 
-def test_robust_plan_keeps_friction_with_its_load_reserve(robust_gait1_path):
-    doc = json.loads(robust_gait1_path.read_text())
-    assert doc["solver"]["design_margins"]["friction_load_reserve"] == ROBUST.friction_load_reserve == 0.02
+def test_the_walkable_plan_keeps_friction_with_its_load_reserve(walkable_gait1_path):
+    doc = read_json(walkable_gait1_path)
+    margins = doc["solver"]["design_margins"]
+    assert margins["friction_load_reserve"] == WALKABLE.friction_load_reserve == 0.02
     # The solve grid holds the margin exactly; the file's finer grid to within half a newton.
-    assert _friction_slack(doc, margin=ROBUST.friction_margin,
-                           reserve=ROBUST.friction_load_reserve) > -0.5
+    assert _friction_slack(doc, margin=margins["friction_margin"],
+                           reserve=margins["friction_load_reserve"]) > -0.5
 
 
-def test_paper_plan_does_not_keep_that_reserve(optimised_gaits):
-    doc = json.loads((optimised_gaits / "gait1_v0.500.json").read_text())
-    # The paper's rear toe uses the whole friction cone on 13 N: far outside the robust margins.
+def test_the_paper_plan_does_not_keep_that_reserve(gait1_path):
+    doc = read_json(gait1_path)
+    # The paper's rear toe uses the whole friction cone on 13 N: far outside the walkable margins.
     assert _friction_slack(doc, margin=0.0, reserve=0.0) > -1e-3 * 440
-    assert _friction_slack(doc, margin=ROBUST.friction_margin,
-                           reserve=ROBUST.friction_load_reserve) < -5.0
+    assert _friction_slack(doc, margin=WALKABLE.friction_margin,
+                           reserve=WALKABLE.friction_load_reserve) < -5.0
 
 
 def _landing_speed(doc, point):
@@ -51,12 +52,16 @@ def _landing_speed(doc, point):
     return np.abs(v)
 
 
-def test_robust_landings_arrive_under_their_limits(robust_gait1_path, robust_gait2_path):
-    flat = _landing_speed(json.loads(robust_gait1_path.read_text()), "sole2")
-    heel = _landing_speed(json.loads(robust_gait2_path.read_text()), "heel2")
-    assert ROBUST.max_landing_speed == 0.2 and ROBUST.heel_landing_speed == 0.4
+def test_the_walkable_landings_arrive_under_their_limits(walkable_gait1_path, walkable_gait2_path):
+    flat_doc, heel_doc = read_json(walkable_gait1_path), read_json(walkable_gait2_path)
+    flat_limit = flat_doc["solver"]["design_margins"]["max_landing_speed"]
+    heel_limit = heel_doc["solver"]["design_margins"]["heel_landing_speed"]
+    flat = _landing_speed(flat_doc, "sole2")
+    heel = _landing_speed(heel_doc, "heel2")
     # The solve grid holds the limits; the file's finer samples differentiate to within 1 cm/s.
-    assert np.all(flat <= ROBUST.max_landing_speed + 0.01), flat
-    assert np.all(heel <= ROBUST.heel_landing_speed + 0.01), heel
-    # Gait 2's heel uses its looser limit: it lands faster than gait 1's flat limit allows.
-    assert np.max(heel) > ROBUST.max_landing_speed
+    assert np.all(flat <= flat_limit + 0.01), flat
+    assert np.all(heel <= heel_limit + 0.01), heel
+    # Gait 2's heel has its own, looser limit in the profile: it lands faster than the profile's
+    # flat limit allows (a designed gait 1 may have had its own limit lifted with its descent).
+    assert WALKABLE.heel_landing_speed > WALKABLE.max_landing_speed
+    assert np.max(heel) > WALKABLE.max_landing_speed

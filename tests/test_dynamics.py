@@ -1,11 +1,11 @@
 """optimise.dynamics: D, N and Q of Eq. (1) against the Lagrange equations, the potential and
 energy conservation; vectorised evaluation; bad input."""
 
+import analytic_cases
 import numpy as np
 import pytest
-
-import analytic_cases
 from analytic_cases import FD_STEP, ROBOT
+
 from optimise import dynamics, kinematics
 from optimise.kinematics import ModelInputError
 

@@ -8,26 +8,13 @@ checked just inside and just outside. Contact dropouts have their own module
 
 import numpy as np
 import pytest
+from synthetic_traces import DT, WEIGHT, replace
 
-from synthetic_traces import DT, WEIGHT, replace, synthetic_trace
 from validate import events
 from validate.events import FLAT, HEEL, NONE, TOE, debounce, foot_signals, impact_mask, step_events
-from validate.gaitfile import load_gait_file
 from validate.reference import stance_leg
 
-STEPS = 2
-
-
-@pytest.fixture(scope="module")
-def gait1(robust_gait1_path):
-    plan = load_gait_file(robust_gait1_path)
-    return plan, synthetic_trace(plan, STEPS)
-
-
-@pytest.fixture(scope="module")
-def gait2(robust_gait2_path):
-    plan = load_gait_file(robust_gait2_path)
-    return plan, synthetic_trace(plan, STEPS)
+STEPS = 2  # of the synthetic replays (the synthetic_gait fixtures read it)
 
 
 def _i(t):
@@ -42,11 +29,11 @@ def test_debounce_merges_runs_shorter_than_the_minimum():
 
 
 def test_the_debounce_time_is_four_samples_of_a_millisecond():
-    assert events.DEBOUNCE_TIME == pytest.approx(0.004)
+    assert pytest.approx(0.004) == events.DEBOUNCE_TIME
 
 
-def test_events_of_a_perfect_replay_are_the_plan_s(gait1):
-    plan, trace = gait1
+def test_events_of_a_perfect_replay_are_the_plan_s(synthetic_gait1):
+    plan, trace = synthetic_gait1
     sig = foot_signals(trace, weight=WEIGHT)
     for ev in step_events(plan, trace, sig):
         assert abs(ev.touchdown - ev.planned_touchdown) <= 2 * DT
@@ -55,8 +42,8 @@ def test_events_of_a_perfect_replay_are_the_plan_s(gait1):
         assert np.isnan(ev.forefoot) and ev.swing_leg == 3 - ev.stance_leg == 3 - int(stance_leg(ev.step))
 
 
-def test_gait_2_lands_on_its_heel_and_its_forefoot_comes_down(gait2):
-    plan, trace = gait2
+def test_gait_2_lands_on_its_heel_and_its_forefoot_comes_down(synthetic_gait2):
+    plan, trace = synthetic_gait2
     for ev in step_events(plan, trace, foot_signals(trace, weight=WEIGHT)):
         # On its heel alone for the whole double support (until the record ends, after the last).
         assert ev.landing_part == "heel" and (ev.flat_delay > 0.1 or (ev.step == STEPS - 1 and np.isnan(ev.flat_delay)))
@@ -65,8 +52,8 @@ def test_gait_2_lands_on_its_heel_and_its_forefoot_comes_down(gait2):
 
 
 @pytest.mark.parametrize("fraction, loaded", [(0.9, False), (1.1, True)])
-def test_a_sole_is_loaded_above_one_percent_of_the_weight(gait1, fraction, loaded):
-    plan, trace = gait1
+def test_a_sole_is_loaded_above_one_percent_of_the_weight(synthetic_gait1, fraction, loaded):
+    plan, trace = synthetic_gait1
     w = slice(_i(0.2), _i(0.3))  # single support of step 0: MuJoCo foot 1 stands flat
     force = trace.foot_force.copy()
     force[w, 0, 2] = fraction * events.LOAD_FRACTION * WEIGHT
@@ -77,8 +64,8 @@ def test_a_sole_is_loaded_above_one_percent_of_the_weight(gait1, fraction, loade
 
 @pytest.mark.parametrize("s, part", [(0.5 * events.EDGE_FRACTION, HEEL), (1.5 * events.EDGE_FRACTION, FLAT),
                                      (1 - 1.5 * events.EDGE_FRACTION, FLAT), (1 - 0.5 * events.EDGE_FRACTION, TOE)])
-def test_the_loaded_part_is_where_the_centre_of_pressure_sits(gait1, s, part):
-    plan, trace = gait1
+def test_the_loaded_part_is_where_the_centre_of_pressure_sits(synthetic_gait1, s, part):
+    plan, trace = synthetic_gait1
     w = slice(_i(0.2), _i(0.3))
     heel, toe = trace.points[w, 0, 0], trace.points[w, 0, 1]
     cop = trace.foot_cop.copy()
@@ -89,8 +76,8 @@ def test_the_loaded_part_is_where_the_centre_of_pressure_sits(gait1, s, part):
 
 
 @pytest.mark.parametrize("samples, changes", [(3, False), (4, True)])
-def test_a_change_of_part_must_last_the_debounce_time(gait1, samples, changes):
-    plan, trace = gait1
+def test_a_change_of_part_must_last_the_debounce_time(synthetic_gait1, samples, changes):
+    plan, trace = synthetic_gait1
     a = _i(0.25)
     cop = trace.foot_cop.copy()
     cop[a:a + samples, 0] = trace.points[a:a + samples, 0, 1]  # at the toe for a few samples
@@ -101,14 +88,14 @@ def test_a_change_of_part_must_last_the_debounce_time(gait1, samples, changes):
         assert np.all(sig.part[a:a + samples, 0] == FLAT)
 
 
-def test_the_foot_pitch_is_the_sole_against_the_horizontal(gait1):
-    plan, trace = gait1
+def test_the_foot_pitch_is_the_sole_against_the_horizontal(synthetic_gait1):
+    plan, trace = synthetic_gait1
     sig = foot_signals(trace, weight=WEIGHT)
     np.testing.assert_allclose(sig.pitch, trace.ref.q_abs[:, :2], atol=1e-9)
 
 
-def test_the_impact_window_follows_each_touchdown(gait1):
-    plan, trace = gait1
+def test_the_impact_window_follows_each_touchdown(synthetic_gait1):
+    plan, trace = synthetic_gait1
     evs = step_events(plan, trace, foot_signals(trace, weight=WEIGHT))
     mask = impact_mask(trace, evs)
     td = evs[0].touchdown
@@ -120,8 +107,8 @@ def test_the_impact_window_follows_each_touchdown(gait1):
     assert not mask[_i(td + events.IMPACT_WINDOW + 2 * DT)]
 
 
-def test_an_early_contact_of_the_swing_foot_is_counted(gait1):
-    plan, trace = gait1
+def test_an_early_contact_of_the_swing_foot_is_counted(synthetic_gait1):
+    plan, trace = synthetic_gait1
     swing = 2 - int(stance_leg(0))
     a = _i(plan.t_ds + events.TOUCHDOWN_SEARCH_DELAY + 0.1)
     force = trace.foot_force.copy()

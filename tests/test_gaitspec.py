@@ -6,8 +6,15 @@ import numpy as np
 import pytest
 
 import gaitspec
-from gaitspec import (COORDINATE_NAMES, JOINT_NAMES, MAX_SPEED, SWAP_COORDINATES, SWAP_JOINTS,
-                      gait_file_name, parse_speed)
+from gaitspec import (
+    COORDINATE_NAMES,
+    JOINT_NAMES,
+    MAX_SPEED,
+    SWAP_COORDINATES,
+    SWAP_JOINTS,
+    gait_file_name,
+    parse_speed,
+)
 
 
 def test_named_indices_follow_the_coordinate_names():
@@ -39,7 +46,7 @@ def test_the_analytic_relabelling_uses_the_contract():
 
 def test_gait_file_names():
     assert gait_file_name(1, 0.5) == "gait1_v0.500.json"
-    assert gait_file_name(2, 0.6, "robust") == "gait2_v0.600_robust.json"
+    assert gait_file_name(2, 0.6, "walkable") == "gait2_v0.600_walkable.json"
     assert gait_file_name(1, 0.8, "walkable", {"knee": 12.5, "hip": 35.0}) == \
         "gait1_v0.800_walkable_hip35_knee12.5.json"
     assert gait_file_name(1, 0.8, "walkable", {}) == gait_file_name(1, 0.8, "walkable")
@@ -54,7 +61,7 @@ def test_both_halves_name_gait_files_through_the_contract():
 
     assert optimise.table.gait_file_name is gait_file_name
     assert validate.table.gait_file_name is gait_file_name
-    assert validate.gait_source.cache_path(2, 0.6, profile="robust").name == "gait2_v0.600_robust.json"
+    assert validate.gait_source.cache_path(2, 0.6).name == "gait2_v0.600_walkable.json"
 
 
 def test_both_commands_parse_speeds_through_the_contract():

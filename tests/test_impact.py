@@ -1,15 +1,22 @@
 """optimise.impact: the impacts meet their defining equations and Gauss's principle, the
 relabelling, the flat foot's centre of pressure."""
 
+import analytic_cases
 import numpy as np
 import pytest
+from analytic_cases import ROBOT, constrained_velocity, double_support_pose
 from scipy.linalg import null_space
 
-import analytic_cases
-from analytic_cases import ROBOT, constrained_velocity, double_support_pose
 from optimise import dynamics, kinematics
-from optimise.impact import (IMPACT_CONTACTS, ImpactKind, flat_foot_zmp, impact, point_force_moment, relabel,
-                             stance_origin_x)
+from optimise.impact import (
+    IMPACT_CONTACTS,
+    ImpactKind,
+    flat_foot_zmp,
+    impact,
+    point_force_moment,
+    relabel,
+    stance_origin_x,
+)
 from optimise.kinematics import ModelInputError
 
 

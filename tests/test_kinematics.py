@@ -1,11 +1,11 @@
 """optimise.kinematics against its own definitions: finite differences of positions, the
 paper's Appendix A as printed, the joint conventions, virtual work."""
 
+import analytic_cases
 import numpy as np
 import pytest
-
-import analytic_cases
 from analytic_cases import FD2_STEP, FD2_TOL, FD_STEP, FD_TOL, POINTS, ROBOT
+
 from optimise import dynamics, kinematics
 from optimise.kinematics import ModelInputError
 

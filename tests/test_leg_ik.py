@@ -9,8 +9,7 @@ from numpy.polynomial import Polynomial
 
 from optimise import kinematics
 from optimise.kinematics import ModelInputError
-from optimise.leg_ik import (LegIK, LegReachError, leg_accels, leg_angles, leg_angles_strict,
-                             leg_rates)
+from optimise.leg_ik import LegIK, LegReachError, leg_accels, leg_angles, leg_angles_strict, leg_rates
 from optimise.parameters import DEFAULT_ROBOT
 
 #: Unequal segments catch a swapped l1 / l2 and exercise the folded limit |l1 - l2| > 0.
@@ -225,7 +224,7 @@ ANKLE_PATH = (Polynomial([0.35, -0.4, 0.0, 0.1]), Polynomial([0.02, 0.0, 0.05]))
 def path_rel(t, order=0):
     """d^order/dt^order (ankle - hip) along the polynomial test path, (len(t), 2)."""
     return np.stack([(a.deriv(order) if order else a)(t) - (h.deriv(order) if order else h)(t)
-                     for a, h in zip(ANKLE_PATH, HIP_PATH)], axis=-1)
+                     for a, h in zip(ANKLE_PATH, HIP_PATH, strict=True)], axis=-1)
 
 
 def path_angles(robot, t):

@@ -2,21 +2,33 @@
 applied to the model as physics says (masses and inertias scale, friction is set on every
 contact geom)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
-import dataclasses
-
-from validate.model_errors import (DELAY_RANGE, ERROR_FAMILIES, FRICTION_RANGE, JOINT_OFFSET,
-                                   MASS_SPREAD, NOMINAL, ROBOT_BODIES, TORQUE_GAIN_SPREAD,
-                                   ModelError, one_family, perturbed_model, sample_model_errors)
-from validate.mujoco_model import CONTACT_GEOMS
-from validate.replay import load_replay_model
+from validate.model_errors import (
+    DELAY_SAMPLES,
+    ERROR_FAMILIES,
+    FRICTION_RANGE,
+    JOINT_OFFSET,
+    MASS_SPREAD,
+    NOMINAL,
+    ROBOT_BODIES,
+    TORQUE_GAIN_SPREAD,
+    ModelError,
+    one_family,
+    perturbed_model,
+    sample_model_errors,
+)
+from validate.mujoco_model import CONTACT_GEOMS, replay_model
+from validate.servo import SERVO_PERIOD
 
 
 def test_the_ensemble_is_seeded_and_nested():
     a, b = sample_model_errors(6), sample_model_errors(6)
     assert a == b
+    assert sample_model_errors(16)[:6] == a  # robot i is the same in any larger ensemble
     assert sample_model_errors(3) != sample_model_errors(3, seed=1)
     with pytest.raises(ValueError, match="non-negative"):
         sample_model_errors(-1)
@@ -28,15 +40,19 @@ def test_every_robot_is_inside_the_stated_ranges():
         assert FRICTION_RANGE[0] <= e.friction <= FRICTION_RANGE[1]
         assert np.all(np.abs(e.joint_offset) <= JOINT_OFFSET)
         assert np.all(np.abs(np.array(e.torque_gain) - 1) <= TORQUE_GAIN_SPREAD)
-        assert DELAY_RANGE[0] <= e.delay <= DELAY_RANGE[1]
+        samples = e.delay / SERVO_PERIOD
+        assert samples == round(samples) and DELAY_SAMPLES[0] <= samples <= DELAY_SAMPLES[1]
+    # Every whole-sample delay of the range is drawn.
+    assert {round(e.delay / SERVO_PERIOD) for e in sample_model_errors(32)} == {0, 1, 2, 3}
+    assert NOMINAL.delay is None  # the nominal robot has the replay's own delay
 
 
 def test_perturbed_model_scales_each_body_and_sets_friction():
-    model = load_replay_model()
+    model = replay_model()
     scale = tuple(1.0 + 0.01 * (i + 1) for i in range(len(ROBOT_BODIES)))
     out = perturbed_model(model, ModelError(mass_scale=scale, friction=0.55),
                           contact_geoms=CONTACT_GEOMS)
-    for name, s in zip(ROBOT_BODIES, scale):
+    for name, s in zip(ROBOT_BODIES, scale, strict=True):
         b = model.body(name).id
         assert out.body_mass[b] == pytest.approx(model.body_mass[b] * s)
         np.testing.assert_allclose(out.body_inertia[b], model.body_inertia[b] * s)

@@ -11,8 +11,13 @@ import pytest
 
 from optimise import dynamics, kinematics
 from optimise.parameters import DEFAULT_ROBOT
-from validate.coordinates import (ABS_FROM_MUJOCO, absolute_to_mujoco, force_to_mujoco,
-                                  inertia_to_mujoco, mujoco_to_absolute)
+from validate.coordinates import (
+    ABS_FROM_MUJOCO,
+    absolute_to_mujoco,
+    force_to_mujoco,
+    inertia_to_mujoco,
+    mujoco_to_absolute,
+)
 from validate.mujoco_model import load_model
 
 N_STATES = 60

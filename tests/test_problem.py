@@ -16,8 +16,17 @@ from optimise.kinematics import joint_angles, joint_rates, point_position
 from optimise.layout import GaitLayout
 from optimise.parameters import DEFAULT_ROBOT as ROBOT
 from optimise.parameters import ActuatorLimits
-from optimise.problem import (ANGLE_SCALE, FAMILIES, HEIGHT_SCALE, MOMENT_ARM_SCALE, NORMAL_FORCE_FLOOR,
-                              PAPER, TIME_SCALE, GaitProblem, ProblemOptions)
+from optimise.problem import (
+    ANGLE_SCALE,
+    FAMILIES,
+    HEIGHT_SCALE,
+    MOMENT_ARM_SCALE,
+    NORMAL_FORCE_FLOOR,
+    PAPER,
+    TIME_SCALE,
+    GaitProblem,
+    ProblemOptions,
+)
 from optimise.seeds import load_seeds
 
 SPEED = 0.5

@@ -1,10 +1,12 @@
 """Feasibility regression against the committed golden table (reports/golden_feasibility.json)
 and its MuJoCo verdicts (reports/golden_validation.json).
 
-Every grid speed of both gaits is re-optimised from the shipped seeds (on a 2-worker Dask cluster) and compared
-with the table: the same verdict, cost within 1 %, step length and T_DS within the tolerances of
-optimise.table; the slowest, middle and fastest feasible speeds of each gait are replayed in
-MuJoCo again and must give the golden verdict. A deliberately perturbed problem must be caught.
+Every grid speed of both gaits is re-optimised from the shipped seeds (on a 2-worker Dask
+cluster) and compared with the table: the same verdict, cost within 1 %, step length and T_DS
+within the tolerances of optimise.table; the slowest, middle and fastest feasible speeds of each
+gait are replayed in MuJoCo again and must give the golden verdict (and, where the golden replay
+stayed up, its count of passed checks to one: a fallen replay's count follows the fall, which
+rounding moves). A deliberately perturbed problem must be caught.
 """
 
 import dataclasses
@@ -13,10 +15,10 @@ from pathlib import Path
 
 import pytest
 
+from gaitspec import VALIDATION_TABLE_SCHEMA, gait_file_name
 from optimise.feasibility import read_feasibility
 from optimise.parameters import DEFAULT_ROBOT, ActuatorLimits
-from gaitspec import VALIDATION_TABLE_SCHEMA, gait_file_name
-from optimise.table import compare_with_golden, solve_grid, write_gait_files
+from optimise.table import compare_with_golden, marginal_rows, solve_grid, write_gait_files
 from validate.table import validate_row
 
 GOLDEN = Path(__file__).resolve().parents[1] / "reports" / "golden_feasibility.json"
@@ -58,8 +60,29 @@ def test_every_grid_speed_reproduces_the_golden_table(golden, fresh):
 
 
 def representative(golden, gait):
-    ok = sorted(float(v) for v, r in golden["gaits"][str(gait)]["speeds"].items() if r["feasible"])
+    """The slowest, middle and fastest feasible speeds whose verdict does not tip on rounding."""
+    marginal = marginal_rows(golden)[gait]
+    ok = sorted(float(v) for v, r in golden["gaits"][str(gait)]["speeds"].items()
+                if r["feasible"] and v not in marginal)
     return sorted({ok[0], ok[len(ok) // 2], ok[-1]})
+
+
+def test_the_golden_table_lists_the_speeds_that_tip_on_rounding_and_does_not_rely_on_them(golden):
+    # make golden solves each row again from five perturbed starts and records what they gave.
+    for gait in ("1", "2"):
+        rows = golden["gaits"][gait]["speeds"]
+        assert all(r["rounding"]["draws"] == 5 for r in rows.values())
+    marginal = marginal_rows(golden)
+    for gait, rows in marginal.items():
+        for key, row in rows.items():
+            print(f"gait {gait} at {key} m/s is marginal: {', '.join(row['rounding']['statuses'])}; "
+                  f"binding {', '.join(row['binding'])}")
+    # A marginal row is not compared: a flip there is the rounding's, not a regression.
+    doctored = json.loads(json.dumps(golden))
+    row = next(iter(doctored["gaits"]["1"]["speeds"].values()))
+    row["rounding"] = {"draws": 5, "agree": False, "statuses": ["feasible", "infeasible"],
+                       "cost_spread": 0.0}
+    assert next(iter(marginal_rows(doctored)[1])) == next(iter(doctored["gaits"]["1"]["speeds"]))
 
 
 @pytest.mark.parametrize("gait", [1, 2])
@@ -71,14 +94,23 @@ def test_representative_speeds_revalidate_as_in_the_golden_table(golden, golden_
         new = validate_row(tmp_path / gait_file_name(gait, speed), golden_validation["validation_steps"])
         assert new["validated"] == old["validated"], (
             f"gait {gait} at {speed:.2f} m/s: MuJoCo verdict moved {old['validated']} -> {new['validated']}")
-        assert abs(new["checks_passed"] - old["checks_passed"]) <= 1, (
-            f"gait {gait} at {speed:.2f} m/s: checks passed moved {old['checks_passed']} -> {new['checks_passed']}")
+        assert _fell(new) == _fell(old), f"gait {gait} at {speed:.2f} m/s: fell {_fell(old)} -> {_fell(new)}"
+        if not _fell(old):   # after a fall the checks follow the fall's chaos, not the plan
+            assert abs(new["checks_passed"] - old["checks_passed"]) <= 1, (
+                f"gait {gait} at {speed:.2f} m/s: checks passed moved {old['checks_passed']} -> "
+                f"{new['checks_passed']}")
+
+
+def _fell(row) -> bool:
+    """Whether a validation row's replay fell (failed a "no fall" check)."""
+    return any(name.startswith("no fall:") for name in row.get("failed_checks", ()))
 
 
 def test_the_net_catches_a_weaker_knee(golden, dask_client):
     """Table IV's knee limit lowered to 5 N*m must move gait 1's frontier, and be named."""
     weak = dataclasses.replace(DEFAULT_ROBOT, limits=ActuatorLimits(knee_torque=5.0))
-    speeds = representative(golden, 1)
+    # Not the slowest: on the weaker knee its solve tips on rounding (tests/test_rounding.py).
+    speeds = representative(golden, 1)[1:]
     results = solve_grid([1], speeds, robot=weak, client=dask_client)
     moved = compare_with_golden(golden, results)
     assert any(m.startswith("gait 1: feasible frontier moved") for m in moved), moved

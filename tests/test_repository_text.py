@@ -80,7 +80,7 @@ def test_no_file_points_outside_the_repository():
                 target = (here / m.group(1)).resolve()
                 if not (target.is_relative_to(ROOT) and target.exists()):
                     found.append(f"{name}:{number}: {m.group(1)}")
-            for m in ABSOLUTE_PATH.finditer(line):
+            for _ in ABSOLUTE_PATH.finditer(line):
                 found.append(f"{name}:{number}: {line.strip()[:80]}")
             for m in OUTSIDE_ERRATA.finditer(line):
                 found.append(f"{name}:{number}: {m.group(0)} (say: docs/paper.md, erratum N)")

@@ -56,102 +56,14 @@ def test_the_study_section_lists_each_limit_and_gait_with_its_grid():
              "cells": [{"values": {"knee_torque": 5.0}, "gaits": {"1": gait(None, 0), "2": gait(None, 0)}},
                        {"values": {"knee_torque": 10.0},
                         "gaits": {"1": gait([0.1, 0.3], 2), "2": gait([0.2, 0.2], 1)}}]}
-    text = "\n".join(study_section(study))
-    assert "speed grid 0.1:0.3:0.1 m/s (3 speeds)" in text
-    assert "The paper's value (Table IV) is 10 N·m." in text
-    assert "| 5 | none (0 of 3) | none (0 of 3) |" in text
-    assert "| 10 | 0.10–0.30 m/s (2 of 3) | 0.20–0.20 m/s (1 of 3) |" in text
-    assert "![design study](figures/study_knee_torque.png)" in text
-
-
-def test_the_validated_range_section_gives_the_cause_of_each_failure():
-    from optimise.reproduction import validated_range_section
-
-    torque_row = {
-        "feasible": True, "validated": False, "first_start": "warm", "split": "limit_weighted", "checks_passed": 23,
-        "checks_total": 24, "strict": {"checks_passed": 20, "checks_total": 24},
-        "weak_plan_fails": True, "ensemble_pass_fraction": None, "margins": {}, "cost": 1667.0,
-        "cost_ratio": 1.8,
-        "failed": [{"check": "torque: time at a limit", "measured": "5.2% (most: knee1 2.8%)"}],
-        "torque_demand": {
-            "knee1": {"peak": 22.4, "median_at_limit": 11.3, "limit": 10.0, "ds_time": 0.149,
-                      "ss_time": 0.005},
-            "ankle1": {"peak": 24.1, "median_at_limit": 21.6, "limit": 20.0, "ds_time": 0.0,
-                       "ss_time": 0.054}}}
-    infeasible_row = {"feasible": False, "validated": False, "margins": {},
-                      "optimiser": {"status": "not_converged", "binding": ["torque", "clearance"]}}
-    doc = {"profile": "walkable", "steps": 10, "max_rounds": 3, "ensemble_size": 8,
-           "gaits": {"1": {"feasible_range": [0.6, 0.6], "validated_range": None,
-                           "speeds": {"0.60": torque_row, "0.65": infeasible_row}}}}
-    lines = validated_range_section(doc)
-    row = next(line for line in lines if line.startswith("| 0.60 |"))
-    assert "| not validated | warm | limit_weighted | 23/24 | 20/24 |" in row
-    assert ("knee1 asked 11.3 N·m against 10 (median while clamped; clamped 149 ms in double, "
-            "5 ms in single support)") in row
-    assert row.index("knee1 asked") < row.index("ankle1 asked")  # the most clamped first
-    row = next(line for line in lines if line.startswith("| 0.65 |"))
-    assert "optimiser: not converged, binding torque, clearance" in row
-    # After a fall the demands are the feedback's reaction to it, not the plan's need.
-    torque_row["failed"].append({"check": "no fall: hip height", "measured": "-800 mm"})
-    row = next(line for line in validated_range_section(doc) if line.startswith("| 0.60 |"))
-    assert "asked" not in row and "no fall: hip height" in row
-    # A design kept from its stepping stone says so in its start.
-    torque_row["stepping_stone"] = {"speed": 0.575, "validated": True, "checks_passed": 24}
-    row = next(line for line in validated_range_section(doc) if line.startswith("| 0.60 |"))
-    assert "| not validated | warm via 0.575 | limit_weighted |" in row
-    # A verdict reached on the plan clock names it, and what the event clock failed.
-    torque_row.update(validated=True, failed=[], clock="plan", event_clock={
-        "checks_passed": 23, "checks_total": 24,
-        "failed": [{"check": "impact: landing impulse", "measured": "4.16 N*s (step 0)"}]})
-    row = next(line for line in validated_range_section(doc) if line.startswith("| 0.60 |"))
-    assert ("| **validated** on the plan clock (event clock 23/24: impact: landing impulse "
-            "4.16 N*s (step 0)) | warm via 0.575 |") in row
-    # Margins the loop lowered, where the profile's left no gait, are marked; raised ones not.
-    torque_row.update(margins={"torque_margin": 0.05, "ds_torque_margin": 0.05},
-                      lowered=[{"round": 1, "margin": "torque_margin", "from": 0.1, "to": 0.05,
-                                "because": ["no feasible gait"]}])
-    row = next(line for line in validated_range_section(doc) if line.startswith("| 0.60 |"))
-    assert "| ds_torque_margin 0.05, torque_margin 0.05 (lowered) |" in row
-    # Knots the loop moved to, where the paper's left no gait, come first.
-    torque_row.update(margins={}, lowered=[], knots={"round": 1, "from": [3, 3], "to": [5, 3],
-                                                     "because": ["no feasible gait"]})
-    row = next(line for line in validated_range_section(doc) if line.startswith("| 0.60 |"))
-    assert "| knots 5,3 |" in row
-
-
-def test_the_actuator_section_sets_the_other_robots_range_beside_table_ivs():
-    from optimise.reproduction import actuator_range_section
-
-    def row(validated, passed, cost, failed=(), margins=None, clock="event"):
-        return {"feasible": True, "validated": validated, "checks_passed": passed,
-                "checks_total": 24, "cost": cost, "margins": margins or {}, "clock": clock,
-                "failed": [{"check": c, "measured": m} for c, m in failed]}
-
-    infeasible = {"feasible": False, "validated": False, "margins": {}}
-    base = {"gaits": {"1": {"feasible_range": [0.75, 0.8], "validated_range": [0.75, 0.75],
-                            "speeds": {"0.75": row(True, 24, 1364.0),
-                                       "0.80": row(False, 23, 1436.0, [("torque: time at a limit",
-                                                                        "25.2% (most: knee2 12.9%)")],
-                                                   {"torque_margin": 0.05}),
-                                       "0.85": infeasible}}}}
-    variant = {"torque_limits": {"knee": 12.5}, "anchor": 0.55,
-               "gaits": {"1": {"feasible_range": [0.75, 0.85], "validated_range": [0.75, 0.8],
-                               "speeds": {"0.75": row(True, 24, 1108.0),
-                                          "0.80": row(True, 24, 1306.0, clock="plan"),
-                                          "0.85": row(False, 23, 1355.0, [("torque: time at a limit",
-                                                                           "14.1%")])}}}}
-    lines = actuator_range_section(base, variant, table="validated_range_knee12.5.json",
-                                   figure="figures/validated_range_knee12.5.png")
-    assert lines[0] == "## What other actuators buy: knee 12.5 N·m"
-    assert ("`validate range --torque-limit knee=12.5` from the anchor 0.55 m/s "
-            "(`validated_range_knee12.5.json`)") in lines[2]
-    assert "| 1 | 0.75–0.80 m/s | 0.75–0.75 m/s | 0.75–0.85 m/s | 0.75–0.80 m/s |" in lines
-    # Only the speeds whose outcome differs are listed, each robot's verdict beside the other's.
-    listed = [line for line in lines if line.startswith("| 1 | 0.") and "m/s" not in line]
-    assert listed == [
-        "| 1 | 0.80 | not validated 23/24, cost 1436, torque_margin 0.05; torque: time at a limit: "
-        "25.2% (most: knee2 12.9%) | **validated** 24/24 on the plan clock, cost 1306 |",
-        "| 1 | 0.85 | not feasible | not validated 23/24, cost 1355; torque: time at a limit: 14.1% |"]
+    lines = study_section(study)
+    assert "speed grid 0.1:0.3:0.1 m/s (3 speeds)" in "\n".join(lines)
+    assert "The paper's value (Table IV) is 10 N·m." in lines
+    assert "![design study](figures/study_knee_torque.png)" in lines
+    # One row per limit, in order, under the table's header.
+    header = lines.index("| knee_torque | gait 1: feasible speeds | gait 2: feasible speeds |")
+    assert lines[header + 2:header + 4] == ["| 5 | none (0 of 3) | none (0 of 3) |",
+                                            "| 10 | 0.10–0.30 m/s (2 of 3) | 0.20–0.20 m/s (1 of 3) |"]
 
 
 def test_a_regenerated_report_keeps_a_gait_file_whose_only_change_is_the_wall_time(tmp_path):

@@ -36,7 +36,7 @@ def test_rescaling_keeps_the_geometry_and_scales_the_rates():
     p = shipped[v]
     q = seeds.rescale_to_speed(layout, p, v, 2 * v)
     rates = [layout.slices[n] for n in ("ds_end_rates", "ss_end_rates")]
-    for name, sl in layout.slices.items():
+    for sl in layout.slices.values():
         if sl in rates:
             np.testing.assert_allclose(q[sl], 2 * p[sl])
         else:

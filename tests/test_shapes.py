@@ -107,7 +107,7 @@ def test_the_document_is_complete_and_its_rows_read_the_solves(fake):
     assert list(doc["scales"]) == list(FAMILIES)
     for gait, rows in doc["gaits"].items():
         assert list(rows) == [c.name(int(gait)) for c in shapes.CASES]
-        for k, (case, row) in enumerate(zip(shapes.CASES, rows.values())):
+        for k, (case, row) in enumerate(zip(shapes.CASES, rows.values(), strict=True)):
             assert set(row) == ROW_KEYS
             assert (row["fixed_ds"], row["slow_landing"]) == (case.fixed_ds, case.slow_landing)
             assert row["feasible"] is (not case.fixed_ds)

@@ -16,8 +16,7 @@ from optimise.layout import GaitLayout
 from optimise.parameters import DEFAULT_ROBOT
 from optimise.problem import COST_SCALE, GaitProblem
 from optimise.seeds import load_seeds, rescale_to_speed
-from optimise.solver import (FEASIBILITY_TOL, GAUSS_NEWTON_REGULARISATION, gauss_newton_map,
-                             solve)
+from optimise.solver import FEASIBILITY_TOL, GAUSS_NEWTON_REGULARISATION, gauss_newton_map, solve
 
 REFERENCE_STEP = 1e-4  # scaled variables: Richardson truncation and rounding both ~1e-12
 #: The Hessian the map encodes, M^-T M^-1, against the reference, relative to its largest entry:

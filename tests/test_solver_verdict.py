@@ -14,8 +14,7 @@ from optimise.layout import GaitLayout
 from optimise.parameters import DEFAULT_ROBOT
 from optimise.problem import PAPER, GaitProblem
 from optimise.seeds import load_seeds
-from optimise.solver import (BACKOFF_BUFFER, WRITTEN_SAMPLE_TOL, SolveStatus, solve, tightening,
-                             written_margins)
+from optimise.solver import BACKOFF_BUFFER, WRITTEN_SAMPLE_TOL, SolveStatus, solve, tightening, written_margins
 
 SPEED = 0.5
 COST_CHANGE = 0.01  # the tightening costs less than 1 % here
@@ -59,7 +58,7 @@ def test_the_tightening_covers_each_shortfall_on_the_solve_samples_around_it(pro
             if not short.any():
                 continue
             s_solve, offset = solve_blocks[key].s, offsets[key]
-            for row, col in zip(*np.nonzero(short)):
+            for row, col in zip(*np.nonzero(short), strict=True):
                 s = block.s[row]
                 # The solve samples on both sides of the short sample (or on it).
                 left = s_solve[s_solve <= s + 1e-12]

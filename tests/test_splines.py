@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 from scipy.interpolate import CubicSpline
 
-from optimise.splines import (END_TOLERANCE, SplineBasis, evaluate, spline_basis,
-                              spline_basis_normalised)
+from optimise.splines import END_TOLERANCE, SplineBasis, evaluate, spline_basis, spline_basis_normalised
 
 N_KNOTS = [2, 3, 4, 5, 6]
 DURATIONS = [0.07, 0.45, 1.0, 3.2]
@@ -122,7 +121,7 @@ def test_c2_continuous_at_interior_knots(n_knots, duration):
     right = evaluate(spline_basis(n_knots, duration, interior + gap), p)
     # Each derivative may change by ~ (next derivative) * 2 gap across the knot; a jump in any
     # of them would be of the order of the derivative itself.
-    for order, (lhs, rhs) in enumerate(zip(left, right)):
+    for order, (lhs, rhs) in enumerate(zip(left, right, strict=True)):
         scale = max(np.max(np.abs(lhs)), 1.0 / duration**order)
         np.testing.assert_allclose(lhs, rhs, rtol=0, atol=1e-6 * scale, err_msg=f"order {order}")
 
@@ -180,7 +179,7 @@ def test_shapes_and_several_coordinates():
         assert result.shape == (31, 3)
     for column in range(3):
         alone = evaluate(basis, stacked[:, column])
-        for joint, single in zip(together, alone):
+        for joint, single in zip(together, alone, strict=True):
             assert single.shape == (31,)
             np.testing.assert_allclose(joint[:, column], single, rtol=1e-14, atol=1e-14)
 

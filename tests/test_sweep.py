@@ -93,7 +93,7 @@ def _scripted_sweep(monkeypatch, speeds, feasible_when, cost_of=lambda v, w: 1.0
     calls = []
 
     def scripted(robot, gait, speed, *, options, warm=None, cold=True, layout=None,
-                 previous=None, warm_grid=None):
+                 previous=None, warm_grid=None, perturbation=None):
         warm_speed = None if warm is None else warm[0]
         calls.append((speed, warm_speed, cold))
         return _scripted_solution(gait, speed, feasible_when(speed, warm_speed), speed,

@@ -17,9 +17,10 @@ def states(seed, n=30):
     return q, rng.normal(0, 1, (n, 9)), rng.normal(0, 3, (n, 9))
 
 
-def min_norm_reference(q, dq, ddq, contacts, metric=np.ones(6)):
+def min_norm_reference(q, dq, ddq, contacts, metric=None):
     """min sum_j metric_j Gamma_j^2 s.t. B Gamma + sum J^T r = D qdd + N + Q, via a KKT system
     per sample."""
+    metric = np.ones(6) if metric is None else metric
     rhs = dynamics.inverse_dynamics_rhs(ROBOT, q, dq, ddq)
     out = []
     for k in range(len(q)):

@@ -1,6 +1,7 @@
 """``validate --gait G --speed V ...``: bad input is one pinned line and exit 2; a replay prints
-the table, writes the report and exits 0/1 with the verdict; without --gait-file the cached gait
-is used, or the optimiser is run (as a subprocess) and its gait cached."""
+the table, writes the report and exits 0/1 with the verdict; at a speed of the committed range
+the designed gait is replayed and judged as the range judged it; elsewhere the cached gait is
+used, or the optimiser is run (as a subprocess) and its gait cached."""
 
 import json
 import shutil
@@ -10,20 +11,26 @@ from pathlib import Path
 
 import pytest
 
-from validate import cli
-from validate import gait_source
-from validate.gait_source import (cache_is_current, cache_path, digest_path, optimiser_command,
-                                  optimiser_digest, resolve_gait, write_cache_digest)
+from gaitspec.atomic import read_json
+from validate import cli, gait_source
+from validate.gait_source import (
+    cache_is_current,
+    cache_path,
+    digest_path,
+    optimiser_command,
+    optimiser_digest,
+    resolve_gait,
+    write_cache_digest,
+)
 from validate.model_errors import ERROR_FAMILIES
 from validate.variants import mark_infeasible
-
 
 
 @pytest.fixture(scope="module")
 def gait1_file(tmp_path_factory, gait1_path):
     """A private copy of the shared gait-1 file (the tests below move it around)."""
     copy = tmp_path_factory.mktemp("gait") / "gait1_v0.500.json"
-    shutil.copy(gait1_path, copy)
+    copy.write_text(json.dumps(read_json(gait1_path)))
     return copy
 
 
@@ -42,7 +49,7 @@ def _bad(capsys, message, *args):
     assert code == 2 and err == [message], err
 
 
-def test_usage_errors(capsys, tmp_path, monkeypatch):
+def test_usage_errors(capsys, tmp_path, monkeypatch, gait1_file):
     monkeypatch.chdir(tmp_path)
     _bad(capsys, "validate: error: argument --gait: invalid choice: 3 (choose from 1, 2) (see --help)",
          "--gait", "3", "--speed", "0.5")
@@ -54,9 +61,11 @@ def test_usage_errors(capsys, tmp_path, monkeypatch):
          "(see --help)", "--gait", "1", "--speed", "0.5", "--steps", "0")
     _bad(capsys, "validate: error: give --gait and --speed (or --gait-file FILE)", "--gait", "1")
     _bad(capsys, "validate: error: --by-family replays the robustness ensemble by family: give "
-         "--ensemble N", "--gait", "1", "--speed", "0.5", "--by-family")
-    _bad(capsys, "validate range: error: --anchor 0.33 is not one of the --speeds grid speeds "
-         "(see --help)", "range", "--speeds", "0.3:0.4:0.05", "--anchor", "0.33")
+         "--ensemble N", "--gait-file", str(gait1_file), "--by-family")
+    _bad(capsys, "validate: error: argument --delay: delay must be a whole number of 1 ms samples, "
+         "got 1.5 ms (see --help)", "--gait", "1", "--speed", "0.5", "--delay", "1.5")
+    _bad(capsys, "validate: error: argument --delay: delay must be non-negative, got '-1' (see "
+         "--help)", "--gait", "1", "--speed", "0.5", "--delay=-1")
 
 
 def test_the_optimiser_command_carries_a_warm_start(tmp_path):
@@ -70,20 +79,19 @@ def test_profile_chooses_the_optimiser_run_and_its_cache(capsys, tmp_path, monke
     # The default profile is the walkable one; the paper's has no suffix.
     assert cache_path(1, 0.5, cache_dir=tmp_path).name == "gait1_v0.500_walkable.json"
     assert cache_path(1, 0.5, profile="paper", cache_dir=tmp_path).name == "gait1_v0.500.json"
-    assert cache_path(1, 0.5, profile="robust", cache_dir=tmp_path).name == "gait1_v0.500_robust.json"
-    cmd = optimiser_command(2, 0.8, tmp_path / "g.json", profile="robust")
-    assert cmd[-6:] == ["--speed", "0.800", "--profile", "robust", "--out", str(tmp_path / "g.json")]
-    # A robust-profile cache entry is used for --profile robust, and never for the paper profile.
+    cmd = optimiser_command(2, 0.8, tmp_path / "g.json", profile="paper")
+    assert cmd[-6:] == ["--speed", "0.800", "--profile", "paper", "--out", str(tmp_path / "g.json")]
+    # A paper-profile cache entry is used for --profile paper, and never for the walkable one.
     cache = tmp_path / "cache"
     cache.mkdir()
-    shutil.copy(gait1_file, cache / "gait1_v0.500_robust.json")
-    write_cache_digest(cache / "gait1_v0.500_robust.json")
-    source = resolve_gait(gait=1, speed=0.5, gait_file=None, profile="robust", cache_dir=cache,
+    shutil.copy(gait1_file, cache / "gait1_v0.500.json")
+    write_cache_digest(cache / "gait1_v0.500.json")
+    source = resolve_gait(gait=1, speed=0.5, gait_file=None, profile="paper", cache_dir=cache,
                           log=lambda m: None)
-    assert source.kind == "cache" and source.path.name == "gait1_v0.500_robust.json"
+    assert source.kind == "cache" and source.path.name == "gait1_v0.500.json"
     assert not cache_path(1, 0.5, cache_dir=cache).exists()
     _bad(capsys, "validate: error: --profile chooses how the optimiser makes the gait; it cannot be "
-         "combined with --gait-file", "--gait-file", str(gait1_file), "--profile", "robust")
+         "combined with --gait-file", "--gait-file", str(gait1_file), "--profile", "paper")
     # argparse quotes the choices differently across Python versions: pin the start of the line.
     code, _, err = _main(capsys, "--gait", "1", "--speed", "0.5", "--profile", "safe")
     assert code == 2 and len(err) == 1
@@ -157,17 +165,38 @@ def test_a_designed_gait_replays_on_its_design_clock_unless_told(capsys, tmp_pat
     assert json.loads(report.read_text())["controller"]["clock"] == "event"
 
 
-def test_swing_ankle_option_reaches_the_replay_and_its_report(capsys, tmp_path, monkeypatch,
-                                                             gait1_file):
+def test_the_controller_and_the_servo_reach_the_replay_and_its_report(capsys, tmp_path,
+                                                                      monkeypatch, gait1_file):
     monkeypatch.chdir(tmp_path)
     report = tmp_path / "reports" / "validation" / "gait1_v0.50.json"
     _, out, _ = _main(capsys, "--gait-file", str(gait1_file), "--steps", "1")
-    assert "swing ankle" not in out.splitlines()[1]
-    assert json.loads(report.read_text())["controller"]["swing_ankle"] is None
-    _, out, _ = _main(capsys, "--gait-file", str(gait1_file), "--steps", "1", "--swing-ankle")
-    assert "(swing ankle Kp 147, Kd 0.88 in single support)" in out.splitlines()[1]
-    gains = json.loads(report.read_text())["controller"]["swing_ankle"]
-    assert gains == pytest.approx([147.0, 0.882])
+    assert "servo at 1 kHz with a 1 ms measurement delay" in out
+    assert "time-varying LQR about the nominal" in out
+    doc = json.loads(report.read_text())
+    assert doc["servo"]["delay"] == 0.001 and doc["controller"]["kind"] == "lqr"
+    _, out, _ = _main(capsys, "--gait-file", str(gait1_file), "--steps", "1", "--delay", "3",
+                      "--controller", "pd", "--controller-out", str(tmp_path / "c.npz"))
+    assert "with a 3 ms measurement delay" in out and "fixed joint PD about the plan" in out
+    doc = json.loads(report.read_text())
+    assert doc["servo"]["delay"] == 0.003 and doc["controller"]["kind"] == "pd"
+    assert f"wrote the controller to {tmp_path / 'c.npz'}" in out and (tmp_path / "c.npz").is_file()
+
+
+def test_a_speed_of_the_range_replays_its_designed_gait_as_the_range_judged_it(
+        capsys, tmp_path, monkeypatch, walkable_gait1_path):
+    monkeypatch.chdir(tmp_path)
+    table = read_json(gait_source.range_table())
+    row = table["gaits"]["1"]["speeds"]["0.50"]
+    code, out, _ = _main(capsys, "--gait", "1", "--speed", "0.5")
+    assert f"using the designed gait of the validated range, {walkable_gait1_path}" in out
+    assert f"replay: {table['steps']} steps" in out
+    recorded = "VALIDATED" if row["validated"] else "NOT VALIDATED"
+    assert f"the validated range records for this gait: {recorded}" in out
+    assert "this run judged it alike and agrees" in out
+    assert code == (0 if row["validated"] else 1)
+    # --ensemble 0 judges the nominal robot alone (make demo), and says it did not judge alike.
+    code, out, _ = _main(capsys, "--gait", "1", "--speed", "0.5", "--ensemble", "0", "--steps", "2")
+    assert "judged it alike" not in out and "robustness:" not in out
 
 
 def test_by_family_prints_one_line_per_family_and_reports_it(capsys, tmp_path, monkeypatch,
@@ -178,7 +207,8 @@ def test_by_family_prints_one_line_per_family_and_reports_it(capsys, tmp_path, m
     lines = out.splitlines()
     head = lines.index("ensemble by model-error family (the same 2 robots, one family's errors "
                        "at a time):")
-    for line, family in zip(lines[head + 1:], ERROR_FAMILIES):
+    # The family lines, then the verdict and the report's.
+    for line, family in zip(lines[head + 1:], ERROR_FAMILIES, strict=False):
         assert line.split("  ")[1].strip() == family and line.endswith("pass every check")
     doc = json.loads((tmp_path / "reports" / "validation" / "gait1_v0.50.json").read_text())
     rows = doc["ensemble"]["by_family"]
@@ -233,7 +263,7 @@ def test_optimiser_digest_follows_source_and_seeds_only(tmp_path):
     pkg = tmp_path / "optimise"
     (pkg / "seeds").mkdir(parents=True)
     (pkg / "__pycache__").mkdir()
-    (pkg / "problem.py").write_text("ROBUST = 1\n")
+    (pkg / "problem.py").write_text("WALKABLE = 1\n")
     (pkg / "seeds" / "gait1.json").write_text("{}\n")
     first = optimiser_digest([pkg])
     assert len(first) == 16 and first == optimiser_digest([pkg])
@@ -243,16 +273,17 @@ def test_optimiser_digest_follows_source_and_seeds_only(tmp_path):
     (pkg / "seeds" / "gait1.json").write_text("{ }\n")
     second = optimiser_digest([pkg])
     assert second != first
-    (pkg / "problem.py").write_text("ROBUST = 2\n")
+    (pkg / "problem.py").write_text("WALKABLE = 2\n")
     assert optimiser_digest([pkg]) not in (first, second)
     # The installed package is found (located by find_spec).
     assert optimiser_digest() is not None
 
 
 def test_missing_gait_runs_the_optimiser_and_caches_it(tmp_path):
-    """The real optimiser, as a subprocess of the real console script (tens of seconds)."""
+    """The real optimiser, as a subprocess of the real console script (tens of seconds); --fresh
+    optimises where the committed range has a designed gait."""
     result = subprocess.run([sys.executable, "-m", "validate.cli", "--gait", "1", "--speed", "0.5",
-                             "--steps", "1"], capture_output=True, text=True, timeout=900,
+                             "--steps", "1", "--fresh"], capture_output=True, text=True, timeout=900,
                             cwd=tmp_path)
     cached = Path(".cache") / "gaits" / "gait1_v0.500_walkable.json"  # the default profile
     assert result.returncode in (0, 1), result.stdout + result.stderr
@@ -261,34 +292,6 @@ def test_missing_gait_runs_the_optimiser_and_caches_it(tmp_path):
     assert f"cached the optimised gait in {cached}" in result.stdout
     assert json.loads((tmp_path / cached).read_text())["schema"] == "biped-gait/1"
     assert (tmp_path / "reports" / "validation" / "gait1_v0.50_walkable.json").is_file()
-
-
-def test_a_range_for_other_torque_limits_writes_beside_the_committed_one(monkeypatch, tmp_path):
-    from pathlib import Path
-
-    from validate import cli, range_figure, speed_range
-
-    seen = {}
-
-    def fake_range(gaits, speeds, **kwargs):
-        seen.update(kwargs)
-        return {"steps": 10, "gaits": {}}
-
-    monkeypatch.setattr(speed_range, "run_range", fake_range)
-    monkeypatch.setattr(range_figure, "plot_from_files", lambda *a: seen.setdefault("figure", a))
-    monkeypatch.chdir(tmp_path)
-    assert cli.main(["range", "--gait", "1", "--speeds", "0.8:0.8:0.05",
-                     "--torque-limit", "knee=12.5"]) == 0
-    assert seen["out"] == Path("reports/validated_range_knee12.5.json")
-    assert seen["gait_dir"] == Path("build/validated_gaits_knee12.5")
-    assert seen["figure"][1] == Path("reports/figures/validated_range_knee12.5.png")
-    # The golden table is of Table IV's robot: no cost ratio against it for another robot.
-    assert seen["paper_table"] is None and seen["torque_limits"] == (("knee", 12.5),)
-    seen.clear()
-    assert cli.main(["range", "--gait", "1", "--speeds", "0.8:0.8:0.05"]) == 0
-    assert seen["out"] == Path("reports/validated_range.json")
-    assert seen["paper_table"] == Path("reports/golden_feasibility.json")
-    assert seen["torque_limits"] == ()
 
 
 @pytest.mark.parametrize("args", [["model"], ["--help"]])

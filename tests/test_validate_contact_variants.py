@@ -1,4 +1,4 @@
-"""Contact variants (``replay.CONTACT_VARIANTS``) and the contact-sensitivity study: each variant
+"""Contact variants (``mujoco_model.CONTACT_VARIANTS``) and the contact-sensitivity study: each variant
 changes exactly the settings it names, is still a stiff non-slipping contact, cannot turn a
 failing plan into a passing one, and its verdicts reach the table and the JSON report."""
 
@@ -11,17 +11,18 @@ from validate import cli
 from validate.checks import CheckStatus
 from validate.gaitfile import load_gait_file
 from validate.model_check import SINK_TOLERANCE, SLIP_TOLERANCE, standing_check
+from validate.mujoco_model import CONTACT_VARIANT_NAMES, CONTACT_VARIANTS, replay_model
 from validate.pipeline import contact_sensitivity
-from validate.replay import CONTACT_VARIANT_NAMES, CONTACT_VARIANTS, ReplayOptions, load_replay_model
+from validate.replay import ReplayOptions
 
 CONTACT_GEOMS = ("floor", "foot1_sole", "foot2_sole")
 
 
 def test_each_variant_changes_only_what_it_names():
-    base = load_replay_model()
+    base = replay_model()
     assert CONTACT_VARIANT_NAMES[0] == "model"
     for variant in CONTACT_VARIANTS:
-        model = load_replay_model(contact=variant.name)
+        model = replay_model(contact=variant.name)
         for g in range(model.ngeom):
             name = model.geom(g).name
             want = (variant.solimp if variant.solimp is not None and name in CONTACT_GEOMS
@@ -33,9 +34,9 @@ def test_each_variant_changes_only_what_it_names():
         assert model.opt.timestep == want_dt
         assert model.opt.impratio == base.opt.impratio and model.opt.cone == base.opt.cone
     # The variants differ from the model in what they claim to change.
-    stiff = load_replay_model(contact="stiff-onset")
+    stiff = replay_model(contact="stiff-onset")
     assert stiff.geom_solimp[stiff.geom("floor").id][0] > base.geom_solimp[base.geom("floor").id][0]
-    assert load_replay_model(contact="half-step").opt.timestep < base.opt.timestep
+    assert replay_model(contact="half-step").opt.timestep < base.opt.timestep
 
 
 def test_unknown_variant_is_a_one_line_error():
@@ -46,14 +47,14 @@ def test_unknown_variant_is_a_one_line_error():
 
 @pytest.mark.parametrize("name", CONTACT_VARIANT_NAMES)
 def test_every_variant_is_still_a_stiff_non_slipping_contact(name):
-    report = standing_check(load_replay_model(contact=name))
+    report = standing_check(replay_model(contact=name))
     assert report.status is CheckStatus.PASS, report.messages
     assert report.max_sink <= SINK_TOLERANCE and report.max_sole_slip <= SLIP_TOLERANCE
 
 
 def test_a_failing_plan_fails_under_every_variant(gait1_path):
     # Zeroed feedforward must fail whatever the contact model: the study cannot pass a bad plan.
-    rows = contact_sensitivity(load_gait_file(gait1_path), ReplayOptions(steps=2, feedforward=False))
+    rows = contact_sensitivity(load_gait_file(gait1_path), ReplayOptions(steps=2, feedforward_scale=0.0))
     assert [r.variant for r in rows] == list(CONTACT_VARIANT_NAMES)
     for row in rows:
         assert row.validation.status is CheckStatus.FAIL, row.variant
@@ -79,9 +80,7 @@ def test_sensitivity_table_and_report(capsys, tmp_path, gait1_path):
 
 
 def test_unknown_variant_on_the_command_line(capsys):
-    with pytest.raises(SystemExit) as exc:
-        cli.main(["--gait", "1", "--speed", "0.5", "--contact", "rubber"])
-    assert exc.value.code == 2
+    assert cli.main(["--gait", "1", "--speed", "0.5", "--contact", "rubber"]) == 2
     assert capsys.readouterr().err.strip().splitlines() == [
         "validate: error: argument --contact: invalid choice: 'rubber' (choose from 'model', "
         "'stiff-onset', 'half-step') (see --help)"]

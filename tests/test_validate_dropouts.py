@@ -9,8 +9,7 @@ import pytest
 
 from validate import cli
 from validate.checks import DROPOUT_AFTERMATH, dropout_before, validate_trace
-from validate.events import (DROPOUT_LOAD_FRACTION, DROPOUT_MAX_TIME, LOAD_FRACTION,
-                             ContactDropout, dropouts_from_normal)
+from validate.events import DROPOUT_LOAD_FRACTION, DROPOUT_MAX_TIME, LOAD_FRACTION, ContactDropout, dropouts_from_normal
 from validate.replay import ReplayOptions, replay
 
 DT = 0.001

@@ -1,13 +1,17 @@
 """Each check family fails on a case made to fail, and does so because of the failure cause:
-every test compares the failure case with the nominal replay of the same gait (robust gait 1 at
-0.5 m/s)."""
-
-import json
+every test compares the failure case with the nominal replay of the same gait (the designed
+walkable gait 1 at 0.5 m/s, whose nominal robot passes every check)."""
 
 import pytest
 
-from validate.checks import (FEEDBACK_FRACTION, LIFTOFF_TOLERANCE, SINGLE_END_LANDING,
-                             SLIP_DISTANCE_TOLERANCE, TRACKING_RMS_TOLERANCE)
+from gaitspec.atomic import read_json
+from validate.checks import (
+    FEEDBACK_FRACTION,
+    LIFTOFF_TOLERANCE,
+    SINGLE_END_LANDING,
+    SLIP_DISTANCE_TOLERANCE,
+    TRACKING_RMS_TOLERANCE,
+)
 from validate.gaitfile import parse_gait_document
 from validate.pipeline import validate_plan
 from validate.replay import ReplayOptions
@@ -21,10 +25,10 @@ LIFTOFF_SHIFT = 0.03  # s: three times the liftoff tolerance
 
 
 @pytest.fixture(scope="module")
-def gait1_doc(robust_gait1_path):
-    # The robust-profile plan passes every check over 6 steps, so each failure case below is
-    # compared with a replay that stays up; the paper-profile plan falls in its third step.
-    return json.loads(robust_gait1_path.read_text())
+def gait1_doc(walkable_gait1_path):
+    # The designed plan's nominal robot passes every check, so each failure case below is
+    # compared with a replay that stays up.
+    return read_json(walkable_gait1_path)
 
 
 def _run(doc, steps=6, **options):
@@ -47,7 +51,7 @@ def test_low_friction_fails_the_slip_checks(gait1_doc, nominal):
 
 
 def test_zeroed_feedforward_fails_tracking_and_falls(gait1_doc, nominal):
-    no_ff = _run(gait1_doc, feedforward=False)
+    no_ff = _run(gait1_doc, feedforward_scale=0.0)
     rms = no_ff.check("tracking: joint RMS error")
     assert not rms.passed and rms.value > max(2 * nominal.check(rms.name).value,
                                               TRACKING_RMS_TOLERANCE)

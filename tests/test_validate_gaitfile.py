@@ -7,16 +7,15 @@ import shutil
 import numpy as np
 import pytest
 
-from validate.gaitfile import (GaitFileError, InfeasibleGaitError, load_gait_file,
-                               parse_gait_document)
+from gaitspec.atomic import read_json
+from validate.gaitfile import GaitFileError, InfeasibleGaitError, load_gait_file, parse_gait_document
 from validate.variants import mark_infeasible, relabel_gait, shift_liftoff
-
 
 
 @pytest.fixture(scope="module")
 def gait1_doc(gait1_path):
     """The gait-1 0.5 m/s gait file, as a JSON document."""
-    return json.loads(gait1_path.read_text())
+    return read_json(gait1_path)
 
 
 def test_real_gait_file_loads(gait1_doc):
@@ -89,7 +88,7 @@ def test_shift_liftoff_moves_only_the_boundary(gait1_doc):
     assert shifted.t_ds == pytest.approx(plan.t_ds + 0.03, abs=0.003)
     assert shifted.n_samples == plan.n_samples
     # Same motion: every original time is still there with the same q.
-    for t, q in zip(plan.t, plan.q):
+    for t, q in zip(plan.t, plan.q, strict=True):
         i = int(np.argmin(np.abs(shifted.t - t)))
         np.testing.assert_array_equal(shifted.q[i], q)
     assert shifted.contact2[shifted.ds_slice.stop - 1] == "toe"

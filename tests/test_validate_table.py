@@ -4,6 +4,7 @@ import copy
 import json
 
 from gaitspec import VALIDATION_TABLE_SCHEMA, gait_file_name
+from gaitspec.atomic import read_json
 from optimise.feasibility import with_validation
 from validate.table import run, validation_table
 
@@ -15,7 +16,7 @@ def _feasibility():
 
 
 def test_validation_table_covers_every_row_and_leaves_the_table_alone(gait1_path, tmp_path):
-    (tmp_path / gait_file_name(1, 0.5)).write_text(gait1_path.read_text())
+    (tmp_path / gait_file_name(1, 0.5)).write_text(json.dumps(read_json(gait1_path)))
     table = _feasibility()
     before = copy.deepcopy(table)
     doc = validation_table(table, tmp_path, steps=1, source="table.json")
@@ -35,7 +36,7 @@ def test_validation_table_covers_every_row_and_leaves_the_table_alone(gait1_path
 
 
 def test_run_writes_its_own_file(gait1_path, tmp_path):
-    (tmp_path / gait_file_name(1, 0.5)).write_text(gait1_path.read_text())
+    (tmp_path / gait_file_name(1, 0.5)).write_text(json.dumps(read_json(gait1_path)))
     table_path = tmp_path / "table.json"
     table_path.write_text(json.dumps(_feasibility()))
     before = table_path.read_text()

@@ -3,7 +3,6 @@
 Modules (one responsibility each):
 
 =================  ===========================================================================
-model_builder      writes models/biped_planar.xml from Table I (build time only: ``make model``)
 mujoco_model       loads and checks the MJCF model
 coordinates        paper coordinates <-> MuJoCo qpos
 model_check        the plan-free model checks of ``validate model`` (stand, torque steps, toe pivots)
@@ -22,11 +21,8 @@ bench              wall time of a 10-step validation, as multiples of real time
 cli                the ``validate`` command
 =================  ===========================================================================
 
-At run time ``validate`` imports nothing from ``optimise``: it reads gait files, shares only the
-file's contract (``gaitspec``) and runs the optimiser as a child process when it needs a gait.
-The one exception is build time: ``model_builder`` reads Table I from ``optimise.parameters`` to
-write the model file (``BUILD_TIME_MODULES``; ``tests/test_layering.py`` holds both to this).
+``validate`` imports nothing from ``optimise`` or ``design``: it reads gait files, shares only
+the file's contract (``gaitspec``) and runs the optimiser as a child process when it needs a
+gait that no file provides. The model file it loads is written by ``design.model_builder``
+(``make model``); ``tests/test_layering.py`` holds the packages to this.
 """
-
-#: Modules run only to build the shipped files, never by the validator itself.
-BUILD_TIME_MODULES = ("model_builder",)

@@ -13,6 +13,7 @@ force), contact parts and foot pitch in double support and stance, liftoff, slip
 
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass
 
@@ -20,15 +21,29 @@ import numpy as np
 
 from gaitspec import HIP
 
-from .coordinates import ACTUATED_JOINTS
-from .events import (DEBOUNCE_TIME, FLAT, HEEL, IMPACT_WINDOW, PART_NAMES, PRE_IMPACT_TIME, TOE,
-                     ContactDropout, FootSignals, StepEvents, contact_dropouts, foot_signals,
-                     impact_mask, step_events)
+from .coordinates import ACTUATED_JOINTS, ACTUATOR_QPOS
+from .events import (
+    DEBOUNCE_TIME,
+    FLAT,
+    HEEL,
+    IMPACT_WINDOW,
+    PART_NAMES,
+    PRE_IMPACT_TIME,
+    TOE,
+    ContactDropout,
+    FootSignals,
+    StepEvents,
+    contact_dropouts,
+    foot_signals,
+    impact_mask,
+    step_events,
+)
 from .gaitfile import GaitPlan
-from .model_errors import DELAY_RANGE, FRICTION_RANGE, JOINT_OFFSET, MASS_SPREAD, TORQUE_GAIN_SPREAD
+from .model_errors import DELAY_SAMPLES, FRICTION_RANGE, JOINT_OFFSET, MASS_SPREAD, TORQUE_GAIN_SPREAD
+from .reference import stance_leg
+from .servo import SERVO_PERIOD
 from .status import CheckStatus
-from .reference import ACTUATOR_QPOS, stance_leg
-from .replay import SimTrace
+from .trace import SimTrace
 
 # --- impacts ---------------------------------------------------------------------------------
 #: Touchdown and forefoot-impact time: two contact time constants (2 x 5 ms). The plan's impact
@@ -103,9 +118,51 @@ TORQUE_LIMIT_EXTRA = 0.05
 #: contact's impact transients ask the feedback for around a tenth of the planned torque; at
 #: three times that, the feedback is carrying the gait rather than correcting it.
 FEEDBACK_FRACTION = 0.30
+#: The robustness rule: of an ensemble of robots with model errors (``model_errors``), at least
+#: this fraction must stay up (15 of 16: one robot in sixteen may meet an error beyond what a
+#: plan can be asked to survive) ...
+ENSEMBLE_STAY_UP = 15 / 16
+#: ... and at least this fraction pass every check (12 of 16: a robot a few per cent off its
+#: model may miss a tolerance by a little, but most must not).
+ENSEMBLE_PASS = 12 / 16
 #: A slip sample this long after a contact dropout is reported as following it: two contact
 #: time constants, the time a sole freed for a step takes to settle again.
 DROPOUT_AFTERMATH = 0.010  # s
+
+
+class Check(str, enum.Enum):
+    """Every check, by the name its row carries (``CheckResult.name``). Gait 2 has the forefoot
+    rows too; the robustness row is added where an ensemble is replayed."""
+
+    TOUCHDOWN_TIME = "impact: touchdown time"
+    LANDING_KIND = "impact: landing kind"
+    FOREFOOT_TIME = "impact: forefoot time"
+    LANDING_VELOCITY_JUMP = "impact: landing hip velocity jump"
+    LANDING_IMPULSE = "impact: landing impulse"
+    LANDING_PEAK_FORCE = "impact: landing peak force"
+    FOREFOOT_VELOCITY_JUMP = "impact: forefoot hip velocity jump"
+    FOREFOOT_IMPULSE = "impact: forefoot impulse"
+    FOREFOOT_PEAK_FORCE = "impact: forefoot peak force"
+    DS_FRONT_PART = "DS front foot: loaded part"
+    DS_FRONT_PITCH = "DS front foot: pitch"
+    DS_REAR_PART = "DS rear foot: loaded part"
+    DS_REAR_PITCH = "DS rear foot: pitch"
+    SS_STANCE_PART = "SS stance foot: loaded part"
+    SS_STANCE_PITCH = "SS stance foot: pitch"
+    LIFTOFF = "liftoff: rear toe leaves"
+    STANCE_SLIP_SPEED = "slip: front/stance foot speed"
+    STANCE_SLIP_DISTANCE = "slip: front/stance foot distance"
+    SWING_SLIP_SPEED = "slip: rear/swing foot speed"
+    SWING_SLIP_DISTANCE = "slip: rear/swing foot distance"
+    SOLES_ONLY = "no fall: only soles touch"
+    HIP_HEIGHT = "no fall: hip height"
+    TRUNK_PITCH = "no fall: trunk pitch"
+    MEAN_SPEED = "no fall: mean speed"
+    TRACKING_RMS = "tracking: joint RMS error"
+    TRACKING_PEAK = "tracking: joint peak error"
+    TIME_AT_LIMIT = "torque: time at a limit"
+    FEEDBACK_SHARE = "feedback: share of the torque"
+    ROBUSTNESS = "robustness: model-error ensemble"
 
 
 @dataclass(frozen=True)
@@ -390,6 +447,21 @@ def _slip_checks(plan: GaitPlan, trace: SimTrace, sig: FootSignals,
     return results
 
 
+def _worst_offset_check(trace: SimTrace, coordinate: int, name: str, limit: float, *, offset,
+                        span, tolerance: str) -> CheckResult:
+    """The replay's largest offset of one MuJoCo coordinate from the reference, within
+    +-``limit``; ``offset`` and ``span`` write the offset and the reference's range."""
+    inside = trace.inside
+    planned = trace.ref.qpos[inside, coordinate]
+    off = trace.qpos[inside, coordinate] - planned
+    i = int(np.argmax(np.abs(off)))
+    return CheckResult(
+        name=name, status=_status(abs(off[i]) <= limit),
+        measured=f"{offset(off[i])} off at {trace.t[inside][i]:.3f} s",
+        planned=span(planned.min(), planned.max()), tolerance=tolerance, value=float(off[i]),
+        target=0.0)
+
+
 def _fall_checks(plan: GaitPlan, trace: SimTrace) -> list[CheckResult]:
     inside = trace.inside
     other = trace.floor_contacts - trace.foot_contacts.sum(axis=1)
@@ -399,20 +471,14 @@ def _fall_checks(plan: GaitPlan, trace: SimTrace) -> list[CheckResult]:
         name="no fall: only soles touch", status=_status(bad == 0),
         measured=f"{bad} samples" + (f" (first at {first:.3f} s)" if bad else ""),
         planned="0", tolerance="0", value=float(bad), target=0.0)]
-    dz = trace.qpos[inside, 1] - trace.ref.qpos[inside, 1]
-    i = int(np.argmax(np.abs(dz)))
-    rows.append(CheckResult(
-        name="no fall: hip height", status=_status(abs(dz[i]) <= HIP_HEIGHT_TOLERANCE),
-        measured=f"{dz[i] * 1e3:+.1f} mm off at {trace.t[inside][i]:.3f} s",
-        planned=f"{trace.ref.qpos[inside, 1].min():.3f}..{trace.ref.qpos[inside, 1].max():.3f} m",
-        tolerance=f"+-{HIP_HEIGHT_TOLERANCE * 1e3:.0f} mm", value=float(dz[i]), target=0.0))
-    dp = trace.qpos[inside, 2] - trace.ref.qpos[inside, 2]
-    i = int(np.argmax(np.abs(dp)))
-    rows.append(CheckResult(
-        name="no fall: trunk pitch", status=_status(abs(dp[i]) <= TRUNK_PITCH_TOLERANCE),
-        measured=f"{dp[i]:+.3f} rad off at {trace.t[inside][i]:.3f} s",
-        planned=f"{trace.ref.qpos[inside, 2].min():+.3f}..{trace.ref.qpos[inside, 2].max():+.3f} rad",
-        tolerance=f"+-{TRUNK_PITCH_TOLERANCE:.2f} rad", value=float(dp[i]), target=0.0))
+    rows.append(_worst_offset_check(
+        trace, 1, "no fall: hip height", HIP_HEIGHT_TOLERANCE,
+        offset=lambda d: f"{d * 1e3:+.1f} mm", span=lambda lo, hi: f"{lo:.3f}..{hi:.3f} m",
+        tolerance=f"+-{HIP_HEIGHT_TOLERANCE * 1e3:.0f} mm"))
+    rows.append(_worst_offset_check(
+        trace, 2, "no fall: trunk pitch", TRUNK_PITCH_TOLERANCE,
+        offset=lambda d: f"{d:+.3f} rad", span=lambda lo, hi: f"{lo:+.3f}..{hi:+.3f} rad",
+        tolerance=f"+-{TRUNK_PITCH_TOLERANCE:.2f} rad"))
     end = min(int(round(trace.end_time / trace.timestep)), trace.t.size - 1)
     speed = (trace.qpos[end, 0] - trace.qpos[0, 0]) / trace.t[end]
     rel = (speed - plan.speed) / plan.speed
@@ -436,13 +502,14 @@ def _tracking_checks(plan: GaitPlan, trace: SimTrace) -> list[CheckResult]:
         measured=f"{rms:.4f} rad (worst {ACTUATED_JOINTS[int(np.argmax(rms_joint))]} "
                  f"{rms_joint.max():.4f})",
         planned="0", tolerance=f"<= {TRACKING_RMS_TOLERANCE:.2f} rad",
-        detail="RMS per joint (rad): " + ", ".join(f"{n} {v:.4f}" for n, v in zip(ACTUATED_JOINTS, rms_joint)),
+        detail="RMS per joint (rad): " + ", ".join(
+            f"{n} {v:.4f}" for n, v in zip(ACTUATED_JOINTS, rms_joint, strict=True)),
         value=rms, target=0.0),
         CheckResult(
         name="tracking: joint peak error", status=_status(peak.max() <= TRACKING_PEAK_TOLERANCE),
         measured=f"{peak.max():.3f} rad ({ACTUATED_JOINTS[j]} at {trace.t[inside][i]:.3f} s)",
         planned="0", tolerance=f"<= {TRACKING_PEAK_TOLERANCE:.2f} rad",
-        detail="peak per joint (rad): " + ", ".join(f"{n} {v:.3f}" for n, v in zip(ACTUATED_JOINTS, peak)),
+        detail="peak per joint (rad): " + ", ".join(f"{n} {v:.3f}" for n, v in zip(ACTUATED_JOINTS, peak, strict=True)),
         value=float(peak.max()), target=0.0)]
     limit = trace.torque_limit
     at_limit = np.abs(trace.torque[inside]) >= limit * (1 - 1e-9)
@@ -454,7 +521,7 @@ def _tracking_checks(plan: GaitPlan, trace: SimTrace) -> list[CheckResult]:
         name="torque: time at a limit", status=_status(frac <= planned_frac + TORQUE_LIMIT_EXTRA),
         measured=f"{frac:.1%} (most: {ACTUATED_JOINTS[int(np.argmax(per))]} {per.max():.1%})",
         planned=f"{planned_frac:.1%}", tolerance=f"<= plan + {TORQUE_LIMIT_EXTRA:.0%}",
-        detail="per joint: " + ", ".join(f"{n} {v:.1%}" for n, v in zip(ACTUATED_JOINTS, per)),
+        detail="per joint: " + ", ".join(f"{n} {v:.1%}" for n, v in zip(ACTUATED_JOINTS, per, strict=True)),
         value=frac, target=planned_frac))
     return rows
 
@@ -472,11 +539,11 @@ def _feedback_check(trace: SimTrace) -> CheckResult:
                  f"{plan_rms[j]:.2f} N*m)",
         planned="the plan's torques", tolerance=f"RMS <= {FEEDBACK_FRACTION:.0%} of the plan's",
         detail="feedback RMS / planned RMS per joint: "
-               + ", ".join(f"{n} {r:.0%}" for n, r in zip(ACTUATED_JOINTS, ratio)),
+               + ", ".join(f"{n} {r:.0%}" for n, r in zip(ACTUATED_JOINTS, ratio, strict=True)),
         value=float(ratio.max()), target=0.0)
 
 
-FALL_CHECKS = ("no fall: only soles touch", "no fall: hip height", "no fall: trunk pitch")
+FALL_CHECKS = (Check.SOLES_ONLY.value, Check.HIP_HEIGHT.value, Check.TRUNK_PITCH.value)
 
 
 def pass_fraction(validations) -> float | None:
@@ -505,31 +572,42 @@ def stay_up_fraction(validations) -> float | None:
     return sum(stays_up(v) for v in validations) / len(validations)
 
 
-def robustness_check(members) -> CheckResult:
-    """Whether the plan's replays on robots with model errors stay up (no fall check fails).
+def ensemble_requirement(robots: int) -> tuple[int, int]:
+    """(stay up, pass every check): how many of ``robots`` must, for the plan to count as robust
+    (``ENSEMBLE_STAY_UP``, ``ENSEMBLE_PASS``, rounded up)."""
+    return math.ceil(ENSEMBLE_STAY_UP * robots - 1e-9), math.ceil(ENSEMBLE_PASS * robots - 1e-9)
 
-    ``members``: (ModelError, Validation) per robot; the fraction of them that pass every check
-    is reported beside the verdict.
+
+def robustness_check(members) -> CheckResult:
+    """Whether enough of the plan's replays on robots with model errors stay up and pass every
+    check (``ensemble_requirement``).
+
+    ``members``: (ModelError, Validation) per robot.
     """
-    fell = []
+    fell, failed = [], []
     for i, (_, validation) in enumerate(members):
         first = first_fall(validation)
         if first is not None:
             fell.append(f"#{i}: {first.name} {first.measured}")
+        elif validation.status is not CheckStatus.PASS:
+            failed.append(f"#{i}: {', '.join(c.name for c in validation.failed())}")
     n = len(members)
     up = n - len(fell)
     passed = sum(v.status is CheckStatus.PASS for _, v in members)
-    spread = members[0][0].describe() if members else ""
+    need_up, need_pass = ensemble_requirement(n)
+    lo, hi = DELAY_SAMPLES
+    detail = "; ".join(part for part in (("fell: " + "; ".join(fell)) if fell else "every robot stays up",
+                                          ("failed a check: " + "; ".join(failed)) if failed else "")
+                       if part)
     return CheckResult(
-        name="robustness: model-error replays stay up", status=_status(not fell),
-        measured=f"{up}/{n} stay up, {passed}/{n} pass every check", planned=f"{n}/{n}",
-        tolerance=f"all stay up (masses +-{MASS_SPREAD * 100:g} %, friction {FRICTION_RANGE[0]:g}-"
-                  f"{FRICTION_RANGE[1]:g}, offsets +-{JOINT_OFFSET * 1e3:g} mrad, torque gain "
-                  f"+-{TORQUE_GAIN_SPREAD * 100:g} %, delay {DELAY_RANGE[0] * 1e3:g}-"
-                  f"{DELAY_RANGE[1] * 1e3:g} ms)",
-        detail=(("fell: " + "; ".join(fell)) if fell else "every robot stays up")
-        + (f"; robot #0: {spread}" if spread else ""),
-        value=float(up), target=float(n))
+        name="robustness: model-error ensemble", status=_status(up >= need_up and passed >= need_pass),
+        measured=f"{up}/{n} stay up, {passed}/{n} pass every check",
+        planned=f"{n}/{n}",
+        tolerance=f">= {need_up} up and >= {need_pass} pass (masses +-{MASS_SPREAD * 100:g} %, friction "
+                  f"{FRICTION_RANGE[0]:g}-{FRICTION_RANGE[1]:g}, offsets +-{JOINT_OFFSET * 1e3:g} mrad, "
+                  f"torque gain +-{TORQUE_GAIN_SPREAD * 100:g} %, delay {lo * SERVO_PERIOD * 1e3:g}-"
+                  f"{hi * SERVO_PERIOD * 1e3:g} ms)",
+        detail=detail, value=float(passed), target=float(n))
 
 
 def validate_trace(plan: GaitPlan, trace: SimTrace) -> Validation:
@@ -559,5 +637,6 @@ def validate_trace(plan: GaitPlan, trace: SimTrace) -> Validation:
     return Validation(checks=tuple(checks), events=events, signals=sig, dropouts=dropouts)
 
 
-__all__ = ["CheckResult", "CheckStatus", "FALL_CHECKS", "Validation", "pass_fraction",
+__all__ = ["Check", "CheckResult", "CheckStatus", "ENSEMBLE_PASS", "ENSEMBLE_STAY_UP", "FALL_CHECKS",
+           "Validation", "ensemble_requirement", "pass_fraction",
            "first_fall", "robustness_check", "stay_up_fraction", "stays_up", "validate_trace"]

@@ -1,92 +1,65 @@
 """Command line of the validator: ``validate``.
 
-``validate --gait {1,2} --speed V [--profile P] [--gait-file FILE] [--steps N] [--clock C] [--rrd FILE]``
-    Replay an optimised gait in MuJoCo for N steps (default 6) under PD + feedforward control on
-    the event clock (or ``--clock plan``, the strict mode), detect the contact events from the
-    simulation and check them against the plan. Without ``--gait-file`` the gait is the cached
-    one of the profile (default walkable), ``.cache/gaits/gait{g}_v{V:.3f}_{profile}.json`` under
-    the current directory, or else a fresh ``optimise`` run (a subprocess; the path is printed).
-    With ``--gait-file``, ``--gait`` and ``--speed`` may be left out and must match the file when
-    given. Prints a table of checks, the verdict and the verdict on the other clock, writes
-    ``reports/validation/gait{g}_v{speed:.2f}_{profile}.json``, and with ``--rrd`` a Rerun
-    recording (``--spawn`` opens the viewer); ``--ensemble N`` replays N robots with model errors.
-    Exit 0 if every check passes, 1 if any fails.
+``validate --gait {1,2} --speed V [--gait-file FILE] [--steps N] [--delay MS] [--ensemble N] [--rrd FILE]``
+    Replay a gait in MuJoCo under the robot's servo (1 kHz, ``--delay`` ms of measurement
+    delay, torques clamped at the limits) and its controller (the plan's torques plus the
+    time-varying LQR, or ``--controller pd``), detect the contact events from the simulation and
+    check them against the plan. At a speed of the committed validated range the gait is the
+    range's designed gait file, judged as the range judged it (its steps and its ensemble) and
+    the range's verdict quoted; elsewhere (or with ``--fresh``) the cached optimised gait of the
+    profile, ``.cache/gaits/gait{g}_v{V:.3f}_{profile}.json``, or else a fresh ``optimise`` run
+    (a subprocess). With ``--gait-file``, ``--gait`` and ``--speed`` may be left out and must
+    match the file when given. Prints a table of checks, the verdict and the verdict on the
+    other clock, writes ``reports/validation/gait{g}_v{speed:.2f}_{profile}.json``, with
+    ``--rrd`` a Rerun recording, with ``--controller-out`` the controller file, with ``--radii``
+    the robustness radii. Exit 0 if every check passes, 1 if any fails.
 
 ``validate model [--model PATH]``
     Load the MuJoCo model, print its bodies, actuators and contact settings, and run the three
-    plan-free model checks (standing, ankle torque steps, toe pivots). Exit 0 if all pass.
+    plan-free model checks (standing, ankle torque steps, toe pivots) under the servo at each
+    delay of ``model_check.CHECK_DELAYS``. Exit 0 if all pass.
 
 ``validate table --feasibility F --gait-files DIR --out V``
     Replay every feasible row of a feasibility table (``make golden``) and write the verdicts.
 
-``validate range [--gait 1 2] [--speeds START:STOP:STEP] [--rounds N]``
-    The validated speed range: the design loop at every grid speed (``make range``).
-
-``--torque-limit JOINT=NM`` (replay, ``model`` and ``range``): a robot whose hip, knee or ankle
+``--torque-limit JOINT=NM`` (replay and ``model``): a robot whose hip, knee or ankle
 actuators clamp at NM N*m instead of the model file's limits; a gait is replayed only on the
 robot it was planned for (``optimise --torque-limit``).
 
 Bad input (unknown gait, bad speed, a missing, corrupt, wrong-schema or infeasible gait file,
-mismatched --gait/--speed, a gait planned for other torque limits) prints one line and exits 2;
-Ctrl-C stops ``validate range`` with status 130, keeping the speeds it finished.
+mismatched --gait/--speed, a gait planned for other torque limits) prints one line and exits 2.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
-import os
 import sys
 from pathlib import Path
 
-from gaitspec import MAX_SPEED  # noqa: F401  (part of the CLI's API)
-from gaitspec import parse_speed_range, parse_torque_limit, torque_limit_suffix, torque_limits
+from gaitspec import MAX_SPEED, parse_number, parse_torque_limit  # noqa: F401  (re-exported: the CLI's API)
 from gaitspec import parse_speed as _speed
+from gaitspec.cli import (
+    EXIT_BAD_INPUT,
+    EXIT_FAIL,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    BadUsage,
+    Parser,
+    add_torque_limit,
+    run_main,
+    show_progress,
+    torque_limit_args,
+    whole_number,
+)
 
-EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 MAX_STEPS = 200   # a longer replay is a typo (200 steps is ~2 minutes of walking)
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse with a one-line error message and exit status 2 on bad usage."""
-
-    def error(self, message: str):  # noqa: D401 - argparse API
-        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see --help)\n")
-
-
-def _whole_number(name: str, low: int, high: int):
-    """An argparse type: a whole number in [low, high], else a one-line error naming ``name``."""
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a whole number, got {text!r}") from None
-        if not low <= value <= high:
-            raise argparse.ArgumentTypeError(f"{name} must be between {low} and {high}, got {value}")
-        return value
-    return parse
-
-
-def _gains(text: str) -> tuple[float, ...]:
-    """One non-negative number for all six joints, or six comma-separated ones."""
-    try:
-        values = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"gains must be numbers, got {text!r}") from None
-    if len(values) not in (1, 6) or not all(math.isfinite(v) and v >= 0 for v in values):
-        raise argparse.ArgumentTypeError(
-            f"gains must be one or six non-negative numbers (ankle1,knee1,hip1,hip2,knee2,ankle2),"
-            f" got {text!r}")
-    return values * 6 if len(values) == 1 else values
 
 
 def _number(name: str, *, zero_allowed: bool):
     """An argparse type: a finite number, positive (or non-negative), else a one-line error."""
     def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+        value = parse_number(text, f"{name} must be a number")
         if not math.isfinite(value) or value < 0 or (value == 0 and not zero_allowed):
             kind = "non-negative" if zero_allowed else "positive"
             raise argparse.ArgumentTypeError(f"{name} must be {kind}, got {text!r}")
@@ -96,62 +69,67 @@ def _number(name: str, *, zero_allowed: bool):
 
 _friction = _number("friction", zero_allowed=False)
 _scale = _number("scale", zero_allowed=True)
+_delay_ms = _number("delay", zero_allowed=True)
 
 
-class _BadUsage(Exception):
-    """Bad input found after parsing: one line, exit 2."""
+def _delay(text: str) -> float:
+    """--delay in ms, as s: a whole number of the servo's samples."""
+    from .servo import Servo
 
-
-def _add_torque_limit(parser: argparse.ArgumentParser, what: str) -> None:
-    parser.add_argument("--torque-limit", type=parse_torque_limit, action="append", default=[],
-                        metavar="JOINT=NM",
-                        help=f"{what} a robot whose JOINT (hip, knee or ankle, both legs) "
-                        "actuators clamp at NM N*m instead of the model file's Table IV limits "
-                        "(repeatable), e.g. knee=12.5")
-
-
-def _torque_limits(args) -> dict[str, float]:
-    """``--torque-limit``'s limits, {joint: N*m}; a joint given twice is bad input."""
+    value = _delay_ms(text) / 1e3
     try:
-        return torque_limits(args.torque_limit)
+        Servo(delay=value)
     except ValueError as exc:
-        raise _BadUsage(str(exc)) from None
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return value
 
 
 def _model_parser() -> argparse.ArgumentParser:
     from .mujoco_model import DEFAULT_MODEL_PATH
 
     # prog "validate": bad usage reads "validate: error: ..." as for the replay command.
-    model = _Parser(prog="validate", usage="validate model [--model PATH]",
+    model = Parser(prog="validate", usage="validate model [--model PATH]",
                     description="Load the MJCF model, print a summary, and run the three plan-free "
                     "model checks: standing for 2 s (weight on the soles, no slip, no other "
                     "contact), ankle torque steps (no loaded sole lifts) and toe pivots (the "
                     "pressed toe neither lifts nor slides).")
     model.add_argument("--model", type=Path, default=DEFAULT_MODEL_PATH,
                        help="MJCF file (default: %(default)s)")
-    _add_torque_limit(model, "describe")
+    add_torque_limit(model, "describe")
     return model
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The replay command's parser (``validate model`` has its own, see ``main``)."""
-    from .gait_source import PROFILES
     from .mujoco_model import DEFAULT_MODEL_PATH
-    from .controller import CLOCKS
-    from .replay import CONTACT_VARIANT_NAMES, DEFAULT_STEPS
-    from .servo import DEFAULT_KD, DEFAULT_KP, SWING_ANKLE_KD, SWING_ANKLE_KP
 
-    p = _Parser(prog="validate", formatter_class=argparse.RawDescriptionHelpFormatter,
+    p = Parser(prog="validate", formatter_class=argparse.RawDescriptionHelpFormatter,
                 usage="validate [run] --gait {1,2} --speed V [--profile P] [--gait-file FILE] [--steps N] "
                       "[--rrd FILE] [--spawn] [options]\n       validate model [--model PATH]"
-                      "\n       validate table --feasibility F --gait-files DIR --out V"
-                      "\n       validate range [--gait 1 2] [--speeds START:STOP:STEP]",
+                      "\n       validate table --feasibility F --gait-files DIR --out V",
                 description="Replay an optimised gait in MuJoCo and check that the planned contact "
                 "events happen (impacts, heel/toe rotations, liftoff, no slip, no fall, tracking).",
                 epilog="Subcommands: 'validate model' describes the MuJoCo model and runs its "
-                "plan-free checks; 'validate table' validates a feasibility table's rows; "
-                "'validate range' maps the validated speeds (each has --help).\nExit status: 0 "
+                "plan-free checks; 'validate table' validates a feasibility table's rows (each has "
+                "--help); 'design range' maps the validated speeds.\nExit status: 0 "
                 "every check passes, 1 a check fails, 2 bad input, 130 interrupted.")
+    _add_gait_args(p)
+    _add_replay_args(p)
+    _add_robustness_args(p)
+    p.add_argument("--report", type=Path, metavar="FILE",
+                   help="JSON report path (default reports/validation/gait{G}_v{V:.2f}.json)")
+    p.add_argument("--model", type=Path, default=DEFAULT_MODEL_PATH,
+                   help="MJCF file (default: %(default)s)")
+    _add_experiment_args(p)
+    add_torque_limit(p, "replay on (and, without --gait-file, optimise for)")
+    return p
+
+
+def _add_gait_args(p: argparse.ArgumentParser) -> None:
+    """Which gait to replay, and for how many steps."""
+    from .gait_source import PROFILES
+    from .trace import DEFAULT_STEPS
+
     p.add_argument("--gait", type=int, choices=(1, 2),
                    help="1: flat-foot landing; 2: heel landing then forefoot impact")
     p.add_argument("--speed", type=_speed, help="mean forward speed, m/s")
@@ -161,38 +139,58 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--profile", choices=PROFILES,
                    help="how the optimiser makes the gait when no --gait-file is given: walkable "
                    "(default: design margins for walking in physics, one value for every speed), "
-                   "paper (the paper's constraints only, whose optimum does not walk) or robust "
-                   "(margins fitted at 0.5-0.6 m/s); cached as "
-                   ".cache/gaits/gait{G}_v{V:.3f}_PROFILE.json (no suffix for paper)")
-    p.add_argument("--steps", type=_whole_number("steps", 1, MAX_STEPS), default=DEFAULT_STEPS,
-                   help="steps to replay (default %(default)s)")
+                   "or paper (the paper's constraints only, whose optimum does not walk); cached "
+                   "as .cache/gaits/gait{G}_v{V:.3f}_PROFILE.json (no suffix for paper)")
+    p.add_argument("--steps", type=whole_number("steps", 1, MAX_STEPS), default=None,
+                   help=f"steps to replay (default: a designed gait's range table's, else "
+                   f"{DEFAULT_STEPS})")
+    p.add_argument("--fresh", action="store_true",
+                   help="optimise the gait afresh even where the committed validated range "
+                   "designed that speed (default: replay the range's gait file)")
+
+
+def _add_replay_args(p: argparse.ArgumentParser) -> None:
+    """The recording, the servo's delay and the controller."""
+    from .gains import CONTROLLERS, DEFAULT_CONTROLLER
+    from .servo import DEFAULT_DELAY
+
     p.add_argument("--rrd", type=Path, metavar="FILE", help="save a Rerun recording here")
     p.add_argument("--spawn", action="store_true", help="open the Rerun viewer on the replay")
-    p.add_argument("--kp", type=_gains, default=DEFAULT_KP, metavar="KP",
-                   help="proportional gains, N*m/rad: one value or six (ankle1,knee1,hip1,hip2,"
-                   "knee2,ankle2); default %s" % ",".join(f"{v:g}" for v in DEFAULT_KP))
-    p.add_argument("--kd", type=_gains, default=DEFAULT_KD, metavar="KD",
-                   help="derivative gains, N*m*s/rad: one value or six; default %s"
-                   % ",".join(f"{v:g}" for v in DEFAULT_KD))
-    p.add_argument("--swing-ankle", action="store_true",
-                   help="give the swing leg's ankle delay-tolerant gains in single support "
-                   "(Kp %.0f, Kd %.2f) instead of the base gains" % (SWING_ANKLE_KP, SWING_ANKLE_KD))
-    p.add_argument("--ensemble", type=_whole_number("ensemble", 0, 64), default=0, metavar="N",
+    p.add_argument("--delay", type=_delay, default=DEFAULT_DELAY, metavar="MS",
+                   help="the servo's measurement delay, a whole number of 1 ms samples (default "
+                   f"{DEFAULT_DELAY * 1e3:g})")
+    p.add_argument("--controller", choices=CONTROLLERS, default=DEFAULT_CONTROLLER,
+                   help="lqr: time-varying LQR about the plan's nominal, the plan's torques as "
+                   "its feedforward (default); pd: the fixed joint PD, for comparison")
+    p.add_argument("--controller-out", type=Path, metavar="FILE",
+                   help="write the controller (reference, feedforward, gains, prediction and "
+                   "clock rules) as a .npz file another engine or a robot can run "
+                   "(docs/controller.md)")
+
+
+def _add_robustness_args(p: argparse.ArgumentParser) -> None:
+    """The replays of robots with model errors."""
+    p.add_argument("--ensemble", type=whole_number("ensemble", 0, 64), default=None, metavar="N",
                    help="also replay N robots with model errors (masses and inertias, friction, "
-                   "joint offsets, torque gain and delay, drawn with a fixed seed: "
-                   "validate.model_errors), check that every one stays up and report the fraction "
-                   "that passes every check (default 0: off)")
+                   "encoder offsets, torque gain and delay, drawn with a fixed seed: "
+                   "validate.model_errors) and require that 15 in 16 stay up and 12 in 16 pass "
+                   "every check (default: a designed gait's range table's ensemble, else 0)")
+    p.add_argument("--radii", action="store_true",
+                   help="also find each model-error family's robustness radius by bisection: "
+                   "the largest delay, encoder offset, mass and torque-gain error and the lowest "
+                   "friction at which the plan still passes every check")
     p.add_argument("--by-family", action="store_true",
                    help="with --ensemble N: also replay the same N robots with one family of model "
                    "errors at a time and report which family makes them fall")
-    p.add_argument("--report", type=Path, metavar="FILE",
-                   help="JSON report path (default reports/validation/gait{G}_v{V:.2f}.json)")
-    p.add_argument("--model", type=Path, default=DEFAULT_MODEL_PATH,
-                   help="MJCF file (default: %(default)s)")
+
+
+def _add_experiment_args(p: argparse.ArgumentParser) -> None:
+    """Replays under other conditions than the plan's: friction, feedforward, clock, contact."""
+    from .controller import CLOCKS
+    from .mujoco_model import CONTACT_VARIANT_NAMES
+
     p.add_argument("--friction", type=_friction, metavar="MU",
                    help="experiment: replace the floor's and feet's friction by MU")
-    p.add_argument("--no-feedforward", action="store_true",
-                   help="experiment: PD feedback only, no planned torques")
     p.add_argument("--feedforward-scale", type=_scale, default=1.0, metavar="S",
                    help="experiment: send the planned torques scaled by S (0.6: a plan too weak "
                         "to walk, which must fail)")
@@ -207,8 +205,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--contact-sensitivity", action="store_true",
                    help="also judge the plan under every contact variant and print each verdict "
                         "(the exit status stays that of --contact)")
-    _add_torque_limit(p, "replay on (and, without --gait-file, optimise for)")
-    return p
 
 
 def _describe(model) -> str:
@@ -231,14 +227,15 @@ def _describe(model) -> str:
 
 def _run_model(argv) -> int:
     args = _model_parser().parse_args(argv)
-    from .model_check import standing_check, toe_pivot_check, torque_step_check
-    from .status import CheckStatus
+    from .model_check import CHECK_DELAYS, standing_check, toe_pivot_check, torque_step_check
     from .mujoco_model import ModelFileError, load_model, with_torque_limits
+    from .servo import Servo
+    from .status import CheckStatus
 
     try:
-        limits = _torque_limits(args)
+        limits = torque_limit_args(args)
         model = with_torque_limits(load_model(args.model), limits)
-    except (ModelFileError, _BadUsage) as exc:
+    except (ModelFileError, BadUsage) as exc:
         print(f"validate: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     print(_describe(model))
@@ -250,18 +247,21 @@ def _run_model(argv) -> int:
         for message in report.messages:
             print(f"  FAIL: {message}")
 
-    r = standing_check(model)
-    show(r, f"standing check: floor force {r.mean_normal_force:.2f} N vs weight {r.weight:.2f} N, "
-            f"sole slip {r.max_sole_slip * 1e3:.4f} mm, sink {r.max_sink * 1e3:.3f} mm, non-sole "
-            f"contacts {r.non_sole_contacts}")
-    r = torque_step_check(model)
-    show(r, f"torque-step check: {len(r.cases)} ankle torque steps with the centre of pressure "
-            f"inside the sole, {len(r.lifted)} lifted a sole; least sole force "
-            f"{r.min_sole_force:.1f} N")
-    r = toe_pivot_check(args.model, torque_limits=limits)
-    show(r, f"toe-pivot check: {len(r.cases)} toe pivots pressed with 40-100 N, "
-            f"{len(r.lifted)} lifted the toe and {len(r.slid)} slid it; least toe force "
-            f"{r.min_toe_force:.1f} N, fastest toe {r.max_toe_speed * 1e3:.1f} mm/s")
+    for delay in CHECK_DELAYS:
+        servo = Servo(delay=delay)
+        print(f"under the servo with a {delay * 1e3:g} ms measurement delay:")
+        r = standing_check(model, servo=servo)
+        show(r, f"  standing check: floor force {r.mean_normal_force:.2f} N vs weight {r.weight:.2f} "
+                f"N, sole slip {r.max_sole_slip * 1e3:.4f} mm, sink {r.max_sink * 1e3:.3f} mm, "
+                f"non-sole contacts {r.non_sole_contacts}")
+        r = torque_step_check(model, servo=servo)
+        show(r, f"  torque-step check: {len(r.cases)} ankle torque steps with the centre of "
+                f"pressure inside the sole, {len(r.lifted)} lifted a sole; least sole force "
+                f"{r.min_sole_force:.1f} N")
+        r = toe_pivot_check(args.model, servo=servo, torque_limits=limits)
+        show(r, f"  toe-pivot check: {len(r.cases)} toe pivots pressed with 40-100 N, "
+                f"{len(r.lifted)} lifted the toe and {len(r.slid)} slid it; least toe force "
+                f"{r.min_toe_force:.1f} N, fastest toe {r.max_toe_speed * 1e3:.1f} mm/s")
     ok = all(r.status is CheckStatus.PASS for r in reports)
     print(f"verdict: {'PASS' if ok else 'FAIL'}")
     return EXIT_OK if ok else EXIT_FAIL
@@ -272,64 +272,145 @@ def _bad(message: str) -> int:
     return EXIT_BAD_INPUT
 
 
+def _table_defaults(args, source) -> None:
+    """A designed gait is judged as its range table judged it, unless told otherwise."""
+    from .trace import DEFAULT_STEPS
+
+    designed = source.kind == "designed"
+    table = source.table if designed else {}
+    if args.steps is None:
+        args.steps = int(table.get("steps", DEFAULT_STEPS)) if designed else DEFAULT_STEPS
+    if args.ensemble is None:
+        args.ensemble = int(table.get("ensemble_size", 0)) if designed else 0
+
+
+def _table_verdict(source, args, validation) -> str | None:
+    """The range table's verdict on a designed gait, and whether this run judged it alike."""
+    if source.kind != "designed":
+        return None
+    row, table = source.row, source.table
+    ens = row.get("ensemble", {})
+    recorded = "VALIDATED" if row.get("validated") else "NOT VALIDATED"
+    alike = (args.steps == table.get("steps") and args.ensemble == table.get("ensemble_size")
+             and args.delay == table.get("servo", {}).get("delay") and args.controller == "lqr"
+             and args.clock in (None, "event") and args.feedforward_scale == 1.0
+             and args.friction is None and args.contact == "model")
+    line = (f"the validated range records for this gait: {recorded} (nominal robot "
+            f"{row.get('checks_passed')}/{row.get('checks_total')} checks, ensemble "
+            f"{ens.get('stay_up')}/{ens.get('robots')} stay up and {ens.get('passed')}/"
+            f"{ens.get('robots')} pass)")
+    if alike:
+        same = (validation.status.value == "pass") == bool(row.get("validated"))
+        line += "; this run judged it alike and " + ("agrees" if same else "DISAGREES")
+    return line
+
+
 def _run_replay(argv) -> int:
     args = build_parser().parse_args(argv)
     if args.by_family and args.ensemble == 0:
         return _bad("--by-family replays the robustness ensemble by family: give --ensemble N")
     from .checks import CheckStatus
-    from .gait_source import DEFAULT_PROFILE, GaitSourceError, resolve_gait
+    from .gait_source import GaitSourceError, resolve_gait
     from .mujoco_model import ModelFileError, RobotMismatchError
     from .pipeline import validate_plan
-    from .replay import ReplayOptions
-    from .servo import SWING_ANKLE_KD, SWING_ANKLE_KP
-    from .report import dropout_summary, report_document, report_path, table, write_report
 
     try:
-        limits = _torque_limits(args)
+        limits = torque_limit_args(args)
         source = resolve_gait(gait=args.gait, speed=args.speed, gait_file=args.gait_file,
-                              profile=args.profile, torque_limits=limits)
-    except (GaitSourceError, _BadUsage) as exc:
+                              profile=args.profile, torque_limits=limits, fresh=args.fresh)
+    except (GaitSourceError, BadUsage) as exc:
         return _bad(str(exc))
+    _table_defaults(args, source)
+    if args.by_family and args.ensemble == 0:
+        return _bad("--by-family replays the robustness ensemble by family: give --ensemble N")
     plan = source.plan
-    options = ReplayOptions(steps=args.steps, kp=args.kp, kd=args.kd,
-                            feedforward=not args.no_feedforward,
-                            feedforward_scale=args.feedforward_scale, friction=args.friction,
-                            model_path=str(args.model), contact=args.contact,
-                            clock=args.clock or plan.controller_clock or "event",
-                            swing_ankle=args.swing_ankle, torque_limits=tuple(limits.items()))
+    options = _replay_options(args, plan, limits)
     print(f"gait {plan.gait} at {plan.speed:.3f} m/s from {source.path} ({source.kind}): step "
           f"{plan.step_length:.4f} m in {plan.step_time:.4f} s, T_DS {plan.t_ds:.4f} s")
-    print(f"replay: {args.steps} steps in {args.model}, torque = tau_ff"
-          f"{'' if options.feedforward else ' (zeroed)'} + Kp (q_ref - q) + Kd (qd_ref - qd), "
-          f"Kp {','.join(f'{v:g}' for v in args.kp)}, Kd {','.join(f'{v:g}' for v in args.kd)}"
-          + (f" (swing ankle Kp {SWING_ANKLE_KP:.0f}, Kd {SWING_ANKLE_KD:.2f} in single support)"
-             if options.swing_ankle else "")
-          + (f", friction {args.friction:g}" if args.friction else "")
-          + (f", contact variant {args.contact}" if args.contact != "model" else "")
-          + ("".join(f", {joint} torque limit {limit:g} N*m" for joint, limit in limits.items()))
-          + f", on the {options.clock} clock"
-          + (" (the gait file's design clock)" if args.clock is None and plan.controller_clock
-             else ""))
+    print(_replay_line(args, options, plan, limits))
     try:
         outcome = validate_plan(plan, options, rrd=args.rrd, spawn=args.spawn,
                                 ensemble=args.ensemble)
     except (ModelFileError, RobotMismatchError) as exc:
         return _bad(str(exc))
     validation = outcome.validation
+    _print_validation(args, plan, outcome)
+    if args.controller_out is not None:
+        _write_controller(args.controller_out, plan, options, outcome)
+    other_clock = _judge_on_other_clock(plan, options)
+    further = _further_judgements(args, plan, options)
+    path = _write_replay_report(args, source, options, outcome, limits, other_clock, **further)
+    print(f"wrote {path}")
+    recorded = _table_verdict(source, args, validation)
+    if recorded:
+        print(recorded)
+    # The last line is the verdict again, with where to look at the replay.
+    print(f"{validation.status.value.upper()}: gait {plan.gait} at {plan.speed:.3f} m/s, "
+          f"{validation.passed_count}/{len(validation.checks)} checks over {args.steps} steps"
+          + (f"; recording in {args.rrd} (open it with: rerun {args.rrd})" if args.rrd else ""))
+    return EXIT_OK if validation.status is CheckStatus.PASS else EXIT_FAIL
+
+
+def _replay_options(args, plan, limits: dict[str, float]):
+    """The replay the command asks for: the clock defaults to the gait file's design clock."""
+    from .replay import ReplayOptions
+
+    return ReplayOptions(steps=args.steps, delay=args.delay, controller=args.controller,
+                         feedforward_scale=args.feedforward_scale, friction=args.friction,
+                         model_path=str(args.model), contact=args.contact,
+                         clock=args.clock or plan.controller_clock or "event",
+                         torque_limits=tuple(limits.items()))
+
+
+def _replay_line(args, options, plan, limits: dict[str, float]) -> str:
+    """What the replay runs: its steps, model, servo, torque law and any experiment."""
+    law = ("time-varying LQR about the nominal" if options.controller == "lqr"
+           else "fixed joint PD about the plan")
+    return (f"replay: {args.steps} steps in {args.model}, servo at 1 kHz with a "
+            f"{options.delay * 1e3:g} ms measurement delay, torque = "
+            f"{'' if options.feedforward_scale == 1 else f'{options.feedforward_scale:g} x '}tau_plan"
+            f" + {law}"
+            + (f", friction {args.friction:g}" if args.friction else "")
+            + (f", contact variant {args.contact}" if args.contact != "model" else "")
+            + ("".join(f", {joint} torque limit {limit:g} N*m" for joint, limit in limits.items()))
+            + f", on the {options.clock} clock"
+            + (" (the gait file's design clock)" if args.clock is None and plan.controller_clock
+               else ""))
+
+
+def _print_validation(args, plan, outcome) -> None:
+    """The table of checks, the verdict, the failed checks and the ensemble's count."""
+    from .checks import CheckStatus
+    from .report import dropout_summary, table
+
+    validation = outcome.validation
     print(table(validation))
     print(dropout_summary(validation))
-    failed = validation.failed()
     sim_time = args.steps * plan.step_time
     print(f"verdict: {validation.status.value.upper()} ({validation.passed_count}/"
           f"{len(validation.checks)} checks pass; {sim_time:.2f} s simulated in "
           f"{outcome.wall_time:.2f} s)")
-    for check in failed:
+    for check in validation.failed():
         print(f"  FAIL {check.name}: {check.detail or check.measured}")
     if outcome.ensemble:
         ok = sum(v.status is CheckStatus.PASS for _, v in outcome.ensemble)
         print(f"ensemble: {ok}/{len(outcome.ensemble)} robots with model errors pass every check "
               f"(pass fraction {outcome.ensemble_pass_fraction:.2f})")
-    # Both clocks are reported: the chosen one decides the exit status.
+
+
+def _write_controller(path: Path, plan, options, outcome) -> None:
+    """``--controller-out``: the controller of the replay as a file another engine can run."""
+    from .controller import save_controller
+    from .replay import controller_for
+
+    save_controller(path, controller_for(plan, options), delay=options.delay,
+                    limits=plan.torque_limits(), weight=outcome.trace.weight)
+    print(f"wrote the controller to {path}")
+
+
+def _judge_on_other_clock(plan, options):
+    """(the other clock, the plan's validation on it), printed: both clocks are reported, the
+    chosen one decides the exit status."""
     from dataclasses import replace as _replace
 
     from .checks import validate_trace
@@ -342,6 +423,20 @@ def _run_replay(argv) -> int:
           f"{len(other_validation.checks)} checks pass"
           + (f"; failed: {', '.join(c.name for c in other_validation.failed())}"
              if other_validation.failed() else "") + ")")
+    return other, other_validation
+
+
+def _further_judgements(args, plan, options) -> dict:
+    """What ``--radii``, ``--by-family`` and ``--contact-sensitivity`` ask for, printed, as the
+    report's ``radii``, ``families`` and ``sensitivity`` (empty where not asked for)."""
+    found = ()
+    if args.radii:
+        from .pipeline import ENSEMBLE_WORKERS
+        from .radii import radii
+
+        found = radii(plan, options, workers=ENSEMBLE_WORKERS)
+        print("robustness radii (every check passes up to): "
+              + "; ".join(r.describe() for r in found))
     families = ()
     if args.by_family:
         from .pipeline import ensemble_by_family
@@ -356,25 +451,31 @@ def _run_replay(argv) -> int:
 
         sensitivity = contact_sensitivity(plan, options)
         print(sensitivity_table(sensitivity))
+    return {"radii": found, "families": families, "sensitivity": sensitivity}
+
+
+def _write_replay_report(args, source, options, outcome, limits, other_clock, *, radii, families,
+                         sensitivity) -> Path:
+    """The replay's JSON report, where ``--report`` says or at its default path."""
+    from .gait_source import DEFAULT_PROFILE
+    from .report import report_document, report_path, write_report
+
+    plan = source.plan
     # A given gait file's profile is unknown: its report has no profile suffix.
     path = args.report or report_path(plan, profile=args.profile or (
         "paper" if args.gait_file is not None else DEFAULT_PROFILE), torque_limits=limits)
-    write_report(path, report_document(plan, validation, options, source=str(source.path),
+    write_report(path, report_document(plan, outcome.validation, options, source=str(source.path),
                                        wall_time=outcome.wall_time, sensitivity=sensitivity,
-                                       other_clock=(other, other_validation),
-                                       ensemble=outcome.ensemble, families=families))
-    print(f"wrote {path}")
-    # The last line is the verdict again, with where to look at the replay.
-    print(f"{validation.status.value.upper()}: gait {plan.gait} at {plan.speed:.3f} m/s, "
-          f"{validation.passed_count}/{len(validation.checks)} checks over {args.steps} steps"
-          + (f"; recording in {args.rrd} (open it with: rerun {args.rrd})" if args.rrd else ""))
-    return EXIT_OK if validation.status is CheckStatus.PASS else EXIT_FAIL
+                                       other_clock=other_clock,
+                                       ensemble=outcome.ensemble, families=families,
+                                       radii=radii))
+    return path
 
 
 def _run_table(argv) -> int:
     from .table import DEFAULT_STEPS, run
 
-    parser = _Parser(prog="validate table", description="Replay every feasible row of a "
+    parser = Parser(prog="validate table", description="Replay every feasible row of a "
                      "feasibility table in MuJoCo and write the verdicts to --out (make golden).")
     parser.add_argument("--feasibility", type=Path, default=Path("reports/golden_feasibility.json"))
     parser.add_argument("--out", type=Path, default=Path("reports/golden_validation.json"))
@@ -397,99 +498,9 @@ def _run_table(argv) -> int:
         return EXIT_INTERRUPTED
 
 
-def _run_range(argv) -> int:
-    from .gait_source import DEFAULT_PROFILE, PROFILES
-    from .design import MARGIN_RELIEF, MAX_ROUNDS
-    from .speed_range import ENSEMBLE_SIZE, run_range
-
-    parser = _Parser(prog="validate range", description="The validated speed range: at every "
-                     "grid speed, optimise with the profile, replay over 10 steps, raise the "
-                     f"margin a failed check maps to and try again (at most {MAX_ROUNDS} rounds by "
-                     "default; a raise that made things worse is undone; where no start has a "
-                     "feasible gait, lower "
-                     + ", ".join(f"{margin} to {floor:g}" for margin, floor in MARGIN_RELIEF)
-                     + "); record "
-                     "the verdicts, the strict-clock verdict, the weak-plan replays, the "
-                     "model-error ensemble and the cost against the paper's optimum.")
-    parser.add_argument("--gait", type=int, nargs="+", choices=(1, 2), default=[1, 2])
-    parser.add_argument("--speeds", type=parse_speed_range, default=parse_speed_range("0.2:0.9:0.05"),
-                        help="START:STOP:STEP in m/s (default 0.2:0.9:0.05)")
-    parser.add_argument("--profile", choices=PROFILES, default=DEFAULT_PROFILE)
-    parser.add_argument("--out", type=Path,
-                        help="the range's table (default reports/validated_range.json; with "
-                        "--torque-limit knee=12.5, reports/validated_range_knee12.5.json)")
-    parser.add_argument("--gait-dir", type=Path,
-                        help="where the final gait file of every speed is written (default "
-                        "build/validated_gaits, with the torque limits' suffix as --out)")
-    parser.add_argument("--paper-table", type=Path,
-                        help="feasibility table of the paper profile, for the cost of the margins "
-                        "(default reports/golden_feasibility.json; none with --torque-limit, "
-                        "whose robot that table is not of)")
-    parser.add_argument("--ensemble", type=_whole_number("ensemble", 0, 64), default=ENSEMBLE_SIZE)
-    parser.add_argument("--rounds", type=_whole_number("rounds", 1, 10), default=MAX_ROUNDS,
-                        help="optimise-validate rounds per speed (default %(default)s; 1: the "
-                             "profile alone)")
-    parser.add_argument("--anchor", type=_speed, metavar="V",
-                        help="grid speed the design starts from and works outward of, each speed "
-                             "warm-started from its neighbour towards V (default: the middle "
-                             "grid speed)")
-    parser.add_argument("--figure", type=Path,
-                        help="the validated against the feasible range (default "
-                        "reports/figures/validated_range.png, with the torque limits' suffix as "
-                        "--out)")
-    _add_torque_limit(parser, "design for and judge on")
-    args = parser.parse_args(argv)
-    if args.anchor is not None and not any(abs(v - args.anchor) < 1e-9 for v in args.speeds):
-        parser.error(f"--anchor {args.anchor:g} is not one of the --speeds grid speeds")
-    try:
-        limits = _torque_limits(args)
-    except _BadUsage as exc:
-        parser.error(str(exc))
-    suffix = torque_limit_suffix(limits)
-    args.out = args.out or Path(f"reports/validated_range{suffix}.json")
-    args.gait_dir = args.gait_dir or Path(f"build/validated_gaits{suffix}")
-    args.figure = args.figure or Path(f"reports/figures/validated_range{suffix}.png")
-    if args.paper_table is None and not limits:
-        args.paper_table = Path("reports/golden_feasibility.json")
-    try:
-        doc = run_range(sorted(set(args.gait)), args.speeds, out=args.out, gait_dir=args.gait_dir,
-                        profile=args.profile, paper_table=args.paper_table,
-                        ensemble=args.ensemble, max_rounds=args.rounds, anchor=args.anchor,
-                        torque_limits=tuple(limits.items()))
-    except KeyboardInterrupt:
-        print(f"validate range: interrupted; the speeds finished so far are in {args.out}",
-              file=sys.stderr)
-        return EXIT_INTERRUPTED
-    from .range_figure import plot_from_files
-
-    plot_from_files(args.out, args.figure, args.paper_table)
-    for gait, entry in sorted(doc["gaits"].items()):
-        print(f"gait {gait}: feasible {entry['feasible_range']}, validated "
-              f"{entry['validated_range']} over {doc['steps']} steps")
-    print(f"wrote {args.out} and {args.figure}")
-    return EXIT_OK
-
-
-def _show_progress() -> None:
-    """The library logs its progress (logger "validate"); the command shows it on stdout."""
-    import logging
-
-    class Console(logging.Handler):
-        def emit(self, record):  # the console of the moment (tests swap sys.stdout)
-            print(self.format(record), file=sys.stdout, flush=True)
-
-    log = logging.getLogger("validate")
-    if not any(type(h).__name__ == "Console" for h in log.handlers):
-        log.addHandler(Console())
-        log.setLevel(logging.INFO)
-        log.propagate = False
-
-
 def _dispatch(argv: list[str]) -> int:
     if argv and argv[0] == "run":  # the replay, named; the plain form stays
         argv = argv[1:]
-    if argv and argv[0] == "range":
-        return _run_range(argv[1:])
     if argv and argv[0] == "model":
         return _run_model(argv[1:])
     if argv and argv[0] == "table":
@@ -502,16 +513,8 @@ def _dispatch(argv: list[str]) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
-    _show_progress()
-    try:
-        status = _dispatch(argv)
-        sys.stdout.flush()  # a pipe closed early fails here, inside the handler below
-        return status
-    except BrokenPipeError:  # output piped into e.g. head: stop quietly
-        # What is still buffered goes nowhere, so that the exit's flush cannot fail again.
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return EXIT_OK
+    show_progress("validate")
+    return run_main("validate", _dispatch, argv)
 
 
 if __name__ == "__main__":

@@ -1,124 +1,97 @@
-"""The replay's walking controller: PD + feedforward about the plan, on a clock, with phase gains.
+"""The walking controller: the plan's torques plus linear feedback about a nominal, on a clock.
 
-Everything here is the controller's (the designer's side): how the reference advances, how stiff
-each joint is in each phase, and what the controller senses to advance its reference. What the
-simulation did is judged elsewhere (``events``, ``checks``), with the judge's own detection.
+This is the designer's (the servo it runs under, ``servo``, is the judge's). It is given as
+tables (``ControllerTables``), one row per servo sample of each phase, made by ``gains`` (the
+time-varying LQR, or the fixed PD for comparison), and run by ``WalkingController``.
+``docs/controller.md`` states every rule below as a robot or another engine would implement it,
+and the controller file (``save_controller``) holds the tables.
 
-Torque law, per actuated joint j (actuator order [ankle1, knee1, hip1, hip2, knee2, ankle2]):
+Law. At servo sample k, in phase p (double support "ds" or single support "ss") whose sample i
+it is (i = k - k0, k0 the phase's start):
 
-    torque_j = clamp(s tau_ff,j(tau) + Kp_j,phase (q_ref,j(tau) - q_j) + Kd_j,phase (qd_ref,j(tau) - qd_j))
+    u_k = clamp(s f_p[i] + K_p[i] (r_p[i] - x_hat_k), +- torque limit)
 
-with ``s`` the feedforward scale (1 for a replay; 0 and 0.6 for the cases that must fail) and
-``tau`` the time within the step as the plan counts it.
+- f_p[i] (6): the plan's torques at the plan's time within the step, tau = i h in double
+  support and t_ds + i h in single support (h the servo period); s the feedforward scale (1; the
+  weak-plan replays that must fail send 0.6 and 0);
+- r_p[i] (18): the reference state, its x measured from the stance sole's x at the step's start
+  (the anchor a: r's x is r_p[i][0] + a);
+- K_p[i] (6, 18): the feedback gains;
+- x_hat_k: the state now, predicted from the measurement y_{k-D} (``servo``: D samples old) by
+  the tables' own linearisation: d = y_{k-D} - r(k-D), then for j = k-D ... k-1
+  d <- A(j) d + B(j) (u_j - v(j)), and x_hat_k = r(k) + d, where r(j), A(j), B(j) and v(j) (the
+  nominal torques) are the rows sample j ran on. Tables without A and B (the fixed PD) feed the
+  measurement back as it is.
+
+A phase's rows cover its planned samples and ``LATE_LIMIT`` past them (the longest it can
+last); a row past the last would hold the last. Odd steps swap the legs: their rows are the even
+rows relabelled (``SWAP_STATE``, ``SWAP_TORQUE``), and so the tables hold one step in the step's
+own labels.
 
 Clocks (``CLOCKS``):
 
-- ``event`` (the default): each step's reference restarts when the controller senses the swing
-  foot's touchdown, and for gait 2 single support starts when it senses the forefoot impact,
-  as walking controllers do with a phase variable. A phase whose closing event has not come by
-  its planned end runs on past it (``reference._phase_eval`` continues the last sample), for
-  at most ``LATE_LIMIT``. Timing errors then do not accumulate from step to step, and the
-  checks judge each step's events from that step's own start.
-- ``plan``: the plan's clock, step k on [k T, (k+1) T): the strict mode, in which any timing
-  error of the simulation accumulates.
-
-Event correction (event clock only). When a phase starts at a sensed event, the robot is not
-exactly where the plan's reference restarts: the step began a few milliseconds early or late,
-and the soft contact's impact is not the plan's algebraic one. A reference that jumps to the
-plan's start makes the feedback take up that error at once, in double support, where the plan
-leaves the knees the least torque to spare. So, as the post-impact correction of hybrid-zero-
-dynamics walking controllers does, the reference is shifted at the event to start from the
-measured joint angles and returns to the plan smoothly, within a blend time B of plan time
-(``ReplayOptions.event_blend``):
-
-    q_ref,j(tau) + e_j h(s),  qd_ref,j(tau) + e_j h'(s) / B,
-    s = (tau - tau_event) / B clipped to [0, 1],  h(s) = 2 s^3 - 3 s^2 + 1,
-
-with e_j the measured angle less the reference's at the event (``event_correction``). It is off
-by default (``EVENT_BLEND``, measured). Only angles are matched: across an impact the velocities
-jump, and matching them would ask the robot to keep its pre-impact motion. Gait 1's single
-support starts at the plan's time, not at an event, and carries on the step's correction; gait
-2's starts at the sensed forefoot impact and gets its own. The plan clock (the strict mode) has
-no correction.
-
-Impact window. For ``IMPACT_WINDOW`` after each impact (each touchdown, and gait 2's forefoot
-impact: sensed on the event clock, planned on the plan clock) the damping term is dropped:
-
-    torque_j = clamp(s tau_ff,j(tau) + Kp_j (q_ref,j(tau) - q_j))
-
-The plan's impact changes the joint rates at once and the reference with it, while the soft
-contact takes up the impact over a few of its time constants; in between, the measured rates
-lie between the pre- and post-impact ones, and Kd times their difference from the post-impact
-reference (tens of N*m at a knee) is no tracking error, yet it saturates the joints just when
-the landing loads them. Controllers that track through impacts do the same (the velocity error
-in the directions an impact changes is not fed back during a window around it: Yang and Posa's
-impact-invariant control). The window is one contact time constant (``solref``'s 5 ms), the time
-in which the contact takes up most of the impact.
-
-Phase gains. In double support the six joints close a chain through the floor that leaves four
-(gait 1: front foot flat, rear toe pivoting) or five (gait 2: front heel pivoting too)
-independent coordinates. The front leg's three joints place the trunk on the front foot and
-the rear ankle sets the rear foot's pitch; the rear knee and hip then follow from the chain.
-Stiff feedback on those two can fight the contacts: an error in the plan's closed-chain geometry
-becomes an internal force on the lightly loaded rear toe. So in double support the rear leg's
-knee and hip gains can be scaled by a compliance factor (``ReplayOptions.rear_compliance``);
-every other joint keeps its gains in every phase. On the event clock a compliant rear leg did
-not help: measured over the walkable plans (docs/decisions.md), 0.3 and 0.6 lost more checks
-than they gained, so ``REAR_COMPLIANCE`` is 1 (no scaling) and the factor stays a designer's
-option. In single support the swing leg's ankle, which moves only its foot, can get the swing
-ankle's gains (``servo.SWING_ANKLE_KP`` / ``SWING_ANKLE_KD``: sized so that a measurement delay
-within the servos' budget cannot take away their damping; ``ReplayOptions.swing_ankle``). They
-keep robots with a delay up on gait 1, but over the walkable plans they lost more validated
-speeds than they gained (docs/decisions.md), so ``SWING_ANKLE_GAINS`` is off and they stay a
-designer's option. The base gains are ``servo.DEFAULT_KP`` / ``DEFAULT_KD`` (their reasons are
-there).
+- ``event`` (the default). Each step starts when the controller senses the swing sole's
+  touchdown (its load above ``TOUCHDOWN_LOAD_FRACTION`` of the weight, from ``EVENT_GUARD_FRACTION``
+  of the planned single support on), dated back to the start of the load's rise
+  (``TOUCHDOWN_ONSET_FRACTION``); gait 2's single support starts when it senses the forefoot
+  impact (the front toe within ``FOREFOOT_TOE_HEIGHT`` of the floor, from the guard fraction of
+  the planned double support on); gait 1's single support starts at the plan's time. The event
+  signals are D samples old, like every measurement: a phase whose event is seen in the signals
+  of sample m started at m (the robot's samples carry time stamps), and the samples since are
+  re-dated to it. A phase whose event has not come ``LATE_LIMIT`` after its planned end is
+  closed anyway. The anchor is the new stance sole's measured x.
+- ``plan``: the plan's clock: each phase lasts its planned samples, whatever the simulation
+  does, and the anchor advances one step length per step. The strict mode: timing errors
+  accumulate.
 """
 
 from __future__ import annotations
 
+import json
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import mujoco
 import numpy as np
 
-from .servo import SWING_ANKLE_KD, SWING_ANKLE_KP
+from .coordinates import MUJOCO_JOINTS
+from .servo import EVENT_SIGNALS, STATE_SIZE
 
 #: The reference's clock: restarted at sensed events, or the plan's.
 CLOCKS = ("event", "plan")
-#: The rear leg's knee and hip gains in double support, as a fraction of their base gains (1: as
-#: in every other phase; see the module docstring for why).
-REAR_COMPLIANCE = 1.0
-
-#: Whether the swing ankle gets its delay-tolerant gains in single support (see the module
-#: docstring for why not by default).
-SWING_ANKLE_GAINS = False
-
 #: The controller senses a touchdown when the swing sole carries this fraction of the weight
 #: (22 N): a foot switch's threshold, five times the judge's 1 % load threshold so that a
 #: grazing contact does not restart the step.
 TOUCHDOWN_LOAD_FRACTION = 0.05
+#: A sensed touchdown is dated back to the first sample of the load's rise: the last sample
+#: before it at which the sole carried less than this fraction of the weight (4.4 N, a foot
+#: switch's noise floor). The 5 % threshold is reached a few milliseconds into the impact, and a
+#: step dated from there would start that much late, every step.
+TOUCHDOWN_ONSET_FRACTION = 0.01
 #: ... and the forefoot impact when the front foot's toe is this close to the floor: above the
 #: soft contact's penetration (< 0.5 mm), and reached only in the last few milliradians of the
 #: heel rotation (1 mm at the toe of a 0.21 m sole is 5 mrad).
 FOREFOOT_TOE_HEIGHT = 0.001  # m
-#: An event is accepted only after this fraction of its phase: earlier contacts (a scuff just
+#: An event is accepted only from this fraction of its phase on: earlier contacts (a scuff just
 #: after lift-off) are the swing foot's errors, judged by the checks, not a new step.
 EVENT_GUARD_FRACTION = 0.5
 #: A phase whose event has not come this long after its planned end is closed anyway: far
 #: beyond the judge's 10 ms timing tolerance, so the replay is already failing by then.
 LATE_LIMIT = 0.05  # s
-#: The controller reacts to a sensed event this many samples later (a one-sample measurement).
-REACTION_SAMPLES = 1
 
-#: Plan time over which the event correction returns to the plan; 0: no correction. Measured over
-#: the walkable plans (docs/decisions.md), blends of 0.05-0.2 s lost more checks than they gained
-#: (the validated speeds' knees saturated more, not less), so the correction is off by default
-#: and stays a designer's option (``ReplayOptions.event_blend``).
-EVENT_BLEND = 0.0  # s
-
-#: s after each impact during which the joints get no velocity feedback (see the module
-#: docstring): one time constant of the model's contact, in which it takes up most of an impact.
-IMPACT_WINDOW = 0.005  # s
-
-#: Actuator indices of each leg's (ankle, knee, hip), actuator order.
-LEG_JOINTS = {1: (0, 1, 2), 2: (5, 4, 3)}
+PHASES = ("ds", "ss")
+#: The leg swap in MuJoCo's coordinates ([x, z, pitch, hip1, knee1, ankle1, hip2, knee2, ankle2]),
+#: of the state (coordinates, then rates) and of the torques ([ankle1, knee1, hip1, hip2, knee2,
+#: ankle2]): x_odd = x_even[SWAP_STATE].
+_SWAP_JOINTS = np.array([MUJOCO_JOINTS.index(j.replace("1", "#").replace("2", "1").replace("#", "2"))
+                         for j in MUJOCO_JOINTS])
+SWAP_STATE = np.concatenate([_SWAP_JOINTS, len(MUJOCO_JOINTS) + _SWAP_JOINTS])
+SWAP_TORQUE = np.arange(6)[::-1].copy()
+#: Event signal indices (``servo.EVENT_SIGNALS``) per MuJoCo leg.
+_LOAD = {leg: EVENT_SIGNALS.index(f"load{leg}") for leg in (1, 2)}
+_TOE = {leg: EVENT_SIGNALS.index(f"toe_height{leg}") for leg in (1, 2)}
+_SOLE_X = {leg: EVENT_SIGNALS.index(f"sole_x{leg}") for leg in (1, 2)}
 
 
 def check_clock(clock: str) -> None:
@@ -126,42 +99,296 @@ def check_clock(clock: str) -> None:
         raise ValueError(f"clock must be one of {', '.join(CLOCKS)}, got {clock!r}")
 
 
-def event_correction(tau: np.ndarray, tau_event: float, error: np.ndarray, *,
-                     blend: float = EVENT_BLEND) -> tuple[np.ndarray, np.ndarray]:
-    """The reference's shift (m, 6) in angle and in rate at plan times ``tau`` (m,) for a phase
-    that started at ``tau_event`` with joint-angle ``error`` (6,) = measured less reference
-    (see the module docstring); zero everywhere when ``blend`` is 0."""
-    tau = np.asarray(tau, dtype=float)
-    error = np.asarray(error, dtype=float)
-    if blend <= 0:
-        zero = np.zeros(tau.shape + error.shape)
-        return zero, zero
-    s = np.clip((tau - tau_event) / blend, 0.0, 1.0)[:, None]
-    shape = 2 * s**3 - 3 * s**2 + 1
-    rate = (6 * s**2 - 6 * s) / blend
-    return shape * error, rate * error
+def stance_leg_of(step: int) -> int:
+    """MuJoCo leg (1 or 2) that is the stance / front leg of step ``step``."""
+    return 1 if step % 2 == 0 else 2
 
 
-def phase_gains(kp: np.ndarray, kd: np.ndarray, *, double_support: bool, stance_leg: int,
-                rear_compliance: float = REAR_COMPLIANCE, swing_ankle: bool = SWING_ANKLE_GAINS
-                ) -> tuple[np.ndarray, np.ndarray]:
-    """Kp, Kd (6,) of one phase: the base gains, with the rear leg's knee and hip scaled by
-    ``rear_compliance`` in double support, and with ``swing_ankle`` the swing leg's ankle in
-    single support at ``servo.SWING_ANKLE_KP`` / ``SWING_ANKLE_KD``.
-    ``stance_leg``: MuJoCo leg (1 or 2) that is the stance / front leg."""
-    kp, kd = np.array(kp, dtype=float), np.array(kd, dtype=float)
-    other = 3 - int(stance_leg)
-    if double_support:
-        _, knee, hip = LEG_JOINTS[other]
-        kp[[knee, hip]] *= rear_compliance
-        kd[[knee, hip]] *= rear_compliance
-    elif swing_ankle:
-        ankle = LEG_JOINTS[other][0]
-        kp[ankle], kd[ankle] = SWING_ANKLE_KP, SWING_ANKLE_KD
-    return kp, kd
+@dataclass(frozen=True)
+class PhaseTable:
+    """One phase's rows, one per servo sample i since the phase started, in the step's labels.
+
+    reference (L, 18), feedforward (L, 6), gain (L, 6, 18); a (L, 18, 18), b (L, 18, 6) and
+    u_nominal (L, 6), the prediction's linearisation (None: no prediction); planned: the samples
+    the plan gives the phase (L covers it and ``LATE_LIMIT`` past it).
+    """
+
+    reference: np.ndarray
+    feedforward: np.ndarray
+    gain: np.ndarray
+    planned: int
+    a: np.ndarray | None = field(default=None, repr=False)
+    b: np.ndarray | None = field(default=None, repr=False)
+    u_nominal: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def rows(self) -> int:
+        return int(self.reference.shape[0])
+
+    @property
+    def predicts(self) -> bool:
+        return self.a is not None
 
 
-__all__ = ["CLOCKS", "EVENT_BLEND", "EVENT_GUARD_FRACTION", "FOREFOOT_TOE_HEIGHT", "IMPACT_WINDOW",
-           "LATE_LIMIT", "LEG_JOINTS",
-           "REACTION_SAMPLES", "REAR_COMPLIANCE", "TOUCHDOWN_LOAD_FRACTION", "check_clock",
-           "event_correction", "phase_gains"]
+@dataclass(frozen=True)
+class ControllerTables:
+    """A controller for one plan: its two phases' rows and the clock's rules.
+
+    kind: how the rows were made (``gains.CONTROLLERS``); gait: 1 or 2; clock: ``CLOCKS``;
+    period: s; late: samples a phase may run past its planned end; touchdown_load and
+    touchdown_onset: N (``TOUCHDOWN_LOAD_FRACTION``, ``TOUCHDOWN_ONSET_FRACTION`` of the
+    weight); forefoot_height: m; guard: ``EVENT_GUARD_FRACTION``; step_length: m (the plan
+    clock's anchor step); settings: how the rows were made, for the controller file (JSON-able).
+    """
+
+    kind: str
+    gait: int
+    clock: str
+    period: float
+    ds: PhaseTable
+    ss: PhaseTable
+    late: int
+    touchdown_load: float
+    touchdown_onset: float
+    forefoot_height: float
+    guard: float
+    step_length: float
+    settings: dict = field(default_factory=dict, compare=False)
+
+    def on_clock(self, clock: str) -> "ControllerTables":
+        check_clock(clock)
+        return self if clock == self.clock else replace(self, clock=clock)
+
+
+class WalkingController:
+    """Runs ``tables`` for ``steps`` steps under a servo whose measurements are
+    ``delay_samples`` old; ``control`` is called once per sample, in order.
+
+    After the run: ``step_start`` (steps + 1,) and ``ss_start`` (steps,) sample indices, and per
+    sample ``step``, ``in_ds``, ``index`` (the phase sample) and ``feedforward`` (6) sent.
+    """
+
+    def __init__(self, tables: ControllerTables, *, delay_samples: int, steps: int,
+                 torque_scale: float, limits: np.ndarray, capacity: int):
+        self.t = tables
+        self.delay = int(delay_samples)
+        self.steps = int(steps)
+        self.scale = float(torque_scale)
+        self.low, self.high = -np.asarray(limits, float), np.asarray(limits, float)
+        # Rows of both parities stacked: [ds even, ss even, ds odd, ss odd].
+        phases = (tables.ds, tables.ss)
+        self.base = {}
+        at = 0
+        for parity in (0, 1):
+            for p, ph in enumerate(phases):
+                self.base[(parity, p)] = at
+                at += ph.rows
+        self.last = {key: self.base[key] + phases[key[1]].rows - 1 for key in self.base}
+
+        def stack(name, swap_rows, swap_cols=None):
+            parts = []
+            for parity in (0, 1):
+                for ph in phases:
+                    value = getattr(ph, name)
+                    if parity:
+                        value = value[:, swap_rows] if swap_cols is None else \
+                            value[:, swap_rows][:, :, swap_cols]
+                    parts.append(value)
+            return np.ascontiguousarray(np.concatenate(parts))
+
+        self.ref = stack("reference", SWAP_STATE)
+        self.ff = stack("feedforward", SWAP_TORQUE)
+        self.gain = stack("gain", SWAP_TORQUE, SWAP_STATE)
+        self.predicts = tables.ds.predicts and tables.ss.predicts and self.delay > 0
+        if self.predicts:
+            self.a = stack("a", SWAP_STATE, SWAP_STATE)
+            self.b = stack("b", SWAP_STATE, SWAP_TORQUE)
+            self.u_nom = stack("u_nominal", SWAP_TORQUE)
+        self.planned = (tables.ds.planned, tables.ss.planned)
+        # Per sample: the row it ran on, its anchor, the torque sent, its step, phase, index,
+        # the feedforward sent and the event signals seen.
+        self.row = np.zeros(capacity, dtype=np.int64)
+        self.anchor = np.zeros(capacity)
+        self.sent = np.zeros((capacity, 6))
+        self.step = np.zeros(capacity, dtype=np.int64)
+        self.in_ds = np.zeros(capacity, dtype=bool)
+        self.index = np.zeros(capacity, dtype=np.int64)
+        self.feedforward = np.zeros((capacity, 6))
+        self.events = np.zeros((capacity, len(EVENT_SIGNALS)))
+        self.step_start: list[int] = [0]
+        self.ss_start: list[int] = []
+        self._step, self._phase, self._k0, self._anchor = 0, 0, 0, math.nan
+        self.finished: int | None = None  # the sample the last step's closing event dated to
+        self._delta = np.empty(STATE_SIZE)
+        self._tmp = np.empty(STATE_SIZE)
+        self._fb = np.empty(6)
+        self._err = np.empty(STATE_SIZE)
+
+    # --- the clock ----------------------------------------------------------------------------
+    def _row(self, step: int, phase: int, i: int) -> int:
+        key = (step % 2, phase)
+        return min(self.base[key] + i, self.last[key])
+
+    def _start_phase(self, k: int, start: int, *, phase: int, step: int, anchor: float) -> None:
+        """The phase ``phase`` of ``step`` starts at sample ``start`` (<= k): samples start ... k-1
+        are re-dated to it."""
+        self._phase, self._step, self._k0, self._anchor = phase, step, start, anchor
+        for j in range(start, k):
+            self._record(j, j - start)
+        if phase == 0:
+            self.step_start.append(start)
+        else:
+            self.ss_start.append(start)
+
+    def _record(self, j: int, i: int) -> None:
+        """Sample ``j`` as the current phase's sample ``i``."""
+        self.row[j] = self._row(self._step, self._phase, i)
+        self.anchor[j] = self._anchor
+        self.step[j], self.in_ds[j], self.index[j] = self._step, self._phase == 0, i
+
+    def _advance(self, k: int, events: np.ndarray) -> None:
+        """Phase changes due at sample k, from the event signals of sample k - D."""
+        t = self.t
+        measured = k - self.delay          # the sample the signals are of
+        i_now = k - self._k0
+        i_seen = measured - self._k0
+        planned = self.planned[self._phase]
+        stance = stance_leg_of(self._step)
+        late = i_now >= planned + t.late
+        if self._phase == 0:  # double support
+            if t.gait == 1 or t.clock == "plan":
+                if i_now >= planned:
+                    self._start_phase(k, k, phase=1, step=self._step, anchor=self._anchor)
+                return
+            seen = i_seen >= t.guard * planned and events[_TOE[stance]] <= t.forefoot_height
+            if seen or late:
+                self._start_phase(k, measured if seen else k, phase=1, step=self._step,
+                                  anchor=self._anchor)
+            return
+        if t.clock == "plan":
+            if i_now >= planned:
+                self._new_step(k, k, self._anchor + t.step_length)
+            return
+        swing = 3 - stance
+        seen = i_seen >= t.guard * planned and events[_LOAD[swing]] > t.touchdown_load
+        if seen:
+            onset = self._onset(measured, _LOAD[swing])
+            self._new_step(k, onset, float(self.events[max(onset, 0), _SOLE_X[swing]]))
+        elif late:
+            self._new_step(k, k, self._anchor + t.step_length)
+
+    def _onset(self, measured: int, column: int) -> int:
+        """The sample the load in ``column`` began to rise at, looking back from ``measured``
+        (``TOUCHDOWN_ONSET_FRACTION``), within the current phase."""
+        j = measured
+        while j > self._k0 and self.events[j - 1, column] >= self.t.touchdown_onset:
+            j -= 1
+        return j
+
+    def _new_step(self, k: int, start: int, anchor: float) -> None:
+        self._start_phase(k, start, phase=0, step=self._step + 1, anchor=anchor)
+        if self._step == self.steps and self.finished is None:
+            self.finished = start
+
+    # --- the law ------------------------------------------------------------------------------
+    def begin(self, events: np.ndarray) -> None:
+        """Start step 0's double support at sample 0, its anchor the stance sole's x in
+        ``events`` (the first measurement's signals)."""
+        self._anchor = float(events[_SOLE_X[1]])
+        self._step, self._phase, self._k0 = 0, 0, 0
+
+    def control(self, k: int, state: np.ndarray, events: np.ndarray) -> np.ndarray:
+        """u_k (6,) from the measurement of sample k - D: ``state`` (18,) and ``events`` (6,)."""
+        self.events[max(k - self.delay, 0)] = events
+        if self.finished is None:
+            self._advance(k, events)
+        self._record(k, k - self._k0)
+        row = int(self.row[k])
+        ref = self.reference_at(k)
+        estimate = self._predict(k, state, ref) if self.predicts else state
+        np.subtract(ref, estimate, out=self._err)
+        mujoco.mju_mulMatVec(self._fb, self.gain[row], self._err)
+        ff = self.scale * self.ff[row]
+        u = np.clip(ff + self._fb, self.low, self.high)
+        self.sent[k] = u
+        self.feedforward[k] = ff
+        return u
+
+    def _predict(self, k: int, state: np.ndarray, ref_now: np.ndarray) -> np.ndarray:
+        m = max(k - self.delay, 0)
+        d, tmp = self._delta, self._tmp
+        np.subtract(state, self.reference_at(m), out=d)
+        for j in range(m, k):
+            row = int(self.row[j])
+            mujoco.mju_mulMatVec(tmp, self.a[row], d)
+            mujoco.mju_mulMatVec(d, self.b[row], self.sent[j] - self.u_nom[row])
+            d += tmp
+        return ref_now + d
+
+    def reference_at(self, j: int) -> np.ndarray:
+        """r (18,) sample ``j`` ran on: its row, x from its anchor."""
+        ref = self.ref[int(self.row[j])].copy()
+        ref[0] += self.anchor[j]
+        return ref
+
+
+# --- the controller file --------------------------------------------------------------------
+CONTROLLER_SCHEMA = "biped-controller/1"
+_PHASE_ARRAYS = ("reference", "feedforward", "gain", "a", "b", "u_nominal")
+
+
+def save_controller(path: str | Path, tables: ControllerTables, *, delay: float,
+                    limits: np.ndarray, weight: float) -> Path:
+    """Write ``tables`` as a controller file (``docs/controller.md``): a NumPy ``.npz`` archive
+    with one array per phase table and a JSON ``meta`` entry with the rules and thresholds."""
+    path = Path(path)
+    meta = {
+        "schema": CONTROLLER_SCHEMA, "kind": tables.kind, "gait": tables.gait,
+        "clock": tables.clock, "period": tables.period, "delay": delay,
+        "delay_samples": int(round(delay / tables.period)),
+        "torque_limits": [float(v) for v in limits], "weight": weight,
+        "late_samples": tables.late, "touchdown_load": tables.touchdown_load,
+        "touchdown_onset": tables.touchdown_onset,
+        "forefoot_height": tables.forefoot_height, "guard_fraction": tables.guard,
+        "step_length": tables.step_length,
+        "planned_samples": {"ds": tables.ds.planned, "ss": tables.ss.planned},
+        "predicts": tables.ds.predicts, "swap_state": SWAP_STATE.tolist(),
+        "swap_torque": SWAP_TORQUE.tolist(), "event_signals": list(EVENT_SIGNALS),
+        "state": [f"q_{j}" for j in MUJOCO_JOINTS] + [f"v_{j}" for j in MUJOCO_JOINTS],
+        "settings": tables.settings,
+    }
+    arrays = {"meta": np.frombuffer(json.dumps(meta, sort_keys=True).encode(), dtype=np.uint8)}
+    for name, ph in (("ds", tables.ds), ("ss", tables.ss)):
+        for key in _PHASE_ARRAYS:
+            value = getattr(ph, key)
+            if value is not None:
+                arrays[f"{name}_{key}"] = value
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays)
+    return path
+
+
+def load_controller(path: str | Path) -> tuple[dict, ControllerTables]:
+    """The ``meta`` document and tables of a controller file written by ``save_controller``."""
+    with np.load(Path(path)) as archive:
+        meta = json.loads(bytes(archive["meta"]).decode())
+        if meta.get("schema") != CONTROLLER_SCHEMA:
+            raise ValueError(f"{path} is not a {CONTROLLER_SCHEMA} file")
+        phases = {}
+        for name in PHASES:
+            values = {key: archive.get(f"{name}_{key}") for key in _PHASE_ARRAYS}
+            phases[name] = PhaseTable(planned=int(meta["planned_samples"][name]), **values)
+    tables = ControllerTables(
+        kind=meta["kind"], gait=int(meta["gait"]), clock=meta["clock"], period=float(meta["period"]),
+        ds=phases["ds"], ss=phases["ss"], late=int(meta["late_samples"]),
+        touchdown_load=float(meta["touchdown_load"]), touchdown_onset=float(meta["touchdown_onset"]),
+        forefoot_height=float(meta["forefoot_height"]), guard=float(meta["guard_fraction"]),
+        step_length=float(meta["step_length"]), settings=meta["settings"])
+    return meta, tables
+
+
+__all__ = ["CLOCKS", "CONTROLLER_SCHEMA", "ControllerTables", "EVENT_GUARD_FRACTION",
+           "FOREFOOT_TOE_HEIGHT", "LATE_LIMIT", "PHASES", "PhaseTable", "SWAP_STATE", "SWAP_TORQUE",
+           "TOUCHDOWN_LOAD_FRACTION", "TOUCHDOWN_ONSET_FRACTION", "WalkingController", "check_clock",
+           "load_controller", "save_controller", "stance_leg_of"]

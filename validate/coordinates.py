@@ -27,6 +27,9 @@ MUJOCO_JOINTS = ("root_x", "root_z", "root_pitch", "hip1", "knee1", "ankle1", "h
                  "ankle2")
 #: Actuator (torque) order, equal to the gait file's ``joints``.
 ACTUATED_JOINTS = JOINT_NAMES
+#: Index in MuJoCo's qpos of each actuated joint, in the actuator order.
+ACTUATOR_QPOS = np.array([MUJOCO_JOINTS.index(j) for j in ACTUATED_JOINTS])
+ACTUATOR_QPOS.setflags(write=False)
 
 
 def _absolute_from_mujoco() -> np.ndarray:

@@ -30,7 +30,7 @@ import numpy as np
 
 from .gaitfile import GaitPlan
 from .reference import CONTACT_CODES, stance_leg
-from .replay import SimTrace
+from .trace import SimTrace
 
 NONE, HEEL, TOE, FLAT = (CONTACT_CODES[k] for k in ("none", "heel", "toe", "flat"))
 PART_NAMES = {NONE: "none", HEEL: "heel", TOE: "toe", FLAT: "flat"}
@@ -75,7 +75,7 @@ def debounce(states: np.ndarray, min_samples: int) -> np.ndarray:
     ends = np.concatenate([change, [states.size]])
     out = states.copy()
     current = states[0]
-    for s, e in zip(starts, ends):
+    for s, e in zip(starts, ends, strict=True):
         if s == 0:
             continue
         if e - s >= min_samples:

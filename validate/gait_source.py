@@ -1,10 +1,16 @@
-"""Where the gait to validate comes from: a given file, the cache, or the optimiser (subprocess).
+"""Where the gait to validate comes from: a given file, a designed gait of the committed range,
+the cache, or the optimiser (subprocess).
 
-``validate`` never imports ``optimise``: without ``--gait-file`` it looks for the cached gait
-``.cache/gaits/gait{g}_v{V:.3f}.json`` (``..._robust.json`` for the robust profile) under the
+Designed gaits. At a speed the committed validated range holds (``RANGE_TABLE``, written by
+``design range``), ``validate --gait G --speed V`` replays that speed's designed gait file
+(``reports/gaits/``) and quotes the range's verdict on it, so that the main command and the
+headline table agree on every machine (``--fresh`` optimises instead).
+
+``validate`` never imports ``optimise``: elsewhere, without ``--gait-file``, it looks for the cached gait
+``.cache/gaits/gait{g}_v{V:.3f}_walkable.json`` (no suffix for the paper profile) under the
 current directory and, if it is missing, runs
 
-    optimise --gait G --speed V [--profile robust] --out CACHEFILE
+    optimise --gait G --speed V [--profile paper] --out CACHEFILE
 
 as a child process (the console script next to this Python, else ``python -m optimise.cli``),
 which writes the file there. Problems raise ``GaitSourceError`` with a one-line message.
@@ -20,17 +26,16 @@ never serves a stale plan.
 from __future__ import annotations
 
 import hashlib
-import logging
 import importlib.util
+import logging
 import shutil
 import subprocess
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from gaitspec import gait_file_name
-
-from gaitspec.atomic import write_text_atomic
+from gaitspec import RANGE_SCHEMA, gait_file_name, torque_limit_suffix
+from gaitspec.atomic import read_json, write_text_atomic
 
 from .gaitfile import GaitFileError, GaitPlan, load_gait_file
 
@@ -42,7 +47,7 @@ DEFAULT_CACHE_DIR = Path(".cache") / "gaits"
 #: the same gait; a file must match the requested speed to that precision.
 SPEED_MATCH = 5e-4  # m/s
 #: The optimiser's design-margin profiles (``optimise --profile``); "paper" adds none.
-PROFILES = ("walkable", "paper", "robust")
+PROFILES = ("walkable", "paper")
 #: The profile of the main job: margins chosen for walking in the validator's physics.
 DEFAULT_PROFILE = "walkable"
 OPTIMISER_TIMEOUT = 1800.0  # s: a single speed solves in seconds to minutes; beyond this it hangs
@@ -52,13 +57,26 @@ class GaitSourceError(ValueError):
     """The requested gait cannot be provided (bad request, bad file, optimiser failure)."""
 
 
+#: The project's own folder (the gait files and tables below are the repository's).
+PROJECT_ROOT = Path(__file__).resolve().parents[1]
+
+
+def range_table(torque_limits: dict[str, float] | None = None) -> Path:
+    """The committed validated range (``design range``) of the robot with ``torque_limits``."""
+    return PROJECT_ROOT / "reports" / f"validated_range{torque_limit_suffix(torque_limits)}.json"
+
+
 @dataclass(frozen=True)
 class GaitSource:
-    """The plan and how it was obtained: ``kind`` is "file", "cache" or "optimiser"."""
+    """The plan and how it was obtained: ``kind`` is "file", "designed", "cache" or
+    "optimiser"; ``row``: the range table's row of a designed gait."""
 
     plan: GaitPlan
     path: Path
     kind: str
+    row: dict | None = None
+    #: The range document a designed gait comes from (its settings: steps, ensemble, servo).
+    table: dict | None = None
 
 
 def _check_profile(profile: str) -> None:
@@ -190,13 +208,39 @@ def run_optimiser(gait: int, speed: float, out: Path, *, profile: str = DEFAULT_
         raise GaitSourceError(f"the optimiser wrote no gait file (exit {result.returncode}): {last}")
 
 
+def designed_gait(gait: int, speed: float, *, torque_limits: dict[str, float] | None = None,
+                  table: Path | None = None) -> tuple[Path, dict, dict] | None:
+    """(gait file, row, document) of ``gait`` at ``speed`` in the committed validated range, if
+    the range designed that speed (to ``SPEED_MATCH``) and its gait file is there; None
+    otherwise."""
+    table = range_table(torque_limits) if table is None else Path(table)
+    if not table.is_file():
+        return None
+    try:
+        doc = read_json(table)
+    except (OSError, ValueError):
+        raise GaitSourceError(f"the validated range {table} cannot be read") from None
+    if doc.get("schema") != RANGE_SCHEMA:
+        return None
+    rows = doc.get("gaits", {}).get(str(gait), {}).get("speeds", {})
+    for key, row in rows.items():
+        if abs(float(key) - speed) <= SPEED_MATCH and row.get("gait_file"):
+            path = Path(row["gait_file"])
+            path = path if path.is_absolute() else PROJECT_ROOT / path
+            return (path, row, doc) if path.is_file() else None
+    return None
+
+
 def resolve_gait(*, gait: int | None, speed: float | None, gait_file: Path | None,
                  profile: str | None = None, cache_dir: Path = DEFAULT_CACHE_DIR,
-                 torque_limits: dict[str, float] | None = None, log=_log.info) -> GaitSource:
+                 torque_limits: dict[str, float] | None = None, fresh: bool = False,
+                 log=_log.info) -> GaitSource:
     """The gait to validate: ``gait_file`` if given (and matching ``gait``/``speed``), else the
-    cached optimised gait of ``profile`` (default ``DEFAULT_PROFILE``) for a robot with
-    ``torque_limits`` (default Table IV's), else a fresh optimiser run cached for next time. A
-    profile chooses how the optimiser is run, so it cannot go with a gait file."""
+    designed gait of the committed range at that speed (unless ``fresh`` or another
+    ``profile`` than the walkable one is asked for), else the cached optimised gait of
+    ``profile`` (default ``DEFAULT_PROFILE``) for a robot with ``torque_limits`` (default
+    Table IV's), else a fresh optimiser run cached for next time. A profile chooses how the
+    optimiser is run, so it cannot go with a gait file."""
     if gait_file is not None and profile is not None:
         raise GaitSourceError("--profile chooses how the optimiser makes the gait; it cannot be "
                               "combined with --gait-file")
@@ -208,6 +252,14 @@ def resolve_gait(*, gait: int | None, speed: float | None, gait_file: Path | Non
         return GaitSource(plan=plan, path=path, kind="file")
     if gait is None or speed is None:
         raise GaitSourceError("give --gait and --speed (or --gait-file FILE)")
+    if not fresh and profile == DEFAULT_PROFILE:
+        found = designed_gait(gait, speed, torque_limits=torque_limits)
+        if found is not None:
+            path, row, doc = found
+            log(f"using the designed gait of the validated range, {path}")
+            plan = _load(path)
+            _check_match(plan, gait, speed, path)
+            return GaitSource(plan=plan, path=path, kind="designed", row=row, table=doc)
     path = cache_path(gait, speed, profile=profile, cache_dir=cache_dir,
                       torque_limits=torque_limits)
     digest = optimiser_digest()

@@ -19,6 +19,7 @@ Sample layout (one step, starting just after the landing impact)::
 
 from __future__ import annotations
 
+import gzip
 import json
 import math
 from dataclasses import dataclass
@@ -27,9 +28,11 @@ from pathlib import Path
 import numpy as np
 
 from gaitspec import SCHEMA
+from gaitspec.atomic import read_json
 
 from .controller import CLOCKS
 from .coordinates import ACTUATED_JOINTS, PAPER_COORDINATES
+
 GAITS = (1, 2)
 CONTACT_KINDS = ("flat", "heel", "toe", "none")
 IMPACT_KINDS = ("flat", "heel", "forefoot")
@@ -197,6 +200,25 @@ def _impacts(doc: dict, gait: int, step_time: float, t_ds: float, path) -> tuple
 
 def parse_gait_document(doc, path: str = "<document>", *, allow_infeasible: bool = False) -> GaitPlan:
     """A ``GaitPlan`` from a decoded JSON document; raises ``GaitFileError`` (one line)."""
+    gait = _check_header(doc, path)
+    speed, step_length, step_time, t_ds, t_ss = _step_timing(doc, path)
+    robot = _robot_limits(doc, path)
+    t, arrays, phase, contact1, contact2 = _samples(doc, path)
+    k = _check_sample_times(t, phase, step_time, t_ds, path)
+    _check_contacts(contact1, contact2, k, path)
+    impacts = _impacts(doc, gait, step_time, t_ds, path)
+    controller_clock = _controller_clock(doc, path)
+    if not doc["feasible"] and not allow_infeasible:
+        raise InfeasibleGaitError(f"gait file {path} is marked infeasible (\"feasible\": false): "
+                                  "the optimiser found no gait meeting every constraint")
+    return GaitPlan(path=str(path), gait=int(gait), speed=speed, feasible=doc["feasible"],
+                    step_length=step_length, step_time=step_time, t_ds=t_ds, t_ss=t_ss, t=t,
+                    phase=phase, contact1=contact1, contact2=contact2, impacts=impacts,
+                    robot=robot, controller_clock=controller_clock, **arrays)
+
+
+def _check_header(doc, path) -> int:
+    """The document's gait, once its schema, keys, verdict, coordinates and joints are checked."""
     if not isinstance(doc, dict):
         _fail(path, "the document is not a JSON object")
     if doc.get("schema") != SCHEMA:
@@ -213,6 +235,11 @@ def parse_gait_document(doc, path: str = "<document>", *, allow_infeasible: bool
         _fail(path, f"coordinates are {doc['coordinates']}, expected {list(PAPER_COORDINATES)}")
     if tuple(doc["joints"]) != ACTUATED_JOINTS:
         _fail(path, f"joints are {doc['joints']}, expected {list(ACTUATED_JOINTS)}")
+    return gait
+
+
+def _step_timing(doc: dict, path) -> tuple[float, float, float, float, float]:
+    """(speed, step_length, step_time, t_ds, t_ss), each positive and consistent with the others."""
     speed, step_length, step_time, t_ds, t_ss = (
         _number(doc, k, path) for k in ("speed", "step_length", "step_time", "t_ds", "t_ss"))
     if abs(t_ds + t_ss - step_time) > 1e-6 * step_time:
@@ -220,12 +247,21 @@ def parse_gait_document(doc, path: str = "<document>", *, allow_infeasible: bool
     if abs(step_length / step_time - speed) > 1e-6 * speed:
         _fail(path, f"step_length / step_time = {step_length / step_time:.6f} m/s differs from "
               f"speed {speed:.6f} m/s")
+    return speed, step_length, step_time, t_ds, t_ss
+
+
+def _robot_limits(doc: dict, path) -> dict:
+    """The document's robot block, once it holds Table IV's torque limits."""
     robot = doc["robot"]
     if not isinstance(robot, dict) or not isinstance(robot.get("limits"), dict) or not all(
             isinstance(robot["limits"].get(f"{j}_torque"), (int, float))
             for j in ("hip", "knee", "ankle")):
         _fail(path, "'robot' must hold the Table IV limits (hip/knee/ankle_torque)")
+    return robot
 
+
+def _samples(doc: dict, path):
+    """(t, {q, dq, ddq, torque, grf1, grf2}, phase, contact1, contact2), each of one length."""
     samples = doc["samples"]
     if not isinstance(samples, dict):
         _fail(path, "'samples' is not an object")
@@ -243,8 +279,13 @@ def parse_gait_document(doc, path: str = "<document>", *, allow_infeasible: bool
     phase = _labels(samples, "phase", n, ("ds", "ss"), path)
     contact1 = _labels(samples, "contact1", n, CONTACT_KINDS, path)
     contact2 = _labels(samples, "contact2", n, CONTACT_KINDS, path)
+    return t, arrays, phase, contact1, contact2
 
-    # Timing: one DS block then one SS block, sharing the boundary time t_ds.
+
+def _check_sample_times(t: np.ndarray, phase: tuple[str, ...], step_time: float, t_ds: float,
+                        path) -> int:
+    """The index of the first SS sample, once the samples are one DS block then one SS block,
+    sharing the boundary time t_ds, at most ``MAX_SAMPLE_SPACING`` apart."""
     if np.any(np.diff(t) < 0):
         _fail(path, "samples.t is not non-decreasing")
     if np.max(np.diff(t)) > MAX_SAMPLE_SPACING:
@@ -261,26 +302,26 @@ def parse_gait_document(doc, path: str = "<document>", *, allow_infeasible: bool
               f"t_ds = {t_ds:.6f} s")
     if np.any(np.diff(t[:k]) <= 0) or np.any(np.diff(t[k:]) <= 0):
         _fail(path, "samples.t repeats a time inside a phase")
+    return k
+
+
+def _check_contacts(contact1: tuple[str, ...], contact2: tuple[str, ...], k: int, path) -> None:
+    """Both feet on the ground in double support (samples before ``k``), only foot 1 after."""
     for i, c in enumerate((contact1, contact2), start=1):
         if "none" in c[:k]:
             _fail(path, f"samples.contact{i} says 'none' during double support")
     if any(c == "none" for c in contact1[k:]) or any(c != "none" for c in contact2[k:]):
         _fail(path, "in single support foot 1 must be on the ground and foot 2 in the air")
 
-    impacts = _impacts(doc, gait, step_time, t_ds, path)
-    controller_clock = None
+
+def _controller_clock(doc: dict, path) -> str | None:
+    """The clock the design loop validated the gait on (``design.clock``), None without one."""
     design = doc.get("design")
-    if isinstance(design, dict) and "clock" in design:
-        controller_clock = design["clock"]
-        if controller_clock not in CLOCKS:
-            _fail(path, f"design.clock must be one of {', '.join(CLOCKS)}, got {controller_clock!r}")
-    if not doc["feasible"] and not allow_infeasible:
-        raise InfeasibleGaitError(f"gait file {path} is marked infeasible (\"feasible\": false): "
-                                  "the optimiser found no gait meeting every constraint")
-    return GaitPlan(path=str(path), gait=int(gait), speed=speed, feasible=doc["feasible"],
-                    step_length=step_length, step_time=step_time, t_ds=t_ds, t_ss=t_ss, t=t,
-                    phase=phase, contact1=contact1, contact2=contact2, impacts=impacts,
-                    robot=robot, controller_clock=controller_clock, **arrays)
+    if not (isinstance(design, dict) and "clock" in design):
+        return None
+    if design["clock"] not in CLOCKS:
+        _fail(path, f"design.clock must be one of {', '.join(CLOCKS)}, got {design['clock']!r}")
+    return design["clock"]
 
 
 def load_gait_file(path: str | Path, *, allow_infeasible: bool = False) -> GaitPlan:
@@ -289,8 +330,8 @@ def load_gait_file(path: str | Path, *, allow_infeasible: bool = False) -> GaitP
     if not path.is_file():
         raise GaitFileError(f"gait file not found: {path}")
     try:
-        doc = json.loads(path.read_text())
-    except UnicodeDecodeError:
+        doc = read_json(path)
+    except (UnicodeDecodeError, EOFError, gzip.BadGzipFile):
         raise GaitFileError(f"gait file {path} is not text") from None
     except json.JSONDecodeError as exc:
         raise GaitFileError(f"gait file {path} is not valid JSON: {exc.msg} at line {exc.lineno} "

@@ -1,10 +1,14 @@
 """Physics sanity checks of ``models/biped_planar.xml`` on its own, with no gait plan.
 
+Every check runs under the robot's servo (``servo``: sampled at 1 kHz, measurements ``delay``
+old, torques clamped at the limits, the model's actuators as motors) and holds its reference
+with the replay's feedback rule (``Regulator``: LQR by Bryson's rule with the weights of
+``gains.weights``, the state predicted over the delay by the same linearisation). They pass
+at each of ``CHECK_DELAYS``.
+
 Standing (``standing_check``): the robot starts in the ``stand`` keyframe (both soles flat on the
-floor, every link vertical) and its six joints hold that pose through the model's actuators
-turned into PD servos (``ctrl = Kp q_ref``, bias ``-Kp q - Kd qd``, torque clamped to Table IV).
-After the settling time the floor must carry the robot's weight through the soles only, without
-the feet sliding.
+floor, every link vertical) and holds that pose. After the settling time the floor must carry
+the robot's weight through the soles only, without the feet sliding.
 
 Ankle torque steps (``torque_step_check``): standing likewise, both ankles get an extra torque
 that ramps to one value and then steps to another, each value keeping the static centre of
@@ -18,14 +22,15 @@ asks that every sole keep a load above ``STEP_LOAD_FRACTION`` of the weight thro
 Toe pivots (``toe_pivot_check``): the trunk is fixed in the air (its three joints removed) and
 leg 2 presses its toe on the floor with a force ``F`` (feedforward ``J^T F`` plus the leg's own
 inverse dynamics) while its foot pivots about the toe from flat to a pitch ``theta`` in time
-``T``, all tracked by the validator's PD (``TOE_PIVOT_CASES``: 40-100 N, 0.3-0.5 rad, 0.15-0.6
-s, the rear foot's push-off in both gaits). A rigid contact pressed that way neither lifts nor
+``T``, all tracked by the regulator (``TOE_PIVOT_CASES``: 40-100 N, 0.3-0.5 rad, 0.15-0.6 s,
+the rear foot's push-off in both gaits). A rigid contact pressed that way neither lifts nor
 slides; the check asks that the toe keep a load above ``STEP_LOAD_FRACTION`` of the weight at
 every sample and slide slower than ``PIVOT_SLIP_LIMIT``.
 
-The two checks, not any gait's verdict, chose the model's ``solimp``
-(``model_builder.CONTACT_SOLIMP``): the largest impedance at zero penetration, in steps of 0.1
-from MuJoCo's default 0.9, with which both pass.
+The checks, not any gait's verdict, chose the model's ``solimp``
+(``design.model_builder.CONTACT_SOLIMP``, which writes the model): the largest impedance at
+zero penetration, in steps of 0.1 from MuJoCo's default 0.9, with which both contact checks
+pass.
 """
 
 from __future__ import annotations
@@ -35,14 +40,20 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from .gains import weights
+from .linear import linearise, steady_gain
 from .mujoco_model import CONTACT_GEOMS, robot_weight, with_torque_limits
-from .servo import DEFAULT_KD, DEFAULT_KP, with_pd
+from .servo import Servo
 from .status import CheckStatus
 
+#: s: the servo delays every model check passes at: none, the servo's default, and the
+#: ensemble's longest.
+CHECK_DELAYS = (0.0, 0.001, 0.003)
+#: m: the standing pose is linearised with its soles this deep in the floor (MuJoCo makes no
+#: contact at a distance of exactly zero): 1 % of the solimp width.
+LINEARISATION_DEPTH = 1e-5
 STAND_DURATION = 2.0      # s: long enough for the 5 ms contacts and the PD loop to settle
 SETTLE_TIME = 0.5         # s: transients before this are not judged
-HOLD_KP = DEFAULT_KP[0]   # N*m/rad: the replay's stiffness, which holds a straight-legged stance
-HOLD_KD = 20.0            # N*m*s/rad: well damped at that stiffness
 WEIGHT_TOLERANCE = 0.01   # relative: static normal force must equal m g to 1 %
 SLIP_TOLERANCE = 1e-4     # m: sole drift allowed over the hold (0.1 mm)
 SINK_TOLERANCE = 0.003    # m: soft-contact penetration allowed (solimp width is 1 mm)
@@ -63,13 +74,76 @@ TOE_PIVOT_CASES = tuple((force, pitch, duration) for force in (40.0, 70.0, 100.0
                         for pitch in (-0.3, -0.5) for duration in (0.15, 0.3, 0.6))
 PIVOT_TRUNK_HEIGHT = 0.78  # m: the fixed hip, low enough for leg 2 to reach every pose
 PIVOT_TOE_X = -0.05        # m: where the toe is pinned, behind the hip like a rear foot's
+#: rad: leg 1's (hip, knee, ankle) in the toe pivots: the knee folded back, so that its foot hangs
+#: clear of the floor (its sole 7 cm above it at the fixed hip's height).
+PIVOT_LIFTED_LEG = (0.3, -1.2, 0.3)
 PIVOT_HOLD = 0.2           # s: before and after the pivot (the press settles in 40 time constants)
 #: A pressed toe sliding faster than this is slipping: the validator's slip tolerance.
 PIVOT_SLIP_LIMIT = 0.020   # m/s
-#: Damping of the torque-step and toe-pivot checks: the replay's servo gains, since its lightly
-#: damped feet are where dropouts show in replays.
-STEP_KD = DEFAULT_KD[1]        # N*m*s/rad at hips and knees
-STEP_ANKLE_KD = DEFAULT_KD[0]  # N*m*s/rad at the ankles
+
+
+@dataclass(frozen=True)
+class HoldGains:
+    """One linearisation of a model (A (2nv, 2nv), B (2nv, nu) of one sample at the state
+    ``state`` with the torques ``ctrl`` held) and the regulator's gain K (nu, 2nv) there
+    (``linear.steady_gain`` with ``gains.weights``)."""
+
+    a: np.ndarray
+    b: np.ndarray
+    gain: np.ndarray
+    ctrl: np.ndarray
+
+    @classmethod
+    def at(cls, model: mujoco.MjModel, state: np.ndarray, ctrl: np.ndarray) -> "HoldGains":
+        ctrl = np.asarray(ctrl, float)
+        a, b = linearise(model, state[None], ctrl[None])
+        a, b = np.ascontiguousarray(a[0]), np.ascontiguousarray(b[0])
+        q, r = weights(model.actuator_forcerange[:, 1], coordinates=model.nv)
+        return cls(a=a, b=b, gain=steady_gain(a, b, q, r), ctrl=ctrl.copy())
+
+
+class Regulator:
+    """The robot's servo holding a reference with constant gains (``HoldGains``).
+
+    At sample k, ``control(k, measured, reference, feedforward)`` returns
+
+        u_k = clamp(feedforward + gain_scale K (reference - x_hat_k), +- limits)
+
+    with x_hat_k the measurement of sample k - D (``measured`` is the state at sample k; the
+    regulator keeps the history) predicted to k by A, B and the torques sent since. A
+    ``gain_scale`` of 0 leaves the joints limp.
+    """
+
+    def __init__(self, model: mujoco.MjModel, hold: HoldGains, *, servo: Servo, capacity: int,
+                 gain_scale: float = 1.0):
+        self.hold = hold
+        self.gain = np.ascontiguousarray(gain_scale * hold.gain)
+        self.delay = servo.delay_samples
+        self.limit = model.actuator_forcerange[:, 1].copy()
+        nx = hold.a.shape[0]
+        self.states = np.zeros((capacity, nx))
+        self.references = np.zeros((capacity, nx))
+        self.sent = np.zeros((capacity, model.nu))
+        self._d, self._tmp, self._fb = np.empty(nx), np.empty(nx), np.empty(model.nu)
+
+    def control(self, k: int, measured: np.ndarray, reference: np.ndarray,
+                feedforward: np.ndarray) -> np.ndarray:
+        self.states[k], self.references[k] = measured, reference
+        m = max(k - self.delay, 0)
+        d, hold = self._d, self.hold
+        np.subtract(self.states[m], self.references[m], out=d)
+        for j in range(m, k):
+            mujoco.mju_mulMatVec(self._tmp, hold.a, d)
+            mujoco.mju_mulMatVec(d, hold.b, self.sent[j] - hold.ctrl)
+            d += self._tmp
+        mujoco.mju_mulMatVec(self._fb, self.gain, -d)
+        u = np.clip(feedforward + self._fb, -self.limit, self.limit)
+        self.sent[k] = u
+        return u
+
+
+def _state(data: mujoco.MjData) -> np.ndarray:
+    return np.concatenate([data.qpos, data.qvel])
 
 
 @dataclass(frozen=True)
@@ -85,30 +159,54 @@ class StandingReport:
     messages: tuple[str, ...]
 
 
-def floor_normal_force(model: mujoco.MjModel, data: mujoco.MjData) -> float:
-    """Sum of the normal forces of all active contacts, N."""
-    total = 0.0
+def _contact_normals(model: mujoco.MjModel, data: mujoco.MjData):
+    """(contact, its normal force in N) of each active contact."""
     force = np.zeros(6)
     for i in range(data.ncon):
         mujoco.mj_contactForce(model, data, i, force)
-        total += force[0]
+        yield data.contact[i], force[0]
+
+
+def floor_normal_force(model: mujoco.MjModel, data: mujoco.MjData) -> float:
+    """Sum of the normal forces of all active contacts, N."""
+    total = 0.0
+    for _, normal in _contact_normals(model, data):
+        total += normal
     return total
 
 
-def standing_check(model: mujoco.MjModel, *, duration: float = STAND_DURATION,
-                   kp: float = HOLD_KP, kd: float = HOLD_KD) -> StandingReport:
-    """Hold the stand keyframe under PD control and check weight, slip and contacts."""
-    model = _copy_with_pd(model, kp, kd)
-    data = mujoco.MjData(model)
+def _stand(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """``data`` reset to the stand keyframe; its state (the standing reference)."""
     mujoco.mj_resetDataKeyframe(model, data, model.keyframe("stand").id)
     mujoco.mj_forward(model, data)
-    data.ctrl[:] = kp * data.qpos[model.actuator_trnid[:, 0]]
+    return _state(data)
+
+
+def standing_gains(model: mujoco.MjModel) -> HoldGains:
+    """The standing regulator: linearised at the stand keyframe with the soles
+    ``LINEARISATION_DEPTH`` into the floor and no torque (every link vertical: gravity asks for
+    none)."""
+    pressed = _stand(model, mujoco.MjData(model))
+    pressed[1] -= LINEARISATION_DEPTH
+    return HoldGains.at(model, pressed, np.zeros(model.nu))
+
+
+def standing_check(model: mujoco.MjModel, *, duration: float = STAND_DURATION,
+                   servo: Servo = Servo(), gain_scale: float = 1.0) -> StandingReport:
+    """Hold the stand keyframe under the servo and check weight, slip and contacts."""
+    data = mujoco.MjData(model)
+    n = int(round(duration / model.opt.timestep))
+    regulator = Regulator(model, standing_gains(model), servo=servo, capacity=n,
+                          gain_scale=gain_scale)
+    reference = _stand(model, data)
     sole_sites = [model.site(f"sole{i}").id for i in (1, 2)]
     sole_geoms = {model.geom(f"foot{i}_sole").id for i in (1, 2)}
     floor = model.geom("floor").id
     start_x = None
     forces, slips, sinks, bad = [], [], [], 0
-    for _ in range(int(round(duration / model.opt.timestep))):
+    zero = np.zeros(model.nu)
+    for k in range(n):
+        data.ctrl[:] = regulator.control(k, _state(data), reference, zero)
         mujoco.mj_step(model, data)
         if data.time < SETTLE_TIME:
             continue
@@ -167,26 +265,20 @@ def sole_normal_forces(model: mujoco.MjModel, data: mujoco.MjData, soles: tuple[
     """Normal force of each of the two sole geoms ``soles`` on the floor, N, and its centre of
     pressure's world x (NaN when unloaded), m; each of shape (2,)."""
     out, moment = np.zeros(2), np.zeros(2)
-    force = np.zeros(6)
-    for i in range(data.ncon):
-        c = data.contact[i]
+    for c, normal in _contact_normals(model, data):
         for k, g in enumerate(soles):
             if g in (c.geom1, c.geom2):
-                mujoco.mj_contactForce(model, data, i, force)
-                out[k] += force[0]
-                moment[k] += force[0] * c.pos[0]
+                out[k] += normal
+                moment[k] += normal * c.pos[0]
     with np.errstate(invalid="ignore", divide="ignore"):
         return out, np.where(out > 0, moment / out, np.nan)
 
 
-def torque_step_check(model: mujoco.MjModel, *, kp: float = HOLD_KP, kd: float = STEP_KD,
-                      ankle_kd: float = STEP_ANKLE_KD,
+def torque_step_check(model: mujoco.MjModel, *, servo: Servo = Servo(),
                       cases: tuple[tuple[float, float], ...] | None = None) -> TorqueStepReport:
-    """Standing, both ankles' torque ramps to ``a`` and steps to ``b`` for each case (a, b);
-    every sole must stay loaded. Gains: ``kp`` on every joint, ``kd`` at hips and knees,
-    ``ankle_kd`` at the ankles."""
+    """Standing, both ankles' torque ramps to ``a`` and steps to ``b`` for each case (a, b), as a
+    feedforward on top of the standing regulator; every sole must stay loaded."""
     cases = torque_step_cases() if cases is None else tuple(cases)
-    servo = _copy_with_pd(model, kp, kd, ankle_kd=ankle_kd)
     ankles = [a for a in range(model.nu) if model.actuator(a).name.startswith("ankle")]
     soles = (model.geom("foot1_sole").id, model.geom("foot2_sole").id)
     weight = robot_weight(model)
@@ -195,22 +287,25 @@ def torque_step_check(model: mujoco.MjModel, *, kp: float = HOLD_KP, kd: float =
     n_settle = int(round(TORQUE_STEP_SETTLE / dt))
     n_ramp = int(round(TORQUE_STEP_RAMP / dt))
     n_after = int(round(TORQUE_STEP_AFTER / dt))
+    n = n_settle + n_ramp + n_after
     ankle_sites = (model.site("sole1").id, model.site("sole2").id)
-    data = mujoco.MjData(servo)
+    data = mujoco.MjData(model)
     lifted, least, cop_lo, cop_hi = [], np.inf, np.inf, -np.inf
+    feedforward = np.zeros(model.nu)
+    hold = standing_gains(model)
     for first, second in cases:
-        mujoco.mj_resetDataKeyframe(servo, data, servo.keyframe("stand").id)
-        mujoco.mj_forward(servo, data)
-        hold = kp * data.qpos[servo.jnt_qposadr[servo.actuator_trnid[:, 0]]]
+        regulator = Regulator(model, hold, servo=servo, capacity=n)
+        reference = _stand(model, data)
         low = 0
-        for k in range(n_settle + n_ramp + n_after):
+        for k in range(n):
             extra = 0.0 if k < n_settle else (
                 first * (k - n_settle + 1) / n_ramp if k < n_settle + n_ramp else second)
-            data.ctrl[:] = hold
-            data.ctrl[ankles] += extra
-            mujoco.mj_step(servo, data)
+            feedforward[:] = 0.0
+            feedforward[ankles] = extra
+            data.ctrl[:] = regulator.control(k, _state(data), reference, feedforward)
+            mujoco.mj_step(model, data)
             if k >= n_settle:
-                force, cop = sole_normal_forces(servo, data, soles)
+                force, cop = sole_normal_forces(model, data, soles)
                 least = min(least, float(force.min()))
                 low += int(np.any(force <= threshold))
                 ahead = cop - data.site_xpos[list(ankle_sites), 0]
@@ -255,18 +350,18 @@ def _fixed_trunk_model(path, solimp) -> mujoco.MjModel:
     return spec.compile()
 
 
-def _pivot_pose(model, data, pitch: float, guess: np.ndarray) -> np.ndarray:
+def _pivot_pose(model, data, pitch: float, guess: np.ndarray, *, depth: float = 0.0) -> np.ndarray:
     """Joint angles (hip1, knee1, ankle1 lifted; hip2, knee2, ankle2 solved) with foot 2's toe
-    at (PIVOT_TOE_X, 0) and its sole pitched ``pitch``."""
+    at (PIVOT_TOE_X, -depth) and its sole pitched ``pitch``."""
     from scipy.optimize import least_squares
 
-    lifted = [0.3, -0.6, 0.3]
+    lifted = PIVOT_LIFTED_LEG
 
     def residual(leg2):
         data.qpos[:] = [*lifted, *leg2]
         mujoco.mj_kinematics(model, data)
         heel, toe = data.site("heel2").xpos, data.site("toe2").xpos
-        return [toe[0] - PIVOT_TOE_X, toe[2], np.arctan2(toe[2] - heel[2], toe[0] - heel[0]) - pitch]
+        return [toe[0] - PIVOT_TOE_X, toe[2] + depth, np.arctan2(toe[2] - heel[2], toe[0] - heel[0]) - pitch]
 
     sol = least_squares(residual, guess, xtol=1e-14, ftol=1e-14)
     if np.max(np.abs(sol.fun)) > 1e-6:  # 1 um: far below the contact penetration
@@ -274,59 +369,30 @@ def _pivot_pose(model, data, pitch: float, guess: np.ndarray) -> np.ndarray:
     return np.array([*lifted, *sol.x])
 
 
-def toe_pivot_check(path, *, solimp=None, kp: float = HOLD_KP, kd: float = STEP_KD,
-                    ankle_kd: float = STEP_ANKLE_KD,
+def toe_pivot_check(path, *, solimp=None, servo: Servo = Servo(),
                     cases: tuple[tuple[float, float, float], ...] = TOE_PIVOT_CASES,
                     torque_limits: dict[str, float] | None = None) -> PivotReport:
     """Leg 2 of the model at ``path`` (trunk fixed) presses its toe with F and pivots about it to
-    theta in T, for each case (F, theta, T); ``solimp`` overrides the floor's and soles';
-    ``torque_limits`` the actuators' (``mujoco_model.with_torque_limits``)."""
+    theta in T, for each case (F, theta, T), held by a regulator linearised at the case's first
+    pose and press; ``solimp`` overrides the floor's and soles'; ``torque_limits`` the
+    actuators' (``mujoco_model.with_torque_limits``)."""
     model = with_torque_limits(_fixed_trunk_model(path, solimp), torque_limits or {})
-    servo = _copy_with_pd(model, kp, kd, ankle_kd=ankle_kd)
-    kd_act = _actuator_kd(model, kd, ankle_kd)
-    act_q = servo.jnt_qposadr[servo.actuator_trnid[:, 0]]
-    toe_site = servo.site("toe2").id
-    soles = (servo.geom("foot1_sole").id, servo.geom("foot2_sole").id)
-    weight = robot_weight(model)
-    threshold = STEP_LOAD_FRACTION * weight
-    dt = model.opt.timestep
-    data, ref = mujoco.MjData(servo), mujoco.MjData(servo)
-    jac, bias, vel6 = np.zeros((3, model.nv)), np.zeros(model.nv), np.zeros(6)
+    threshold = STEP_LOAD_FRACTION * robot_weight(model)
+    data, ref = mujoco.MjData(model), mujoco.MjData(model)
     lifted, slid, least, fastest = [], [], np.inf, 0.0
+    holds: dict[float, HoldGains] = {}  # one regulator per press, at the flat first pose
     for case in cases:
         press, pitch, duration = case
-        n = int(round((2 * PIVOT_HOLD + duration) / dt))
-        t = np.arange(n) * dt
-        s = np.clip((t - PIVOT_HOLD) / duration, 0.0, 1.0)
-        pitches = pitch * 0.5 * (1.0 - np.cos(np.pi * s))
-        coarse = np.arange(0, n, 5)
-        poses, guess = [], np.array([-0.2, -0.3, 0.5])
-        for p in pitches[coarse]:
-            poses.append(_pivot_pose(servo, ref, float(p), guess))
-            guess = poses[-1][3:]
-        poses = np.array(poses)
-        q = np.stack([np.interp(t, t[coarse], poses[:, j]) for j in range(model.nq)], 1)
-        qd = np.gradient(q, t, axis=0)
-        qdd = np.gradient(qd, t, axis=0)
-        data.qpos[:], data.qvel[:] = q[0], 0.0
-        mujoco.mj_forward(servo, data)
-        low, speed_max = 0, 0.0
-        for k in range(n):
-            ref.qpos[:], ref.qvel[:] = q[k], qd[k]
-            mujoco.mj_forward(servo, ref)
-            mujoco.mj_jacSite(servo, ref, jac, None, toe_site)
-            ref.qacc[:] = qdd[k]
-            mujoco.mj_rne(servo, ref, 1, bias)
-            tau = bias + jac.T @ np.array([0.0, 0.0, -press])
-            data.ctrl[:] = tau[act_q] + kp * q[k, act_q] + kd_act * qd[k, act_q]
-            mujoco.mj_step(servo, data)
-            if t[k] < PIVOT_HOLD / 4:
-                continue  # the press is still building up
-            normal = float(sole_normal_forces(servo, data, soles)[0][1])  # foot 1 is in the air
-            least = min(least, normal)
-            low += int(normal <= threshold)
-            mujoco.mj_objectVelocity(servo, data, mujoco.mjtObj.mjOBJ_SITE, toe_site, vel6, 0)
-            speed_max = max(speed_max, float(np.hypot(vel6[3], vel6[4])))
+        t, q, qd, poses = _pivot_motion(model, ref, pitch, duration)
+        tau = _pivot_feedforward(model, ref, q, qd, t, press)
+        reference = np.concatenate([q, qd], axis=1)
+        if press not in holds:
+            pressed = reference[0].copy()
+            pressed[:model.nq] = _pivot_pose(model, ref, 0.0, poses[0, 3:], depth=LINEARISATION_DEPTH)
+            holds[press] = HoldGains.at(model, pressed, tau[0])
+        regulator = Regulator(model, holds[press], servo=servo, capacity=len(t))
+        case_least, low, speed_max = _run_pivot(model, data, regulator, t, reference, tau, threshold)
+        least = min(least, case_least)
         fastest = max(fastest, speed_max)
         if low:
             lifted.append((case, low))
@@ -341,15 +407,61 @@ def toe_pivot_check(path, *, solimp=None, kp: float = HOLD_KP, kd: float = STEP_
                        min_toe_force=least, max_toe_speed=fastest, messages=messages)
 
 
-def _actuator_kd(model: mujoco.MjModel, kd: float, ankle_kd: float | None = None) -> np.ndarray:
-    """(nu,) derivative gain of each actuator: ``ankle_kd`` at the ankles (default ``kd``), ``kd``
-    at the others."""
-    ankle = np.array([model.actuator(a).name.startswith("ankle") for a in range(model.nu)])
-    return np.where(ankle, kd if ankle_kd is None else ankle_kd, kd)
+def _pivot_motion(model: mujoco.MjModel, ref: mujoco.MjData, pitch: float, duration: float):
+    """(t, q, qd, poses) of one pivot: held flat, pitched smoothly to ``pitch`` in ``duration``,
+    held; the poses solved every 5 samples (``poses``) and interpolated between."""
+    dt = model.opt.timestep
+    n = int(round((2 * PIVOT_HOLD + duration) / dt))
+    t = np.arange(n) * dt
+    s = np.clip((t - PIVOT_HOLD) / duration, 0.0, 1.0)
+    pitches = pitch * 0.5 * (1.0 - np.cos(np.pi * s))
+    coarse = np.arange(0, n, 5)
+    poses, guess = [], np.array([-0.2, -0.3, 0.5])
+    for p in pitches[coarse]:
+        poses.append(_pivot_pose(model, ref, float(p), guess))
+        guess = poses[-1][3:]
+    poses = np.array(poses)
+    q = np.stack([np.interp(t, t[coarse], poses[:, j]) for j in range(model.nq)], 1)
+    qd = np.gradient(q, t, axis=0)
+    return t, q, qd, poses
 
 
-def _copy_with_pd(model: mujoco.MjModel, kp: float, kd: float, *,
-                  ankle_kd: float | None = None) -> mujoco.MjModel:
-    """A copy of ``model`` whose actuators are the replay's PD servos (``servo.with_pd``):
-    torque = ctrl - kp q - kd qd (the ankles' derivative gain ``ankle_kd`` if given)."""
-    return with_pd(model, kp, _actuator_kd(model, kd, ankle_kd))
+def _pivot_feedforward(model: mujoco.MjModel, ref: mujoco.MjData, q: np.ndarray, qd: np.ndarray,
+                       t: np.ndarray, press: float) -> np.ndarray:
+    """(n, nu): the toe's press and the leg's inverse dynamics along the motion."""
+    act_q = model.jnt_qposadr[model.actuator_trnid[:, 0]]
+    toe_site = model.site("toe2").id
+    jac, bias = np.zeros((3, model.nv)), np.zeros(model.nv)
+    qdd = np.gradient(qd, t, axis=0)
+    tau = np.empty((len(t), model.nu))
+    for k in range(len(t)):
+        ref.qpos[:], ref.qvel[:] = q[k], qd[k]
+        mujoco.mj_forward(model, ref)
+        mujoco.mj_jacSite(model, ref, jac, None, toe_site)
+        ref.qacc[:] = qdd[k]
+        mujoco.mj_rne(model, ref, 1, bias)
+        tau[k] = (bias - press * jac[2])[act_q]
+    return tau
+
+
+def _run_pivot(model: mujoco.MjModel, data: mujoco.MjData, regulator: Regulator, t: np.ndarray,
+               reference: np.ndarray, tau: np.ndarray, threshold: float) -> tuple[float, int, float]:
+    """One pivot from its first pose at rest: (the least toe force, the samples it was at or
+    below ``threshold``, the fastest toe speed), judged once the press has built up."""
+    toe_site = model.site("toe2").id
+    soles = (model.geom("foot1_sole").id, model.geom("foot2_sole").id)
+    vel6 = np.zeros(6)
+    data.qpos[:], data.qvel[:] = reference[0, :model.nq], 0.0
+    mujoco.mj_forward(model, data)
+    least, low, speed_max = np.inf, 0, 0.0
+    for k in range(len(t)):
+        data.ctrl[:] = regulator.control(k, _state(data), reference[k], tau[k])
+        mujoco.mj_step(model, data)
+        if t[k] < PIVOT_HOLD / 4:
+            continue  # the press is still building up
+        normal = float(sole_normal_forces(model, data, soles)[0][1])  # foot 1 is in the air
+        least = min(least, normal)
+        low += int(normal <= threshold)
+        mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_SITE, toe_site, vel6, 0)
+        speed_max = max(speed_max, float(np.hypot(vel6[3], vel6[4])))
+    return least, low, speed_max

@@ -9,13 +9,13 @@ is one such robot, applied to the replay model and its controller:
   feedback pulls the true joint to q_ref - offset;
 - each actuator's torque gain in 1 +- ``TORQUE_GAIN_SPREAD`` (a motor constant or gear loss:
   the applied torque, feedforward and feedback alike, is scaled);
-- a measurement delay d in ``DELAY_RANGE``. The feedback then sees q(t - d) ~ q(t) - d qd(t)
-  (first order in d), so Kp (q_ref - q(t - d)) = Kp (q_ref - q) + Kp d qd: the delay removes
-  Kp d of every joint's damping. The controller also senses its events d later.
+- the servo's measurement delay, a whole number of samples in ``DELAY_SAMPLES`` (``servo``:
+  every measurement, the event signals included, that many samples old). The controller knows
+  its measurements' age (time stamps) and predicts over it; it knows none of the other errors.
 
-The ensemble is drawn from ``numpy.random.default_rng(seed)``, one parameter family after the
-other, so a given count and seed give the same robots bit for bit, and the first m robots of a
-larger ensemble are those of the smaller one.
+Robot i of an ensemble is drawn from its own generator, ``numpy.random.default_rng((seed, i))``,
+so a given seed gives the same robots bit for bit, and the first m robots of a larger ensemble
+are those of the smaller one.
 """
 
 from __future__ import annotations
@@ -27,6 +27,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from .servo import SERVO_PERIOD
+
 #: Link masses and inertias: +-5 %, a careful CAD model's error on a built robot.
 MASS_SPREAD = 0.05
 #: Friction coefficient of floor and soles: rubber on a dry floor ranges about this.
@@ -35,8 +37,9 @@ FRICTION_RANGE = (0.5, 0.9)
 JOINT_OFFSET = 0.01  # rad
 #: Actuator torque gain: +-5 %, a motor constant's spread over temperature.
 TORQUE_GAIN_SPREAD = 0.05
-#: Measurement delay: up to 3 ms, a bus cycle plus filtering on a hobby-grade joint.
-DELAY_RANGE = (0.0, 0.003)  # s
+#: Measurement delay: 0 to 3 samples of the 1 ms servo (a bus cycle plus filtering on a
+#: hobby-grade joint), drawn uniformly among them.
+DELAY_SAMPLES = (0, 3)
 ENSEMBLE_SEED = 20240  # fixed: the ensemble, like every replay, is reproducible bit for bit
 #: Bodies whose mass is perturbed: every body of the robot (MuJoCo body 0 is the world).
 ROBOT_BODIES = ("trunk", "thigh1", "shin1", "foot1", "thigh2", "shin2", "foot2")
@@ -45,13 +48,14 @@ ROBOT_BODIES = ("trunk", "thigh1", "shin1", "foot1", "thigh2", "shin2", "foot2")
 @dataclass(frozen=True)
 class ModelError:
     """One perturbed robot. mass_scale (7,) per ``ROBOT_BODIES``; joint_offset and torque_gain
-    (6,) in the actuator order; friction None keeps the model's; delay in s."""
+    (6,) in the actuator order; friction None keeps the model's; delay in s (a whole number of
+    servo samples), None the replay's own."""
 
     mass_scale: tuple[float, ...] = (1.0,) * 7
     friction: float | None = None
     joint_offset: tuple[float, ...] = (0.0,) * 6
     torque_gain: tuple[float, ...] = (1.0,) * 6
-    delay: float = 0.0
+    delay: float | None = None
 
     def describe(self) -> str:
         mass = np.asarray(self.mass_scale) - 1
@@ -59,7 +63,7 @@ class ModelError:
         return (f"mass {mass.min():+.1%}..{mass.max():+.1%}, friction {friction}, offsets "
                 f"|{np.abs(self.joint_offset).max() * 1e3:.1f}| mrad, torque gain "
                 f"{min(self.torque_gain):.3f}..{max(self.torque_gain):.3f}, delay "
-                f"{self.delay * 1e3:.1f} ms")
+                + ("the servo's" if self.delay is None else f"{self.delay * 1e3:.0f} ms"))
 
 
 NOMINAL = ModelError()
@@ -69,15 +73,18 @@ def sample_model_errors(count: int, *, seed: int = ENSEMBLE_SEED) -> tuple[Model
     """``count`` robots drawn uniformly from the ranges above (seeded)."""
     if count < 0:
         raise ValueError(f"ensemble size must be non-negative, got {count}")
-    rng = np.random.default_rng(seed)
-    mass = rng.uniform(1 - MASS_SPREAD, 1 + MASS_SPREAD, (count, len(ROBOT_BODIES)))
-    friction = rng.uniform(*FRICTION_RANGE, count)
-    offset = rng.uniform(-JOINT_OFFSET, JOINT_OFFSET, (count, 6))
-    gain = rng.uniform(1 - TORQUE_GAIN_SPREAD, 1 + TORQUE_GAIN_SPREAD, (count, 6))
-    delay = rng.uniform(*DELAY_RANGE, count)
-    return tuple(ModelError(mass_scale=tuple(mass[i]), friction=float(friction[i]),
-                            joint_offset=tuple(offset[i]), torque_gain=tuple(gain[i]),
-                            delay=float(delay[i])) for i in range(count))
+    return tuple(_robot(np.random.default_rng((seed, i))) for i in range(count))
+
+
+def _robot(rng: np.random.Generator) -> ModelError:
+    mass = rng.uniform(1 - MASS_SPREAD, 1 + MASS_SPREAD, len(ROBOT_BODIES))
+    friction = rng.uniform(*FRICTION_RANGE)
+    offset = rng.uniform(-JOINT_OFFSET, JOINT_OFFSET, 6)
+    gain = rng.uniform(1 - TORQUE_GAIN_SPREAD, 1 + TORQUE_GAIN_SPREAD, 6)
+    delay = int(rng.integers(DELAY_SAMPLES[0], DELAY_SAMPLES[1] + 1)) * SERVO_PERIOD
+    return ModelError(mass_scale=tuple(float(v) for v in mass), friction=float(friction),
+                      joint_offset=tuple(float(v) for v in offset),
+                      torque_gain=tuple(float(v) for v in gain), delay=delay)
 
 
 #: The families of model error, each with the ``ModelError`` fields it sets, in the order the
@@ -99,9 +106,9 @@ def perturbed_model(model: mujoco.MjModel, error: ModelError, *,
                     contact_geoms: tuple[str, ...]) -> mujoco.MjModel:
     """A copy of ``model`` with the error's masses, inertias and friction (on ``contact_geoms``,
     since MuJoCo takes the larger friction of a contact's two geoms). Gains, offsets and delay
-    are the controller's: ``replay`` applies them."""
+    are the servo's: ``replay`` applies them."""
     out = copy.deepcopy(model)
-    for name, scale in zip(ROBOT_BODIES, error.mass_scale):
+    for name, scale in zip(ROBOT_BODIES, error.mass_scale, strict=True):
         b = out.body(name).id
         out.body_mass[b] *= scale
         out.body_inertia[b] *= scale
@@ -111,6 +118,6 @@ def perturbed_model(model: mujoco.MjModel, error: ModelError, *,
     return out
 
 
-__all__ = ["DELAY_RANGE", "ENSEMBLE_SEED", "ERROR_FAMILIES", "FRICTION_RANGE", "JOINT_OFFSET",
+__all__ = ["DELAY_SAMPLES", "ENSEMBLE_SEED", "ERROR_FAMILIES", "FRICTION_RANGE", "JOINT_OFFSET",
            "MASS_SPREAD", "ModelError", "NOMINAL", "ROBOT_BODIES", "TORQUE_GAIN_SPREAD",
            "one_family", "perturbed_model", "sample_model_errors"]

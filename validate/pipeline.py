@@ -19,14 +19,16 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from .checks import (CheckStatus, Validation, pass_fraction, robustness_check, stay_up_fraction,
-                     stays_up, validate_trace)
+from .checks import CheckStatus, Validation, pass_fraction, robustness_check, stay_up_fraction, stays_up, validate_trace
 from .gaitfile import GaitPlan
 from .model_errors import ERROR_FAMILIES, ModelError, one_family, sample_model_errors
-from .replay import CONTACT_VARIANTS, ReplayOptions, SimTrace, replay, replay_batch
+from .mujoco_model import CONTACT_VARIANTS
+from .replay import ReplayOptions, SimTrace, replay, replay_batch
 
-#: Threads for the robustness ensemble: the machine's two cores.
-ENSEMBLE_THREADS = 2
+#: Processes for the robustness ensemble and the radii: the machine's two cores.
+ENSEMBLE_WORKERS = 2
+#: The ensemble a verdict of ``validate range`` asks for (``checks.ensemble_requirement``).
+ENSEMBLE_SIZE = 16
 
 
 @dataclass(frozen=True)
@@ -57,12 +59,14 @@ class Outcome:
 
 
 def validate_plan(plan: GaitPlan, options: ReplayOptions = ReplayOptions(), *,
-                  rrd: str | Path | None = None, spawn: bool = False, ensemble: int = 0) -> Outcome:
+                  rrd: str | Path | None = None, spawn: bool = False, ensemble: int = 0,
+                  workers: int = ENSEMBLE_WORKERS) -> Outcome:
     """Replay ``plan`` with ``options``, run every check, and record to ``rrd`` / a viewer.
 
     ``ensemble`` > 0 replays the plan on that many robots with model errors
     (``model_errors.sample_model_errors``), judges each with every check, and adds the
-    robustness check: every one of them must stay up.
+    robustness check (``checks.robustness_check``: enough of them stay up and pass), on
+    ``workers`` processes.
     """
     t0 = time.perf_counter()
     trace = replay(plan, options)
@@ -71,8 +75,8 @@ def validate_plan(plan: GaitPlan, options: ReplayOptions = ReplayOptions(), *,
     members: tuple[tuple[ModelError, Validation], ...] = ()
     if ensemble > 0:
         errors = sample_model_errors(ensemble)
-        traces = replay_batch(plan, options, errors, threads=ENSEMBLE_THREADS)
-        members = tuple((e, validate_trace(plan, tr)) for e, tr in zip(errors, traces))
+        traces = replay_batch(plan, options, errors, workers=workers)
+        members = tuple((e, validate_trace(plan, tr)) for e, tr in zip(errors, traces, strict=True))
         row = robustness_check(members)
         validation = replace(validation, checks=validation.checks + (row,))
     t2 = time.perf_counter()
@@ -116,7 +120,7 @@ def ensemble_by_family(plan: GaitPlan, options: ReplayOptions = ReplayOptions(),
     for family in ERROR_FAMILIES:
         robots = [one_family(e, family) for e in errors]
         validations = [validate_trace(plan, tr) for tr in
-                       replay_batch(plan, options, robots, threads=ENSEMBLE_THREADS)]
+                       replay_batch(plan, options, robots, workers=ENSEMBLE_WORKERS)]
         rows.append(FamilyRow(family=family, robots=len(validations),
                               stay_up=sum(map(stays_up, validations)),
                               passed=sum(v.status is CheckStatus.PASS for v in validations)))

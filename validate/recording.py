@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import logging
 import os
-
 from pathlib import Path
 
 import mujoco
@@ -35,8 +34,9 @@ from .checks import Validation
 from .coordinates import ACTUATED_JOINTS
 from .events import PART_NAMES
 from .gaitfile import GaitPlan
+from .mujoco_model import replay_model
 from .reference import ACTUATOR_QPOS
-from .replay import SimTrace, load_replay_model
+from .trace import SimTrace
 
 APPLICATION_ID = "biped_validation"
 TIMELINE = "sim_time"
@@ -120,7 +120,7 @@ def _time(t: np.ndarray) -> rr.TimeColumn:
 
 
 def _log_poses(rec: rr.RecordingStream, trace: SimTrace) -> None:
-    model = load_replay_model()
+    model = replay_model()
     every = max(1, int(round(POSE_PERIOD / trace.timestep)))
     idx = np.arange(0, trace.t.size, every)
     times = _time(trace.t[idx])

@@ -23,14 +23,12 @@ import numpy as np
 
 import gaitspec
 
-from .coordinates import ACTUATED_JOINTS, MUJOCO_JOINTS, absolute_to_mujoco
+from .coordinates import ACTUATOR_QPOS, MUJOCO_JOINTS, absolute_to_mujoco
 from .gaitfile import GaitPlan
 
 #: Relabelling permutation of the paper's coordinates and of the torque order (gaitspec).
 SWAP_COORDINATES = np.array(gaitspec.SWAP_COORDINATES)
 SWAP_JOINTS = np.array(gaitspec.SWAP_JOINTS)
-#: Index in MuJoCo's qpos of each actuated joint, in the actuator order.
-ACTUATOR_QPOS = np.array([MUJOCO_JOINTS.index(j) for j in ACTUATED_JOINTS])
 #: Index in MuJoCo's qpos of the trunk's x.
 ROOT_X = MUJOCO_JOINTS.index("root_x")
 CONTACT_CODES = {"none": 0, "heel": 1, "toe": 2, "flat": 3}
@@ -167,7 +165,7 @@ class StepSamples:
         """The samples of ``parts`` one after another (with ``counts``: the first
         ``counts[i]`` of part i)."""
         ends = [None] * len(parts) if counts is None else counts
-        return StepSamples(*(np.concatenate([getattr(p, f.name)[:m] for p, m in zip(parts, ends)])
+        return StepSamples(*(np.concatenate([getattr(p, f.name)[:m] for p, m in zip(parts, ends, strict=True)])
                              for f in fields(StepSamples)))
 
 

@@ -11,15 +11,14 @@ import math
 from dataclasses import asdict
 from pathlib import Path
 
-from .checks import Validation, pass_fraction
-from .events import DROPOUT_LOAD_FRACTION, DROPOUT_MAX_TIME
 from gaitspec import TORQUE_LIMIT_JOINTS, torque_limit_suffix
 from gaitspec.atomic import write_json_atomic
 
+from .checks import Validation, pass_fraction
+from .events import DROPOUT_LOAD_FRACTION, DROPOUT_MAX_TIME
 from .gait_source import DEFAULT_PROFILE, profile_suffix
 from .gaitfile import GaitPlan
-from .replay import ReplayOptions
-from .servo import SWING_ANKLE_KD, SWING_ANKLE_KP
+from .replay import ReplayOptions, controller_for
 
 REPORT_SCHEMA = "biped-validation/1"
 DEFAULT_REPORT_DIR = Path("reports") / "validation"
@@ -38,7 +37,7 @@ def table(validation: Validation) -> str:
     rows = [(c.name, c.measured, c.planned, c.tolerance, c.status.value.upper())
             for c in validation.checks]
     widths = [max(len(str(r[i])) for r in rows + [COLUMNS]) for i in range(len(COLUMNS))]
-    line = lambda r: "  ".join(str(v).ljust(w) for v, w in zip(r, widths)).rstrip()  # noqa: E731
+    line = lambda r: "  ".join(str(v).ljust(w) for v, w in zip(r, widths, strict=True)).rstrip()  # noqa: E731
     out = [line(COLUMNS), line(["-" * w for w in widths])]
     out += [line(r) for r in rows]
     return "\n".join(out)
@@ -81,7 +80,7 @@ def sensitivity_table(rows) -> str:
              f"{r.validation.passed_count}/{len(r.validation.checks)}",
              str(len(r.validation.dropouts)), _failed_text(r.validation)) for r in rows]
     widths = [max(len(x[i]) for x in body + [head]) for i in range(4)]
-    line = lambda r: "  ".join([v.ljust(w) for v, w in zip(r[:4], widths)] + [r[4]])  # noqa: E731
+    line = lambda r: "  ".join([v.ljust(w) for v, w in zip(r[:4], widths, strict=True)] + [r[4]])  # noqa: E731
     out = ["contact sensitivity: the same plan and controller under each contact variant",
            line(head), line(["-" * w for w in widths] + ["-" * len(head[4])])]
     out += [line(b) for b in body]
@@ -110,12 +109,12 @@ def _clean(obj):
 
 def report_document(plan: GaitPlan, validation: Validation, options: ReplayOptions, *,
                     source: str, wall_time: float | None = None, sensitivity=(),
-                    other_clock=None, ensemble=(), families=()) -> dict:
+                    other_clock=None, ensemble=(), families=(), radii=()) -> dict:
     """The JSON report; ``sensitivity``: ``pipeline.contact_sensitivity`` rows, if it ran;
     ``other_clock``: (clock name, Validation) of the same replay on the other clock;
     ``ensemble``: (ModelError, Validation) per robot of the robustness ensemble;
-    ``families``: ``pipeline.ensemble_by_family`` rows, if it ran."""
-    kp, kd = options.gains()
+    ``families``: ``pipeline.ensemble_by_family`` rows, if it ran; ``radii``:
+    ``radii.Radius`` per family, if they were found."""
     return _clean({
         "schema": REPORT_SCHEMA,
         "verdict": validation.status.value,
@@ -124,13 +123,11 @@ def report_document(plan: GaitPlan, validation: Validation, options: ReplayOptio
         "gait_file": str(plan.path),
         "source": source,
         "steps": options.steps,
-        "controller": {"kp": kp, "kd": kd, "feedforward": options.feedforward,
-                       "feedforward_scale": options.feedforward_scale, "clock": options.clock,
-                       "rear_compliance": options.rear_compliance,
-                       "swing_ankle": ([SWING_ANKLE_KP, SWING_ANKLE_KD] if options.swing_ankle
-                                       else None),
-                       "friction_override": options.friction,
-                       "joints": ["ankle1", "knee1", "hip1", "hip2", "knee2", "ankle2"]},
+        "servo": {"delay": options.delay},
+        "controller": {"kind": options.controller, "clock": options.clock,
+                       "feedforward_scale": options.feedforward_scale,
+                       "settings": controller_for(plan, options).settings,
+                       "friction_override": options.friction},
         "model": str(options.model_path),
         # The plan's, which the replay checked are the robot's (mujoco_model.check_torque_limits).
         "torque_limits": {joint: float(plan.robot["limits"][f"{joint}_torque"])
@@ -158,6 +155,8 @@ def report_document(plan: GaitPlan, validation: Validation, options: ReplayOptio
                         "failed": [c.name for c in v.failed()]} for e, v in ensemble],
             "by_family": [{"family": r.family, "stay_up_fraction": r.stay_up_fraction,
                            "pass_fraction": r.pass_fraction} for r in families]},
+        "radii": [{"family": r.family, "size": r.size, "unit": r.unit, "at_least": r.at_least,
+                   "evaluated": r.evaluated} for r in radii],
     })
 
 

@@ -1,85 +1,119 @@
-"""The joint servos: the model's six actuators as PD + feedforward servos, and their base gains.
+"""The robot's servo: what a robot's joint loop does between its controller and its motors.
 
-A servo applies g (ctrl - Kp q - Kd qd), clamped to the actuator's ``forcerange``: MuJoCo's
-affine bias ``biasprm = [0, -g Kp, -g Kd]`` with gain ``g`` (1 for the nominal robot, an
-actuator's torque-gain error otherwise). The controller (``controller``, ``replay``) puts the
-feedforward and the reference into ``ctrl``; the model checks (``model_check``) hold the robot
-with the same servos.
+This is the judge's. It was chosen with no plan in view, as a robot's joint loop is built, and
+every replay and model check runs under it; the controller (``controller``, the designer's) only
+decides which torque to ask for.
 
-Base gains (``DEFAULT_KP``, ``DEFAULT_KD``, per joint in the actuator order
-[ankle1, knee1, hip1, hip2, knee2, ankle2]) and why:
+- **Sampled.** The servo runs at ``SERVO_PERIOD`` (1 ms, 1 kHz, the model's time step). It
+  takes one torque per sample from the controller and holds it over the sample (zero-order
+  hold), however many physics steps the sample takes.
+- **Delayed.** The torque of sample k is computed from the measurements of sample k - D: a
+  measurement delay of D samples (``Servo.delay``, 1 ms by default: a bus cycle from the
+  encoders to the controller and back). The delay is a whole number of samples.
+- **Saturated.** The torque asked for is clamped at the Table IV limits (the model's
+  ``forcerange``); the motor applies its torque gain times that, clamped again at the limit.
+- **Motors, not servos inside MuJoCo.** The model's actuators are plain motors
+  (``mujoco_model.motor_model``): no feedback is hidden in MuJoCo's actuator bias, whose
+  damping ``implicitfast`` would integrate implicitly, more stably than any sampled loop.
 
-- Kp = 400 N*m/rad on every joint, the stiffness that holds the standing robot in the model
-  checks: the feedforward carries the motion and the feedback rejects the drift that the soft
-  contacts and impacts cause; at 400 an error of 25 mrad already asks for the knee's whole
-  10 N*m, 50 mrad for the ankle's 20 N*m.
-- Kd = 8 N*m*s/rad at hips and knees: damping ratio ~0.2 (hip, swing-leg inertia ~1.4 kg*m^2)
-  to ~0.45 (knee, ~0.2 kg*m^2); larger values turn the planned velocity jump at each impact
-  (up to 5 rad/s) into torque spikes that saturate the actuators.
-- Kd = 0.25 N*m*s/rad at the ankles: the derivative term acts straight on the foot, whose
-  inertia about the ankle is only 0.0027 kg*m^2; larger values make the swing foot's toe catch
-  the floor early in the swing of the walkable plans (docs/decisions.md).
+What the controller may read, sample by sample (``measured_state``, ``event_signals``):
 
-The swing ankle (``SWING_ANKLE_KP``, ``SWING_ANKLE_KD``: a replay with ``ReplayOptions.swing_ankle``
-gives them to the swing leg's ankle in single support, ``controller.phase_gains``; off by default,
-for the reason given there). A loaded foot moves the whole robot, whose inertia
-keeps the ankle's servo slow; a foot in the air has only its own, ``FOOT_PITCH_INERTIA``, and
-with the base gains its servo rings at sqrt(400 / 0.0027) = 385 rad/s. A measurement delay d
-takes Kp d of a servo's damping (``model_errors``): at the base gains 1 ms already takes more
-than the ankle's 0.25. So the swing ankle's gains come from a delay budget ``DELAY_BUDGET`` and a
-damping ratio ``SWING_ANKLE_DAMPING_RATIO`` zeta, by one rule: the servo of the free foot, of
-inertia I, has the bandwidth w = zeta / d at which the budget's delay takes half its damping,
+- the **state** (18, MuJoCo's coordinate order ``[x, z, pitch, hip1, knee1, ankle1, hip2, knee2,
+  ankle2]`` then their rates), at the start of the sample:
+  - joint encoders: the six actuated joints' angles, with the robot's encoder offsets
+    (``model_errors``), and their rates;
+  - an IMU on the trunk: its pitch and pitch rate;
+  - the base (the hip) position and velocity, x and z. A robot obtains them from the stance
+    foot's kinematics (the encoders and the IMU place the hip relative to the sole on the
+    floor) or from a state estimator; the validator idealises that estimate and gives the true
+    values;
+- the **event signals** (6): each sole's load on the floor (a load cell or foot switch, N), each
+  toe's height above the floor and each sole point's x (from the same kinematics, m), as the
+  physics reported them for the sample before: a contact force is known only once the sample
+  that produced it has run.
 
-    Kp = I w^2,  Kd = 2 zeta I w,  so that Kp d = Kd / 2,
-
-with zeta = 0.7 (the usual well-damped servo): w = 233 rad/s, Kp = 147 N*m/rad,
-Kd = 0.88 N*m*s/rad. Hips and knees already satisfy Kp d <= Kd / 2 (400 x 0.003 = 1.2 against
-8); the loaded ankles keep the base gains.
+Both reach the controller D samples late. Before the first sample the controller holds the
+first measurement (the robot starts at rest in a known state).
 """
 
 from __future__ import annotations
 
-import copy
+import math
+from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 
-#: Proportional gains, N*m/rad, actuator order [ankle1, knee1, hip1, hip2, knee2, ankle2].
-DEFAULT_KP = (400.0, 400.0, 400.0, 400.0, 400.0, 400.0)
-#: Derivative gains, N*m*s/rad, same order (small at the ankles: see above).
-DEFAULT_KD = (0.25, 8.0, 8.0, 8.0, 8.0, 0.25)
+from .coordinates import ACTUATOR_QPOS, MUJOCO_JOINTS
+from .sensors import FEET, SensorLayout
 
-#: Pitch inertia of a foot about its ankle, kg*m^2: the model's foot (0.7 kg, centre 3.2 cm from
-#: the ankle, 0.002 about its centre), as the controller knows the robot.
-FOOT_PITCH_INERTIA = 0.0027
-#: The measurement delay the servos are designed to tolerate: a bus cycle plus filtering on a
-#: hobby-grade joint (the robustness ensemble draws delays up to this).
-DELAY_BUDGET = 0.003  # s
-#: Damping ratio of the swing ankle's servo about the free foot: a well-damped servo.
-SWING_ANKLE_DAMPING_RATIO = 0.7
-#: Bandwidth of the swing ankle's servo: the delay budget then takes half its damping.
-SWING_ANKLE_BANDWIDTH = SWING_ANKLE_DAMPING_RATIO / DELAY_BUDGET  # rad/s
-#: The swing ankle's gains, N*m/rad and N*m*s/rad (see the module docstring).
-SWING_ANKLE_KP = FOOT_PITCH_INERTIA * SWING_ANKLE_BANDWIDTH**2
-SWING_ANKLE_KD = 2 * SWING_ANKLE_DAMPING_RATIO * FOOT_PITCH_INERTIA * SWING_ANKLE_BANDWIDTH
+#: s: the servo's sample period, the model's 1 ms step: a 1 kHz joint loop.
+SERVO_PERIOD = 0.001
+#: s: the measurement delay by default: one sample, a bus cycle from the encoders to the
+#: controller and back.
+DEFAULT_DELAY = 0.001
+#: s: a delay within this of a whole number of samples is that number (command-line input).
+DELAY_ROUNDING = 1e-9
+#: Length of the state the controller reads: MuJoCo's nine coordinates and their rates.
+STATE_SIZE = 2 * len(MUJOCO_JOINTS)
+#: The event signals, in order: load of sole 1, 2 (N); height of toe 1, 2 (m); x of sole 1, 2 (m).
+EVENT_SIGNALS = ("load1", "load2", "toe_height1", "toe_height2", "sole_x1", "sole_x2")
 
 
-def with_pd(model: mujoco.MjModel, kp, kd, *, torque_gain=1.0) -> mujoco.MjModel:
-    """A copy of ``model`` whose actuators apply g (ctrl - kp q - kd qd), clamped to forcerange.
+@dataclass(frozen=True, kw_only=True)
+class Servo:
+    """The robot's joint loop. ``delay``: s, a whole number of ``period``s; ``period``: s."""
 
-    kp, kd, torque_gain: one number or (6,) in the actuator order. The caller's model keeps
-    its own actuators.
-    """
-    kp = np.broadcast_to(np.asarray(kp, dtype=float), (model.nu,))
-    kd = np.broadcast_to(np.asarray(kd, dtype=float), (model.nu,))
-    g = np.broadcast_to(np.asarray(torque_gain, dtype=float), (model.nu,))
-    servo = copy.deepcopy(model)
-    servo.actuator_gaintype[:] = mujoco.mjtGain.mjGAIN_FIXED
-    servo.actuator_gainprm[:, 0] = g
-    servo.actuator_biastype[:] = mujoco.mjtBias.mjBIAS_AFFINE
-    servo.actuator_biasprm[:, :3] = np.stack([np.zeros(model.nu), -g * kp, -g * kd], axis=1)
-    return servo
+    delay: float = DEFAULT_DELAY
+    period: float = SERVO_PERIOD
+
+    def __post_init__(self):
+        if not (math.isfinite(self.period) and self.period > 0):
+            raise ValueError(f"servo period must be a positive time, got {self.period!r}")
+        if not (math.isfinite(self.delay) and self.delay >= 0):
+            raise ValueError(f"delay must be a non-negative time, got {self.delay!r}")
+        samples = self.delay / self.period
+        if abs(samples - round(samples)) > DELAY_ROUNDING / self.period:
+            raise ValueError(f"delay must be a whole number of {self.period * 1e3:g} ms samples, "
+                             f"got {self.delay * 1e3:g} ms")
+
+    @property
+    def delay_samples(self) -> int:
+        """D: how many samples old the controller's measurements are."""
+        return int(round(self.delay / self.period))
+
+    def physics_steps(self, timestep: float) -> int:
+        """Physics steps of ``timestep`` s per servo sample (a whole number)."""
+        steps = self.period / timestep
+        if abs(steps - round(steps)) > 1e-9 or round(steps) < 1:
+            raise ValueError(f"the servo's {self.period * 1e3:g} ms period is not a whole number "
+                             f"of the model's {timestep * 1e3:g} ms steps")
+        return int(round(steps))
 
 
-__all__ = ["DEFAULT_KD", "DEFAULT_KP", "DELAY_BUDGET", "FOOT_PITCH_INERTIA", "SWING_ANKLE_BANDWIDTH",
-           "SWING_ANKLE_DAMPING_RATIO", "SWING_ANKLE_KD", "SWING_ANKLE_KP", "with_pd"]
+def encoder_offsets(joint_offset) -> np.ndarray:
+    """(18,) what the encoders add to the state: each actuated joint's offset (6, actuator
+    order) on its angle, nothing elsewhere."""
+    out = np.zeros(STATE_SIZE)
+    out[ACTUATOR_QPOS] = np.asarray(joint_offset, dtype=float)
+    return out
+
+
+def event_columns(layout: SensorLayout) -> np.ndarray:
+    """(6,) the sensordata columns of ``EVENT_SIGNALS`` (loads as the soles' forces on the floor,
+    so negated: ``event_signals``)."""
+    return np.array([layout.foot_load(i) for i in FEET]
+                    + [layout.point_height("toe", i) for i in FEET]
+                    + [layout.point_x("sole", i) for i in FEET])
+
+
+#: Sign of each event column: the contact sensor gives the sole's force on the floor.
+EVENT_SIGNS = np.array([-1.0, -1.0, 1.0, 1.0, 1.0, 1.0])
+
+
+def event_signals(sensordata_row: np.ndarray, columns: np.ndarray) -> np.ndarray:
+    """(6,) ``EVENT_SIGNALS`` from one sensordata row."""
+    return EVENT_SIGNS * sensordata_row[columns]
+
+
+__all__ = ["DEFAULT_DELAY", "EVENT_SIGNALS", "SERVO_PERIOD", "STATE_SIZE", "Servo",
+           "encoder_offsets", "event_columns", "event_signals"]

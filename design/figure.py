@@ -1,9 +1,10 @@
-"""The validated range against the feasible range, per gait (``validate range --figure``).
+"""The validated range against the feasible range, per gait (``design range --figure``).
 
-One row of markers per gait and profile: every grid speed at which the paper profile is feasible
-(from the golden feasibility table), at which the walkable profile is feasible, and at which it
-is validated in MuJoCo (every check over the design steps); the contiguous validated range is
-drawn as a bar under its points.
+One row of markers per gait: every grid speed at which the paper profile is feasible (from the
+golden feasibility table), at which the walkable profile is feasible, at which the nominal
+robot passes every check over the design steps, and at which the design is validated (the
+nominal robot and the model-error ensemble); the contiguous validated range is drawn as a bar
+under its points.
 """
 
 from __future__ import annotations
@@ -24,11 +25,11 @@ def _speeds(rows: dict, key: str) -> list[float]:
 
 
 def plot_validated_range(doc: dict, path: str | Path, *, paper: dict | None = None) -> Path:
-    """Draw the figure for a ``validate range`` document (and the paper's feasibility table)."""
+    """Draw the figure for a ``design range`` document (and the paper's feasibility table)."""
     gaits = sorted(doc["gaits"], key=int)
     fig, axes = plt.subplots(len(gaits), 1, figsize=(8, 1.9 * len(gaits) + 0.8), sharex=True,
                              squeeze=False)
-    for ax, g in zip(axes[:, 0], gaits):
+    for ax, g in zip(axes[:, 0], gaits, strict=True):
         entry = doc["gaits"][g]
         rows = entry["speeds"]
         lines = []
@@ -36,12 +37,15 @@ def plot_validated_range(doc: dict, path: str | Path, *, paper: dict | None = No
             lines.append(("paper: feasible", _speeds(paper["gaits"][g]["speeds"], "feasible"),
                           "o", "0.6"))
         lines.append((f"{doc['profile']}: feasible", _speeds(rows, "feasible"), "o", "tab:blue"))
-        lines.append((f"{doc['profile']}: validated", _speeds(rows, "validated"), "s", "tab:green"))
-        for y, (label, speeds, marker, color) in enumerate(lines):
+        nominal = sorted(float(v) for v, r in rows.items()
+                         if r.get("feasible") and r.get("checks_passed") == r.get("checks_total"))
+        lines.append(("nominal robot passes", nominal, "D", "tab:olive"))
+        lines.append(("validated (with the ensemble)", _speeds(rows, "validated"), "s", "tab:green"))
+        for y, (_label, speeds, marker, color) in enumerate(lines):
             ax.plot(speeds, [y] * len(speeds), marker, color=color, ms=6, ls="none")
         # Speeds the range tried: not feasible (x on the feasible row), feasible but not
         # validated (x on the validated row).
-        y_feasible, y_validated = len(lines) - 2, len(lines) - 1
+        y_feasible, y_validated = len(lines) - 3, len(lines) - 1
         tried_infeasible = sorted(float(v) for v, r in rows.items() if not r.get("feasible"))
         not_validated = sorted(float(v) for v, r in rows.items()
                                if r.get("feasible") and not r.get("validated"))
@@ -71,8 +75,9 @@ def figure_title(doc: dict) -> str:
     """The figure's title: what is judged, and the robot where its torque limits are not
     Table IV's (a range made with ``--torque-limit``)."""
     robot = ", ".join(f"{joint} {limit:g} N·m" for joint, limit in doc.get("torque_limits", {}).items())
-    return (f"Validated in MuJoCo (every check over {doc['steps']} steps) against feasible; "
-            "x: tried, not so" + (f"\nrobot with {robot} instead of Table IV's" if robot else ""))
+    return (f"Validated in MuJoCo (every check over {doc['steps']} steps under the robot's servo, "
+            f"and {doc.get('ensemble_size', 0)} robots with model errors)\nagainst feasible; "
+            "x: tried, not so" + (f"; robot with {robot} instead of Table IV's" if robot else ""))
 
 
 def plot_from_files(range_path: Path, figure: Path, paper_table: Path | None) -> Path:

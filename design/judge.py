@@ -1,0 +1,103 @@
+"""The judge's verdict on a designed gait, as the designer asks for it: one typed call.
+
+``judge(document)`` reads the gait document as the validator reads a gait file
+(``validate.gaitfile``) and asks ``validate.pipeline.validate_plan`` for what "validated"
+means (``docs/validation.md``): the nominal robot over ``STEPS`` steps with the servo's 1 ms
+delay, and ``ENSEMBLE`` seeded robots with model errors (at least 15 in 16 stay up and 12 in 16
+pass every check). It also replays the nominal robot with ``LONG_DELAY`` of delay, and the plan
+with its torques at 60 % and at 0 (a plan too weak to walk must fail); a design is validated
+when all of these hold. The verdict lists the failed checks by how many of the replays failed
+each, the nominal robot's first.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, replace
+
+from validate.checks import Check, CheckStatus, Validation, stays_up
+from validate.gaitfile import GaitPlan, parse_gait_document
+from validate.pipeline import ENSEMBLE_SIZE, validate_plan
+from validate.replay import ReplayOptions
+
+#: Steps a design is judged over.
+STEPS = 10
+#: Robots of the ensemble a verdict asks for.
+ENSEMBLE = ENSEMBLE_SIZE
+#: s: the longer delay every validated speed must also walk with (the ensemble's longest).
+LONG_DELAY = 0.003
+#: The feedforward scales of the replays that must fail: the plan's torques at 60 % and none.
+WEAK_SCALES = (0.6, 0.0)
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """What the judge said of one plan: ``nominal`` (with the ensemble's robustness row when an
+    ensemble ran), ``long_delay``, ``weak`` (per ``WEAK_SCALES``) and ``ensemble`` (the
+    robots' validations)."""
+
+    nominal: Validation
+    long_delay: Validation
+    weak: tuple[Validation, ...]
+    ensemble: tuple[Validation, ...]
+
+    @property
+    def validated(self) -> bool:
+        """Every check of the nominal replay passes, the robustness row included; with the
+        longer delay too; and the weak plans fail (a speed the table calls validated walks
+        with the ensemble's longest delay, and walks on the plan's torques)."""
+        return (self.nominal.status is CheckStatus.PASS
+                and self.long_delay.status is CheckStatus.PASS and self.weak_plans_fail)
+
+    @property
+    def weak_plans_fail(self) -> bool:
+        return all(v.status is CheckStatus.FAIL for v in self.weak)
+
+    @property
+    def ensemble_up(self) -> int:
+        return sum(map(stays_up, self.ensemble))
+
+    @property
+    def ensemble_passed(self) -> int:
+        return sum(v.status is CheckStatus.PASS for v in self.ensemble)
+
+    @property
+    def nominal_passed(self) -> int:
+        """Checks of the nominal replay that pass, the robustness row left out."""
+        return sum(c.passed for c in self.nominal.checks if c.name != Check.ROBUSTNESS.value)
+
+    def score(self) -> tuple:
+        """Orders verdicts: validated first, then the nominal replay's passes, the ensemble's
+        passes and the robots that stay up."""
+        return (self.validated, self.nominal_passed, self.ensemble_passed, self.ensemble_up)
+
+    def failures(self) -> list[tuple[Check, int]]:
+        """Each failed check with how many replays failed it: the nominal robot's failures
+        first (in the judge's order), then those of the ensemble and of the longer delay, most
+        frequent first."""
+        own = [Check(c.name) for c in self.nominal.failed() if c.name != Check.ROBUSTNESS.value]
+        if own:
+            return [(check, 1) for check in own]
+        counts = Counter(Check(c.name) for v in (*self.ensemble, self.long_delay)
+                         for c in v.failed())
+        return sorted(counts.items(), key=lambda kv: (-kv[1], list(Check).index(kv[0])))
+
+
+def plan_of(document: dict, name: str = "<design>") -> GaitPlan:
+    """The validator's reading of a gait document."""
+    return parse_gait_document(document, name)
+
+
+def judge(plan: GaitPlan, *, ensemble: int = ENSEMBLE, workers: int = 1,
+          options: ReplayOptions | None = None) -> Verdict:
+    """The verdict on ``plan`` (the module docstring); the ensemble on ``workers`` processes."""
+    options = options or ReplayOptions(steps=STEPS)
+    nominal = validate_plan(plan, options, ensemble=ensemble, workers=workers)
+    long_delay = validate_plan(plan, replace(options, delay=LONG_DELAY)).validation
+    weak = tuple(validate_plan(plan, replace(options, feedforward_scale=s)).validation
+                 for s in WEAK_SCALES)
+    return Verdict(nominal=nominal.validation, long_delay=long_delay, weak=weak,
+                   ensemble=tuple(v for _, v in nominal.ensemble))
+
+
+__all__ = ["ENSEMBLE", "LONG_DELAY", "STEPS", "Verdict", "WEAK_SCALES", "judge", "plan_of"]
