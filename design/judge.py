@@ -73,14 +73,13 @@ class Verdict:
 
     def failures(self) -> list[tuple[Check, int]]:
         """Each failed check with how many replays failed it: the nominal robot's failures
-        first (in the judge's order), then those of the ensemble and of the longer delay, most
-        frequent first."""
+        first (in the judge's order), then the others of the ensemble and of the longer delay,
+        most frequent first."""
         own = [Check(c.name) for c in self.nominal.failed() if c.name != Check.ROBUSTNESS.value]
-        if own:
-            return [(check, 1) for check in own]
         counts = Counter(Check(c.name) for v in (*self.ensemble, self.long_delay)
-                         for c in v.failed())
-        return sorted(counts.items(), key=lambda kv: (-kv[1], list(Check).index(kv[0])))
+                         for c in v.failed() if Check(c.name) not in own)
+        return [(check, 1) for check in own] + sorted(
+            counts.items(), key=lambda kv: (-kv[1], list(Check).index(kv[0])))
 
 
 def plan_of(document: dict, name: str = "<design>") -> GaitPlan:

@@ -97,6 +97,9 @@ RAISES = (
     # A slide: first of a rear foot pulled off the floor while still loaded (let it leave
     # nearly unloaded), then more friction reserve.
     Raise(Check.SWING_SLIP_SPEED, Margin.LIFTOFF_LOAD, 0.5, 0.02, scale=True, start=0.2),
+    # A rear toe that leaves off its planned time still carried load there: let it leave nearly
+    # unloaded, so that its lift-off is the plan's.
+    Raise(Check.LIFTOFF, Margin.LIFTOFF_LOAD, 0.5, 0.02, scale=True, start=0.2),
     *_alike((Check.SWING_SLIP_SPEED, Check.STANCE_SLIP_SPEED), Margin.FRICTION, 0.1, 0.5),
     # Feedback doing the plan's work, or a plan tracked badly: more torque reserve.
     *_alike((Check.FEEDBACK_SHARE, Check.TRACKING_PEAK), Margin.TORQUE, 0.05, 0.3),

@@ -8,12 +8,12 @@
 2. the judge (``judge``) replays the gait: the nominal robot, the ensemble, the longer delay and
    the weak plans;
 3. where the gait is not validated, the margin of the first ``margins.RAISES`` row that answers
-   a failed check of the best round so far (the nominal robot's, else the ensemble's most
-   frequent) is raised once and the speed solved again from that round, for at most ``rounds``
-   raises; a raise that made the verdict worse is not built on, and the next row is tried from
-   the best round instead; a raise that moved nothing (its margin was not binding) is not
-   judged and not counted. The round with the best verdict (``judge.Verdict.score``) is the
-   design.
+   a failed check of the best round so far (the nominal robot's first, then the ensemble's and
+   the longer delay's, most frequent first) is raised once and the speed solved again from that
+   round, for at most ``rounds`` raises; a raise that made the verdict worse is not built on,
+   and the next row is tried from the best round instead; a raise that moved nothing (its
+   margin was not binding) is not judged and not counted. The round with the best verdict
+   (``judge.Verdict.score``) is the design.
 
 The design is a deterministic function of the request. Its gait document carries a ``design``
 entry (the profile, the margins raised and why, the knots, the split, the controller and its

@@ -8,25 +8,26 @@ import pytest
 from validate.controller import SWAP_STATE, SWAP_TORQUE, ControllerTables, PhaseTable, WalkingController
 from validate.servo import EVENT_SIGNALS
 
-N_DS, N_SS, LATE = 6, 12, 4
+N_DS, N_SS, LATE, SETTLE = 6, 12, 4, 3
 
 
-def _phase(planned, rows, seed, *, predicts=False, a=None, b=None):
+def _phase(planned, rows, seed, *, predicts=False, a=None, b=None, flat=None):
     rng = np.random.default_rng(seed)
     return PhaseTable(reference=rng.standard_normal((rows, 18)),
                       feedforward=rng.standard_normal((rows, 6)),
                       gain=0.1 * rng.standard_normal((rows, 6, 18)), planned=planned,
                       a=None if not predicts else np.repeat(a[None], rows, 0),
                       b=None if not predicts else np.repeat(b[None], rows, 0),
-                      u_nominal=None if not predicts else np.zeros((rows, 6)))
+                      u_nominal=None if not predicts else np.zeros((rows, 6)),
+                      flat=None if flat is None else np.repeat(np.array(flat)[None], rows, 0))
 
 
-def _tables(gait=1, clock="event", **kw):
+def _tables(gait=1, clock="event", *, flat_ds=None, flat_ss=None, **kw):
     return ControllerTables(kind="lqr", gait=gait, clock=clock, period=0.001,
-                            ds=_phase(N_DS, N_DS + LATE + 1, 1, **kw),
-                            ss=_phase(N_SS, N_SS + LATE + 1, 2, **kw), late=LATE,
+                            ds=_phase(N_DS, N_DS + LATE + 1, 1, flat=flat_ds, **kw),
+                            ss=_phase(N_SS, N_SS + LATE + 1, 2, flat=flat_ss, **kw), late=LATE,
                             touchdown_load=22.0, touchdown_onset=4.4, forefoot_height=0.001,
-                            guard=0.5, step_length=0.3)
+                            guard=0.5, step_length=0.3, settle=SETTLE)
 
 
 def _events(load1=100.0, load2=0.0, toe1=0.0, toe2=0.05, x1=0.0, x2=0.3):
@@ -75,6 +76,71 @@ def test_the_prediction_recovers_the_present_state_of_a_linear_robot(delay):
         if k >= delay:
             np.testing.assert_allclose(u, expected, atol=1e-9)
         x = a @ x + b @ u
+
+
+# MuJoCo state indices: the trunk pitch and leg 1's, leg 2's hip, knee and ankle angles.
+PITCH, LEG1, LEG2 = 2, [3, 4, 5], [6, 7, 8]
+
+
+def _measured(tables, phase, row, offsets):
+    """A measurement equal to ``phase``'s reference row ``row`` (its x at anchor 0) but for
+    each leg's angles, which read ``offsets`` (2, 3) more: a robot on its reference."""
+    y = getattr(tables, phase).reference[row].copy()
+    y[LEG1] += offsets[0]
+    y[LEG2] += offsets[1]
+    return y
+
+
+def test_the_offset_estimate_is_each_legs_sum_read_from_its_flat_sole_and_corrects_the_law():
+    # Sole 1 flat all along, sole 2 only in double support (read at the first sample alone).
+    tables = _tables(flat_ds=[True, True], flat_ss=[True, False])
+    offsets = np.array([[0.004, -0.002, 0.007], [0.001, 0.003, -0.006]])
+    ctl = _controller(tables)
+    ctl.begin(_events(x1=0.0))
+    u = []
+    for k in range(N_DS + N_SS - 2):  # step 0's double support, then most of its single support
+        phase, row = ("ds", k) if k < N_DS else ("ss", k - N_DS)
+        u.append(ctl.control(k, _measured(tables, phase, row, offsets), _events(x1=0.0)))
+        if k == 0:  # both soles flat at the first sample: both sums read
+            np.testing.assert_allclose(ctl.offset_estimate, offsets.sum(axis=1), atol=1e-15)
+    np.testing.assert_allclose(ctl.offset_estimate, offsets.sum(axis=1), atol=1e-15)
+    # The law reads each leg's angles less a third of its sum.
+    k = N_DS + 5
+    y = _measured(tables, "ss", 5, offsets)
+    y[LEG1] -= offsets[0].sum() / 3
+    y[LEG2] -= offsets[1].sum() / 3
+    expected = tables.ss.feedforward[5] + tables.ss.gain[5] @ (tables.ss.reference[5] - y)
+    np.testing.assert_allclose(u[k], expected, atol=1e-12)
+
+
+@pytest.mark.parametrize("case", ["double support", "settling", "unloaded"])
+def test_the_offset_estimate_reads_no_sole_it_cannot_trust(case):
+    # After the first sample: nothing in double support, in the first SETTLE samples of single
+    # support, or from a sole below the touchdown load.
+    tables = _tables(flat_ds=[True, True], flat_ss=[True, True])
+    ctl = _controller(tables)
+    ctl.begin(_events(x1=0.0))
+    ctl.control(0, _measured(tables, "ds", 0, np.zeros((2, 3))), _events())
+    offsets = np.full((2, 3), 0.004)
+    samples = {"double support": range(1, N_DS), "settling": range(N_DS, N_DS + SETTLE),
+               "unloaded": range(N_DS, N_DS + N_SS - 2)}[case]
+    load = 10.0 if case == "unloaded" else 100.0
+    for k in range(1, samples.stop):
+        phase, row = ("ds", k) if k < N_DS else ("ss", k - N_DS)
+        ctl.control(k, _measured(tables, phase, row, offsets if k in samples else np.zeros((2, 3))),
+                    _events(load1=load, load2=load))
+    np.testing.assert_array_equal(ctl.offset_estimate, np.zeros(2))
+
+
+def test_tables_without_flat_soles_make_no_offset_estimate():
+    tables = _tables()
+    ctl = _controller(tables)
+    ctl.begin(_events(x1=0.0))
+    y = _measured(tables, "ds", 0, np.full((2, 3), 0.01))
+    u = ctl.control(0, y, _events())
+    expected = tables.ds.feedforward[0] + tables.ds.gain[0] @ (tables.ds.reference[0] - y)
+    np.testing.assert_allclose(u, expected, atol=1e-12)
+    assert not ctl.estimates and np.array_equal(ctl.offset_estimate, np.zeros(2))
 
 
 def test_a_touchdown_is_dated_back_to_the_start_of_the_loads_rise():

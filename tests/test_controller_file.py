@@ -50,6 +50,8 @@ def run_file(path, model, qpos0, qvel0):  # noqa: C901 - one function, read as t
     signals = [_events(model, data, soles, toes, points)]
     measured, sent, used, trajectory = [], [], [], []
     step, phase, k0, anchor, end, k = 0, "ds", 0, signals[0][4], None, 0
+    legs = {0: [2, 3, 4, 5], 1: [2, 6, 7, 8]}  # a sole's pitch: trunk pitch plus its leg's angles
+    pitch_sum, pitch_count = np.zeros(2), np.zeros(2)
 
     def row(s, p, i, a, name):
         """The (relabelled, anchored) row ``name`` of sample i of phase p on step s."""
@@ -101,6 +103,19 @@ def run_file(path, model, qpos0, qvel0):  # noqa: C901 - one function, read as t
         used.append((step, phase, k - k0, anchor))
         s, p, i, a = used[k]
         r = row(s, p, i, a, "reference")
+        if "flat" in tables["ds"]:
+            sm, pm, im, am = used[m]
+            flags = tables[pm]["flat"][min(im, len(tables[pm]["flat"]) - 1)]
+            flags = flags[::-1] if sm % 2 else flags
+            rm = row(sm, pm, im, am, "reference")
+            for leg in (0, 1):
+                loaded = pm == "ss" and im >= meta["settle_samples"] and e[leg] > meta["touchdown_load"]
+                if (k == 0 or m >= 1) and flags[leg] and (k == 0 or loaded):
+                    pitch_sum[leg] += y[legs[leg]].sum() - rm[legs[leg]].sum()
+                    pitch_count[leg] += 1
+            y = y.copy()
+            for leg in (0, 1):
+                y[legs[leg][1:]] -= pitch_sum[leg] / max(pitch_count[leg], 1) / 3
         if meta["predicts"] and delay > 0:
             d = y - row(*used[m][:3], used[m][3], "reference")
             for j in range(m, k):
@@ -138,7 +153,7 @@ def test_the_file_holds_the_tables_as_they_were(walkable_gait1, tmp_path):
     meta, loaded = load_controller(path)
     assert meta["schema"] == "biped-controller/1" and meta["delay_samples"] == 1
     for phase in ("ds", "ss"):
-        for key in ("reference", "feedforward", "gain", "a", "b", "u_nominal"):
+        for key in ("reference", "feedforward", "gain", "a", "b", "u_nominal", "flat"):
             assert np.array_equal(getattr(getattr(loaded, phase), key), getattr(getattr(tables, phase), key))
     assert loaded.touchdown_load == tables.touchdown_load and loaded.gait == tables.gait
 

@@ -71,6 +71,10 @@ def test_the_first_answering_row_is_raised_and_gait_2s_landing_is_its_heels():
 def test_the_verdict_reads_the_nominal_robots_failures_first_then_the_ensembles():
     own = _verdict([Check.LIFTOFF, Check.TOUCHDOWN_TIME])
     assert own.failures() == [(Check.TOUCHDOWN_TIME, 1), (Check.LIFTOFF, 1)]  # the judge's order
+    # The ensemble's follow, each check once: a nominal failure no row answers does not end
+    # the search while the ensemble fails a check one does.
+    both = _verdict([Check.LIFTOFF], ensemble_failed=[Check.LANDING_KIND, Check.LIFTOFF], passing=10)
+    assert both.failures() == [(Check.LIFTOFF, 1), (Check.LANDING_KIND, 6)]
     robots = _verdict(ensemble_failed=[Check.LANDING_KIND], passing=10)
     assert robots.failures() == [(Check.LANDING_KIND, 6)]
     assert not robots.validated and robots.ensemble_passed == 10 and robots.ensemble_up == 16

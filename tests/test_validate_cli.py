@@ -4,6 +4,7 @@ the designed gait is replayed and judged as the range judged it; elsewhere the c
 used, or the optimiser is run (as a subprocess) and its gait cached."""
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -146,6 +147,8 @@ def test_replay_prints_the_table_and_writes_the_report(capsys, tmp_path, monkeyp
     header = next(line for line in out.splitlines() if line.startswith("check"))
     assert header.split() == ["check", "measured", "planned", "tolerance", "result"]
     assert f"verdict: {doc['verdict'].upper()}" in out
+    assert re.search(r"^encoder offsets read from the flat soles \(each leg's sum\): "
+                     r"leg 1 [+-]\d+\.\d\d mrad, leg 2 [+-]\d+\.\d\d mrad$", out, re.MULTILINE)
     assert f"wrote {Path('reports/validation/gait1_v0.50.json')}" in out
 
 

@@ -156,6 +156,26 @@ def test_actuator_order_matches_qpos():
     assert list(ACTUATOR_QPOS) == joints
 
 
+#: rad: how far the controller's estimate of a leg's encoder-offset sum may be from the truth:
+#: a loaded sole's soft-contact tilt on another robot differs from the nominal's by a fraction
+#: of a milliradian, a twentieth of the offsets' spread.
+OFFSET_ESTIMATE_TOLERANCE = 5e-4
+
+
+def test_the_controller_estimates_each_legs_encoder_offsets_from_its_flat_sole(walkable_gait1):
+    from validate.coordinates import ACTUATED_JOINTS
+    from validate.model_errors import ModelError
+
+    offsets = (0.006, -0.009, 0.004, 0.008, 0.003, -0.007)
+    trace = replay(walkable_gait1, ReplayOptions(steps=4), error=ModelError(joint_offset=offsets))
+    # Each leg's sum, from the actuator names (the joints whose names end in the leg's number).
+    truth = [sum(o for o, name in zip(offsets, ACTUATED_JOINTS, strict=True) if name.endswith(str(leg)))
+             for leg in (1, 2)]
+    np.testing.assert_allclose(trace.offset_estimate, truth, atol=OFFSET_ESTIMATE_TOLERANCE)
+    nominal = replay(walkable_gait1, ReplayOptions(steps=4))
+    np.testing.assert_allclose(nominal.offset_estimate, 0.0, atol=OFFSET_ESTIMATE_TOLERANCE)
+
+
 def test_the_ensemble_is_reproducible_and_independent_of_the_processes(walkable_gait1):
     from validate.model_errors import sample_model_errors
     from validate.replay import replay_batch

@@ -17,11 +17,31 @@ it is (i = k - k0, k0 the phase's start):
 - r_p[i] (18): the reference state, its x measured from the stance sole's x at the step's start
   (the anchor a: r's x is r_p[i][0] + a);
 - K_p[i] (6, 18): the feedback gains;
-- x_hat_k: the state now, predicted from the measurement y_{k-D} (``servo``: D samples old) by
-  the tables' own linearisation: d = y_{k-D} - r(k-D), then for j = k-D ... k-1
+- x_hat_k: the state now, predicted from the measurement y_{k-D} (``servo``: D samples old;
+  its leg angles corrected by the offset estimate, below) by the tables' own linearisation:
+  d = y_{k-D} - r(k-D), then for j = k-D ... k-1
   d <- A(j) d + B(j) (u_j - v(j)), and x_hat_k = r(k) + d, where r(j), A(j), B(j) and v(j) (the
   nominal torques) are the rows sample j ran on. Tables without A and B (the fixed PD) feed the
   measurement back as it is.
+
+Encoder offsets (``offset_estimate``). The encoders read each joint plus an unknown offset, but
+the IMU's trunk pitch has none, and a sole flat on the floor has zero pitch: there the trunk
+pitch plus the leg's three encoder angles, the sole's measured pitch, is exactly the sum of that
+leg's three offsets. The controller estimates that sum per leg as the running mean of the
+measured pitch minus the reference's (the soft contact tilts a loaded sole by a fraction of a
+milliradian on the nominal too) over the samples at which the plan has the sole flat
+(``PhaseTable.flat``) and the sole is sensed on the floor:
+
+- the first sample, every sole the plan has flat there (the robot is placed in the plan's first
+  pose);
+- then the stance sole in single support, from ``FLAT_SETTLE`` after the phase began, while it
+  carries more than the touchdown load.
+
+Each of the leg's three measured angles is then corrected by a third of the sum (the offsets'
+expectation given their sum, for offsets alike and independent) before the law reads them. The
+swing foot's pitch, which the landing depends on, is thereby as right as the sum; the split
+within the leg cannot be observed this way and is not claimed. Tables without ``flat`` (the
+fixed PD) make no estimate.
 
 A phase's rows cover its planned samples and ``LATE_LIMIT`` past them (the longest it can
 last); a row past the last would hold the last. Odd steps swap the legs: their rows are the even
@@ -79,6 +99,10 @@ EVENT_GUARD_FRACTION = 0.5
 #: A phase whose event has not come this long after its planned end is closed anyway: far
 #: beyond the judge's 10 ms timing tolerance, so the replay is already failing by then.
 LATE_LIMIT = 0.05  # s
+#: s: the offset estimate reads the stance sole only from this long after single support began:
+#: the transient of the forefoot impact (gait 2) or of the rear toe's lift-off (gait 1) is over
+#: by then (four of the soft contact's 5 ms time constants).
+FLAT_SETTLE = 0.02
 
 PHASES = ("ds", "ss")
 #: The leg swap in MuJoCo's coordinates ([x, z, pitch, hip1, knee1, ankle1, hip2, knee2, ankle2]),
@@ -92,6 +116,22 @@ SWAP_TORQUE = np.arange(6)[::-1].copy()
 _LOAD = {leg: EVENT_SIGNALS.index(f"load{leg}") for leg in (1, 2)}
 _TOE = {leg: EVENT_SIGNALS.index(f"toe_height{leg}") for leg in (1, 2)}
 _SOLE_X = {leg: EVENT_SIGNALS.index(f"sole_x{leg}") for leg in (1, 2)}
+#: State indices of each MuJoCo leg's hip, knee and ankle angles, and of the trunk pitch: a
+#: sole's pitch is the trunk pitch plus its leg's three angles (docs/conventions.md).
+_LEG_ANGLES = {leg: np.array([MUJOCO_JOINTS.index(f"{j}{leg}") for j in ("hip", "knee", "ankle")])
+               for leg in (1, 2)}
+_PITCH = MUJOCO_JOINTS.index("root_pitch")
+#: The same as Python ints (consecutive: a leg's angles are a slice of the state).
+_LEG_SLOTS = {leg: tuple(int(i) for i in _LEG_ANGLES[leg]) for leg in (1, 2)}
+assert all(slots == tuple(range(slots[0], slots[0] + 3)) for slots in _LEG_SLOTS.values())
+
+
+def _sole_pitch(state, leg: int):
+    """rad: sole ``leg``'s pitch in ``state`` (18, ...): the trunk pitch plus the leg's hip,
+    knee and ankle angles, added in that order (element by element: the same on every
+    machine)."""
+    hip, knee, ankle = _LEG_ANGLES[leg]
+    return state[_PITCH] + ((state[hip] + state[knee]) + state[ankle])
 
 
 def check_clock(clock: str) -> None:
@@ -109,8 +149,9 @@ class PhaseTable:
     """One phase's rows, one per servo sample i since the phase started, in the step's labels.
 
     reference (L, 18), feedforward (L, 6), gain (L, 6, 18); a (L, 18, 18), b (L, 18, 6) and
-    u_nominal (L, 6), the prediction's linearisation (None: no prediction); planned: the samples
-    the plan gives the phase (L covers it and ``LATE_LIMIT`` past it).
+    u_nominal (L, 6), the prediction's linearisation (None: no prediction); flat (L, 2) bool,
+    whether the plan has sole 1, 2 flat on the floor (None: no offset estimate); planned: the
+    samples the plan gives the phase (L covers it and ``LATE_LIMIT`` past it).
     """
 
     reference: np.ndarray
@@ -120,6 +161,7 @@ class PhaseTable:
     a: np.ndarray | None = field(default=None, repr=False)
     b: np.ndarray | None = field(default=None, repr=False)
     u_nominal: np.ndarray | None = field(default=None, repr=False)
+    flat: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def rows(self) -> int:
@@ -128,6 +170,10 @@ class PhaseTable:
     @property
     def predicts(self) -> bool:
         return self.a is not None
+
+    @property
+    def estimates_offsets(self) -> bool:
+        return self.flat is not None
 
 
 @dataclass(frozen=True)
@@ -138,7 +184,8 @@ class ControllerTables:
     period: s; late: samples a phase may run past its planned end; touchdown_load and
     touchdown_onset: N (``TOUCHDOWN_LOAD_FRACTION``, ``TOUCHDOWN_ONSET_FRACTION`` of the
     weight); forefoot_height: m; guard: ``EVENT_GUARD_FRACTION``; step_length: m (the plan
-    clock's anchor step); settings: how the rows were made, for the controller file (JSON-able).
+    clock's anchor step); settle: samples (``FLAT_SETTLE``); settings: how the rows were made,
+    for the controller file (JSON-able).
     """
 
     kind: str
@@ -153,6 +200,7 @@ class ControllerTables:
     forefoot_height: float
     guard: float
     step_length: float
+    settle: int
     settings: dict = field(default_factory=dict, compare=False)
 
     def on_clock(self, clock: str) -> "ControllerTables":
@@ -164,8 +212,9 @@ class WalkingController:
     """Runs ``tables`` for ``steps`` steps under a servo whose measurements are
     ``delay_samples`` old; ``control`` is called once per sample, in order.
 
-    After the run: ``step_start`` (steps + 1,) and ``ss_start`` (steps,) sample indices, and per
-    sample ``step``, ``in_ds``, ``index`` (the phase sample) and ``feedforward`` (6) sent.
+    After the run: ``step_start`` (steps + 1,) and ``ss_start`` (steps,) sample indices, per
+    sample ``step``, ``in_ds``, ``index`` (the phase sample) and ``feedforward`` (6) sent, and
+    ``offset_estimate`` (2,), rad.
     """
 
     def __init__(self, tables: ControllerTables, *, delay_samples: int, steps: int,
@@ -205,16 +254,15 @@ class WalkingController:
             self.b = stack("b", SWAP_STATE, SWAP_TORQUE)
             self.u_nom = stack("u_nominal", SWAP_TORQUE)
         self.planned = (tables.ds.planned, tables.ss.planned)
-        # Per sample: the row it ran on, its anchor, the torque sent, its step, phase, index,
-        # the feedforward sent and the event signals seen.
-        self.row = np.zeros(capacity, dtype=np.int64)
-        self.anchor = np.zeros(capacity)
-        self.sent = np.zeros((capacity, 6))
-        self.step = np.zeros(capacity, dtype=np.int64)
-        self.in_ds = np.zeros(capacity, dtype=bool)
-        self.index = np.zeros(capacity, dtype=np.int64)
-        self.feedforward = np.zeros((capacity, 6))
-        self.events = np.zeros((capacity, len(EVENT_SIGNALS)))
+        self.estimates = tables.ds.estimates_offsets and tables.ss.estimates_offsets
+        if self.estimates:
+            self._offset_rows(tables)
+        self._touchdown_load = tables.touchdown_load
+        self._pitch_sum = [0.0, 0.0]
+        self._pitch_count = [0, 0]
+        self._correction = np.zeros(STATE_SIZE)  # subtracted from every measurement
+        self._corrected = np.empty(STATE_SIZE)
+        self._allocate(capacity)
         self.step_start: list[int] = [0]
         self.ss_start: list[int] = []
         self._step, self._phase, self._k0, self._anchor = 0, 0, 0, math.nan
@@ -223,6 +271,33 @@ class WalkingController:
         self._tmp = np.empty(STATE_SIZE)
         self._fb = np.empty(6)
         self._err = np.empty(STATE_SIZE)
+
+    def _allocate(self, capacity: int) -> None:
+        """Per sample of at most ``capacity``: the row it ran on, its anchor, the torque sent,
+        its step, phase and index, the feedforward sent and the event signals seen."""
+        self.row = np.zeros(capacity, dtype=np.int64)
+        self.anchor = np.zeros(capacity)
+        self.sent = np.zeros((capacity, 6))
+        self.step = np.zeros(capacity, dtype=np.int64)
+        self.in_ds = np.zeros(capacity, dtype=bool)
+        self.index = np.zeros(capacity, dtype=np.int64)
+        self.feedforward = np.zeros((capacity, 6))
+        self.events = np.zeros((capacity, len(EVENT_SIGNALS)))
+
+    def _offset_rows(self, tables: ControllerTables) -> None:
+        """Per stacked row (as ``ref``): the legs whose soles the offset estimate reads at the
+        first sample (flat there) and afterwards (single support, from the settle sample on),
+        and the reference's pitch of each sole."""
+        phases = (tables.ds, tables.ss)
+        flat = np.concatenate([ph.flat[:, ::-1] if parity else ph.flat
+                               for parity in (0, 1) for ph in phases])
+        after = np.concatenate([np.arange(ph.rows) >= (tables.settle if p else ph.rows)
+                                for _ in (0, 1) for p, ph in enumerate(phases)])
+        self._read_first = [tuple(leg for leg in (1, 2) if f[leg - 1]) for f in flat]
+        self._read_after = [tuple(leg for leg in (1, 2) if f[leg - 1] and a)
+                            for f, a in zip(flat, after, strict=True)]
+        self._ref_pitch = np.stack([_sole_pitch(self.ref.T, leg) for leg in (1, 2)],
+                                   axis=1).tolist()
 
     # --- the clock ----------------------------------------------------------------------------
     def _row(self, step: int, phase: int, i: int) -> int:
@@ -305,14 +380,47 @@ class WalkingController:
         self._record(k, k - self._k0)
         row = int(self.row[k])
         ref = self.reference_at(k)
+        if self.estimates:
+            state = self._correct(k, state, events)
         estimate = self._predict(k, state, ref) if self.predicts else state
         np.subtract(ref, estimate, out=self._err)
         mujoco.mju_mulMatVec(self._fb, self.gain[row], self._err)
         ff = self.scale * self.ff[row]
-        u = np.clip(ff + self._fb, self.low, self.high)
-        self.sent[k] = u
+        u = self.sent[k]  # clamped in place: np.clip's own overhead is twice these two calls'
+        np.add(ff, self._fb, out=u)
+        np.minimum(np.maximum(u, self.low, out=u), self.high, out=u)
         self.feedforward[k] = ff
         return u
+
+    @property
+    def offset_estimate(self) -> np.ndarray:
+        """(2,) rad: the estimated sum of each leg's three encoder offsets (0 before any read)."""
+        return np.array([total / max(n, 1) for total, n in zip(self._pitch_sum, self._pitch_count,
+                                                               strict=True)])
+
+    def _correct(self, k: int, state: np.ndarray, events: np.ndarray) -> np.ndarray:
+        """``state`` (the measurement of sample m = k - D) with its leg angles corrected by the
+        offset estimate, after adding m's flat soles to it (the module docstring)."""
+        m = k - self.delay
+        if k == 0:
+            row = self.row.item(0)
+            for leg in self._read_first[row]:
+                self._read_sole(leg, state, row)
+        elif m > 0:  # each measurement is read once
+            row = self.row.item(m)
+            for leg in self._read_after[row]:
+                if events.item(_LOAD[leg]) > self._touchdown_load:
+                    self._read_sole(leg, state, row)
+        return np.subtract(state, self._correction, out=self._corrected)
+
+    def _read_sole(self, leg: int, state: np.ndarray, row: int) -> None:
+        """Add sole ``leg``'s measured pitch less the reference's (row ``row``) to the estimate."""
+        i = leg - 1
+        hip, knee, ankle = _LEG_SLOTS[leg]
+        pitch = state.item(_PITCH) + ((state.item(hip) + state.item(knee)) + state.item(ankle))
+        self._pitch_sum[i] += pitch - self._ref_pitch[row][i]
+        self._pitch_count[i] += 1
+        self._correction[hip:ankle + 1] = self._pitch_sum[i] / self._pitch_count[i] / 3.0
 
     def _predict(self, k: int, state: np.ndarray, ref_now: np.ndarray) -> np.ndarray:
         m = max(k - self.delay, 0)
@@ -334,7 +442,7 @@ class WalkingController:
 
 # --- the controller file --------------------------------------------------------------------
 CONTROLLER_SCHEMA = "biped-controller/1"
-_PHASE_ARRAYS = ("reference", "feedforward", "gain", "a", "b", "u_nominal")
+_PHASE_ARRAYS = ("reference", "feedforward", "gain", "a", "b", "u_nominal", "flat")
 
 
 def save_controller(path: str | Path, tables: ControllerTables, *, delay: float,
@@ -350,7 +458,7 @@ def save_controller(path: str | Path, tables: ControllerTables, *, delay: float,
         "late_samples": tables.late, "touchdown_load": tables.touchdown_load,
         "touchdown_onset": tables.touchdown_onset,
         "forefoot_height": tables.forefoot_height, "guard_fraction": tables.guard,
-        "step_length": tables.step_length,
+        "step_length": tables.step_length, "settle_samples": tables.settle,
         "planned_samples": {"ds": tables.ds.planned, "ss": tables.ss.planned},
         "predicts": tables.ds.predicts, "swap_state": SWAP_STATE.tolist(),
         "swap_torque": SWAP_TORQUE.tolist(), "event_signals": list(EVENT_SIGNALS),
@@ -384,11 +492,12 @@ def load_controller(path: str | Path) -> tuple[dict, ControllerTables]:
         ds=phases["ds"], ss=phases["ss"], late=int(meta["late_samples"]),
         touchdown_load=float(meta["touchdown_load"]), touchdown_onset=float(meta["touchdown_onset"]),
         forefoot_height=float(meta["forefoot_height"]), guard=float(meta["guard_fraction"]),
-        step_length=float(meta["step_length"]), settings=meta["settings"])
+        step_length=float(meta["step_length"]), settle=int(meta["settle_samples"]),
+        settings=meta["settings"])
     return meta, tables
 
 
 __all__ = ["CLOCKS", "CONTROLLER_SCHEMA", "ControllerTables", "EVENT_GUARD_FRACTION",
-           "FOREFOOT_TOE_HEIGHT", "LATE_LIMIT", "PHASES", "PhaseTable", "SWAP_STATE", "SWAP_TORQUE",
+           "FLAT_SETTLE", "FOREFOOT_TOE_HEIGHT", "LATE_LIMIT", "PHASES", "PhaseTable", "SWAP_STATE", "SWAP_TORQUE",
            "TOUCHDOWN_LOAD_FRACTION", "TOUCHDOWN_ONSET_FRACTION", "WalkingController", "check_clock",
            "load_controller", "save_controller", "stance_leg_of"]

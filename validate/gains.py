@@ -22,7 +22,8 @@ once per plan and kept (``_DESIGNS``). Two kinds (``CONTROLLERS``):
      legs relabelled from one step to the next.
 
   The rows: the nominal's state as the reference, the plan's own torques as the feedforward,
-  the gains, and the linearisation with the nominal's torques for the prediction.
+  the gains, the linearisation with the nominal's torques for the prediction, and where the
+  plan has each sole flat, for the encoder-offset estimate (``controller``).
 - ``pd``: the fixed joint PD the validator used before, ``PD_KP`` and ``PD_KD`` about the plan's
   joint angles and rates, with no prediction, measured beside the LQR on the same servo.
 
@@ -43,6 +44,7 @@ import numpy as np
 
 from .controller import (
     EVENT_GUARD_FRACTION,
+    FLAT_SETTLE,
     FOREFOOT_TOE_HEIGHT,
     LATE_LIMIT,
     SWAP_STATE,
@@ -52,11 +54,11 @@ from .controller import (
     PhaseTable,
     WalkingController,
 )
-from .coordinates import ACTUATED_JOINTS, ACTUATOR_QPOS, MUJOCO_JOINTS
+from .coordinates import ACTUATED_JOINTS, ACTUATOR_QPOS, MUJOCO_JOINTS, PAPER_COORDINATES
 from .gaitfile import GaitPlan
 from .linear import linearise, riccati_gains
 from .mujoco_model import model_file_key, motor_model, replay_model, robot_weight
-from .reference import step_samples
+from .reference import CONTACT_CODES, step_samples
 from .rollout import run_closed_loop
 from .sensors import SensorLayout
 from .servo import STATE_SIZE, Servo
@@ -123,6 +125,18 @@ def _plan_rows(plan: GaitPlan, grid: _Grid, ds: bool, model: mujoco.MjModel):
     return state, samples.torque
 
 
+#: rad: the plan holds a flat sole's pitch at zero exactly; a rolling one leaves it at once.
+FLAT_PITCH = 1e-9
+
+
+def _flat_rows(plan: GaitPlan, grid: _Grid, ds: bool) -> np.ndarray:
+    """(rows, 2) bool: whether the plan has sole 1, 2 flat on the floor at a phase's samples,
+    in the step's labels (``PhaseTable.flat``)."""
+    samples = step_samples(plan, grid.tau, ds=np.full(grid.rows, ds), odd=np.zeros(grid.rows, bool))
+    pitch = samples.q_abs[:, [PAPER_COORDINATES.index(f"qf{leg}") for leg in (1, 2)]]
+    return (samples.contact != CONTACT_CODES["none"]) & (np.abs(pitch) < FLAT_PITCH)
+
+
 def _plan_sole_x(plan: GaitPlan, model: mujoco.MjModel) -> float:
     """m: the stance sole's x at the plan's first sample, in the plan's x."""
     start = step_samples(plan, np.zeros(1), ds=np.ones(1, bool), odd=np.zeros(1, bool))
@@ -139,7 +153,7 @@ def _tables(plan: GaitPlan, kind: str, period: float, weight: float, phases, set
         late=int(round(LATE_LIMIT / period)), touchdown_load=TOUCHDOWN_LOAD_FRACTION * weight,
         touchdown_onset=TOUCHDOWN_ONSET_FRACTION * weight,
         forefoot_height=FOREFOOT_TOE_HEIGHT, guard=EVENT_GUARD_FRACTION,
-        step_length=plan.step_length, settings=settings)
+        step_length=plan.step_length, settle=int(round(FLAT_SETTLE / period)), settings=settings)
 
 
 def _joint_gain(kp, kd) -> np.ndarray:
@@ -253,7 +267,8 @@ def lqr_tables(plan: GaitPlan, model: mujoco.MjModel, servo: Servo) -> Controlle
             gain=_extend(gain[part], state=False, **ext),
             planned=grid.planned,
             a=_extend(a[part], state=False, **ext), b=_extend(b[part], state=False, **ext),
-            u_nominal=_extend(nom.torques[part], state=False, **ext)))
+            u_nominal=_extend(nom.torques[part], state=False, **ext),
+            flat=_flat_rows(plan, grid, ds)))
     settings = {"rule": "time-varying LQR on MuJoCo's linearisation along the nominal",
                 "nominal": f"step {NOMINAL_STEP} of {NOMINAL_STEPS} of the ideal servo's event-clock "
                            f"replay (Kp {IDEAL_KP[0]:g}, Kd {', '.join(f'{v:g}' for v in IDEAL_KD)})",

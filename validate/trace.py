@@ -36,6 +36,8 @@ class SimTrace:
                              touchdown, after which the replay runs ``POST_LANDING_TIME`` on)
     ss_start (steps,)        s: when each step's single-support reference started
     controller, delay        the controller's kind and the servo's delay (s)
+    offset_estimate (2,)     rad: the controller's estimate of each leg's encoder offsets'
+                             sum at the end (zero: it made none)
     """
 
     t: np.ndarray
@@ -61,6 +63,7 @@ class SimTrace:
     clock: str = "event"
     controller: str = "lqr"
     delay: float = 0.0
+    offset_estimate: np.ndarray = field(default_factory=lambda: np.zeros(2))
 
     @property
     def end_time(self) -> float:
@@ -138,7 +141,8 @@ def build_trace(plan: GaitPlan, run: Rollout, controller: WalkingController, lay
         feedforward=controller.feedforward[:n].copy(),
         step_start=np.asarray(controller.step_start[:steps + 1], float) * period,
         ss_start=np.asarray(controller.ss_start[:steps], float) * period,
-        clock=clock, controller=controller.t.kind, delay=delay)
+        clock=clock, controller=controller.t.kind, delay=delay,
+        offset_estimate=controller.offset_estimate.copy())
 
 
 __all__ = ["DEFAULT_STEPS", "SimTrace", "build_trace", "plan_on_clock"]
