@@ -84,8 +84,9 @@ golden-paper: setup
 # The validated speed range of the walkable profile (reports/validated_range.json, the designed
 # gait files reports/gaits/ and reports/figures/validated_range.png): at each 0.05 m/s speed the
 # designer (optimise, judge with the nominal robot, the model-error ensemble, a 3 ms delay and
-# the weak plans; raise the margin a failed check maps to, at most 5 times), the robustness
-# radii and the cost against the paper's optimum. Both cores; deterministic.
+# the weak plans; raise the margin a failed check maps to, at most 5 times and 3 more while each
+# raise improves on the best), the robustness radii and the cost against the paper's optimum.
+# Both cores; deterministic.
 range: setup
 	$(BIN)/design range --gait 1 2 --speeds 0.2:0.9:0.05
 

@@ -10,9 +10,10 @@
 3. where the gait is not validated, the margin of the first ``margins.RAISES`` row that answers
    a failed check of the best round so far (the nominal robot's first, then the ensemble's and
    the longer delay's, most frequent first) is raised once and the speed solved again from that
-   round, for at most ``rounds`` raises; a raise that made the verdict worse is not built on,
-   and the next row is tried from the best round instead; a raise that moved nothing (its
-   margin was not binding) is not judged and not counted. The round with the best verdict
+   round, for at most ``rounds`` raises (and ``extra_rounds`` more while each makes a new best
+   round); a raise that made the verdict worse is not built on, and the next row is tried from
+   the best round instead; a raise that moved nothing (its margin was not binding) is not
+   judged and not counted. The round with the best verdict
    (``judge.Verdict.score``) is the design.
 
 The design is a deterministic function of the request. Its gait document carries a ``design``
@@ -47,9 +48,12 @@ from .margins import Change, next_change
 #: that keeps every margin, and three solves are the whole budget.
 KNOT_REFINEMENTS = ((1, 1), (2, 0), (2, 1))
 
-#: Raises per speed at most: each is a solve and a verdict (a few seconds), and a gait that five
-#: raises have not made walk is missing more than a margin.
+#: Raises per speed: each is a solve and a verdict (a few seconds), and a gait that five raises
+#: have not made walk is missing more than a margin ...
 ROUNDS = 5
+#: ... unless the last of them made a new best round: then up to this many more, for as long as
+#: each one does (a search still improving when its budget ends has not found its best yet).
+EXTRA_ROUNDS = 3
 
 
 class DesignStatus(str, enum.Enum):
@@ -127,6 +131,8 @@ class SpeedRequest:
     #: (speed, P, solve grid, (n_ss, n_ds) knots) of the design to start from.
     warm: tuple[float, np.ndarray, tuple[int, int], tuple[int, int]] | None = None
     rounds: int = ROUNDS
+    #: raises beyond ``rounds`` while each makes a new best round (``EXTRA_ROUNDS``).
+    extra_rounds: int = EXTRA_ROUNDS
     radii: bool = True
     #: ((joint, N*m), ...): the robot's torque limits where they are not Table IV's (the
     #: ``robot`` plans for them, the judge's motors clamp there).
@@ -291,16 +297,20 @@ def design_speed(request: SpeedRequest) -> SpeedDesign:
         return _infeasible(request, sol, stopped, time.perf_counter() - t0)
     search = _Search(request)
     stopped = "validated" if search.judge_round(sol, knots, None, None) else "round budget spent"
-    judged = 0
+    judged, improving = 0, False
     # Unchanged raises are not judged and do not count; each margin can be unchanged only a
     # few times before its bound, so the loop ends.
-    while stopped != "validated" and judged < request.rounds:
+    while stopped != "validated" and (judged < request.rounds or (
+            improving and judged < request.rounds + request.extra_rounds)):
         change = search.next_raise()
         if change is None:
             stopped = "no margin left to raise"
             break
+        best = search.best
         outcome = search.raise_round(change, knots)
-        judged += outcome != "unchanged"
+        if outcome != "unchanged":
+            judged += 1
+            improving = search.best != best
         stopped = "validated" if outcome == "validated" else stopped
     best = search.rounds[search.best]
     return _designed(request, best, best.attempt, search.chain(), stopped, search.log,

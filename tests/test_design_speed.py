@@ -116,7 +116,7 @@ class _Script:
 
 @pytest.fixture
 def scripted(monkeypatch):
-    def run(verdicts, infeasible=(), rounds=3, same=()):
+    def run(verdicts, infeasible=(), rounds=3, same=(), extra_rounds=0):
         script = _Script(verdicts, infeasible, same)
         monkeypatch.setattr(design_speed, "_solve", script.solve)
         monkeypatch.setattr(design_speed, "_document", lambda request, sol, knots=None: {
@@ -125,7 +125,8 @@ def scripted(monkeypatch):
         monkeypatch.setattr(design_speed, "judge", script.judge)
         request = design_speed.SpeedRequest(robot=DEFAULT_ROBOT, gait=1, speed=0.5,
                                             profile=WALKABLE, profile_name="walkable",
-                                            rounds=rounds, radii=False)
+                                            rounds=rounds, extra_rounds=extra_rounds,
+                                            radii=False)
         return design_speed.design_speed(request), script
     return run
 
@@ -151,6 +152,25 @@ def test_a_raise_that_made_things_worse_is_not_built_on(scripted):
     assert design.row["margins"] == {"swing_clearance": 0.015}
     assert design.row["ensemble"]["passed"] == 9 and design.row["round"] == 2
     assert design.row["rounds"][2]["from_round"] == 0
+
+
+def test_a_search_still_improving_at_its_budgets_end_goes_on_while_it_improves(scripted):
+    # One raise in the budget, two more while each makes a new best round.
+    descent, steeper = _DESCENT, (("max_landing_speed", 0.35), ("min_landing_descent", 0.3))
+    design, script = scripted({
+        (): _verdict(ensemble_failed=[Check.TOUCHDOWN_TIME], passing=5),
+        descent: _verdict(ensemble_failed=[Check.TOUCHDOWN_TIME], passing=7),
+        steeper: _verdict(ensemble_failed=[Check.TOUCHDOWN_TIME], passing=6),
+    }, rounds=1, extra_rounds=2)
+    # The descent improved at the budget's end, so the next raise was judged; it did not
+    # improve, so the search stopped there, one extra round short of its limit.
+    assert script.solved == [(), descent, steeper]
+    assert design.row["margins"] == dict(descent) and design.row["ensemble"]["passed"] == 7
+    stalled, script = scripted({
+        (): _verdict(ensemble_failed=[Check.TOUCHDOWN_TIME], passing=5),
+        descent: _verdict(ensemble_failed=[Check.TOUCHDOWN_TIME], passing=4),
+    }, rounds=1, extra_rounds=2)
+    assert script.solved == [(), descent] and stalled.row["ensemble"]["passed"] == 5
 
 
 def test_a_raise_that_leaves_no_gait_is_dropped_and_the_first_infeasible_round_is_the_verdict(scripted):
