@@ -13,8 +13,8 @@
    round, for at most ``rounds`` raises (and ``extra_rounds`` more while each makes a new best
    round); a raise that made the verdict worse is not built on, and the next row is tried from
    the best round instead; a raise that moved nothing (its margin was not binding) is not
-   judged and not counted. The round with the best verdict
-   (``judge.Verdict.score``) is the design.
+   judged and not counted. The round with the best verdict (``judge.Verdict.score``) is the
+   design.
 
 The design is a deterministic function of the request. Its gait document carries a ``design``
 entry (the profile, the margins raised and why, the knots, the split, the controller and its
@@ -306,11 +306,11 @@ def design_speed(request: SpeedRequest) -> SpeedDesign:
         if change is None:
             stopped = "no margin left to raise"
             break
-        best = search.best
+        before = search.best
         outcome = search.raise_round(change, knots)
         if outcome != "unchanged":
             judged += 1
-            improving = search.best != best
+            improving = search.best != before
         stopped = "validated" if outcome == "validated" else stopped
     best = search.rounds[search.best]
     return _designed(request, best, best.attempt, search.chain(), stopped, search.log,

@@ -174,6 +174,8 @@ def test_the_controller_estimates_each_legs_encoder_offsets_from_its_flat_sole(w
     np.testing.assert_allclose(trace.offset_estimate, truth, atol=OFFSET_ESTIMATE_TOLERANCE)
     nominal = replay(walkable_gait1, ReplayOptions(steps=4))
     np.testing.assert_allclose(nominal.offset_estimate, 0.0, atol=OFFSET_ESTIMATE_TOLERANCE)
+    # The fixed PD makes none.
+    assert replay(walkable_gait1, ReplayOptions(steps=1, controller="pd")).offset_estimate is None
 
 
 def test_the_ensemble_is_reproducible_and_independent_of_the_processes(walkable_gait1):

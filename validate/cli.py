@@ -392,7 +392,7 @@ def _print_validation(args, plan, outcome) -> None:
           f"{outcome.wall_time:.2f} s)")
     for check in validation.failed():
         print(f"  FAIL {check.name}: {check.detail or check.measured}")
-    if outcome.trace.controller == "lqr":
+    if outcome.trace.offset_estimate is not None:
         legs = ", ".join(f"leg {leg} {value * 1e3:+.2f} mrad"
                          for leg, value in enumerate(outcome.trace.offset_estimate, start=1))
         print(f"encoder offsets read from the flat soles (each leg's sum): {legs}")

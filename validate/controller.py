@@ -117,13 +117,12 @@ _LOAD = {leg: EVENT_SIGNALS.index(f"load{leg}") for leg in (1, 2)}
 _TOE = {leg: EVENT_SIGNALS.index(f"toe_height{leg}") for leg in (1, 2)}
 _SOLE_X = {leg: EVENT_SIGNALS.index(f"sole_x{leg}") for leg in (1, 2)}
 #: State indices of each MuJoCo leg's hip, knee and ankle angles, and of the trunk pitch: a
-#: sole's pitch is the trunk pitch plus its leg's three angles (docs/conventions.md).
-_LEG_ANGLES = {leg: np.array([MUJOCO_JOINTS.index(f"{j}{leg}") for j in ("hip", "knee", "ankle")])
+#: sole's pitch is the trunk pitch plus its leg's three angles (docs/conventions.md). A leg's
+#: angles are consecutive, so the correction writes them as a slice.
+_LEG_ANGLES = {leg: tuple(MUJOCO_JOINTS.index(f"{j}{leg}") for j in ("hip", "knee", "ankle"))
                for leg in (1, 2)}
 _PITCH = MUJOCO_JOINTS.index("root_pitch")
-#: The same as Python ints (consecutive: a leg's angles are a slice of the state).
-_LEG_SLOTS = {leg: tuple(int(i) for i in _LEG_ANGLES[leg]) for leg in (1, 2)}
-assert all(slots == tuple(range(slots[0], slots[0] + 3)) for slots in _LEG_SLOTS.values())
+assert all(a == tuple(range(a[0], a[0] + 3)) for a in _LEG_ANGLES.values())
 
 
 def _sole_pitch(state, leg: int):
@@ -416,10 +415,9 @@ class WalkingController:
     def _read_sole(self, leg: int, state: np.ndarray, row: int) -> None:
         """Add sole ``leg``'s measured pitch less the reference's (row ``row``) to the estimate."""
         i = leg - 1
-        hip, knee, ankle = _LEG_SLOTS[leg]
-        pitch = state.item(_PITCH) + ((state.item(hip) + state.item(knee)) + state.item(ankle))
-        self._pitch_sum[i] += pitch - self._ref_pitch[row][i]
+        self._pitch_sum[i] += float(_sole_pitch(state, leg)) - self._ref_pitch[row][i]
         self._pitch_count[i] += 1
+        hip, _, ankle = _LEG_ANGLES[leg]
         self._correction[hip:ankle + 1] = self._pitch_sum[i] / self._pitch_count[i] / 3.0
 
     def _predict(self, k: int, state: np.ndarray, ref_now: np.ndarray) -> np.ndarray:
@@ -498,6 +496,6 @@ def load_controller(path: str | Path) -> tuple[dict, ControllerTables]:
 
 
 __all__ = ["CLOCKS", "CONTROLLER_SCHEMA", "ControllerTables", "EVENT_GUARD_FRACTION",
-           "FLAT_SETTLE", "FOREFOOT_TOE_HEIGHT", "LATE_LIMIT", "PHASES", "PhaseTable", "SWAP_STATE", "SWAP_TORQUE",
-           "TOUCHDOWN_LOAD_FRACTION", "TOUCHDOWN_ONSET_FRACTION", "WalkingController", "check_clock",
+           "FLAT_SETTLE", "FOREFOOT_TOE_HEIGHT", "LATE_LIMIT", "PHASES", "PhaseTable", "SWAP_STATE",
+           "SWAP_TORQUE", "TOUCHDOWN_LOAD_FRACTION", "TOUCHDOWN_ONSET_FRACTION", "WalkingController", "check_clock",
            "load_controller", "save_controller", "stance_leg_of"]

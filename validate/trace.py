@@ -37,7 +37,7 @@ class SimTrace:
     ss_start (steps,)        s: when each step's single-support reference started
     controller, delay        the controller's kind and the servo's delay (s)
     offset_estimate (2,)     rad: the controller's estimate of each leg's encoder offsets'
-                             sum at the end (zero: it made none)
+                             sum at the end (None: it makes none, as the fixed PD)
     """
 
     t: np.ndarray
@@ -63,7 +63,7 @@ class SimTrace:
     clock: str = "event"
     controller: str = "lqr"
     delay: float = 0.0
-    offset_estimate: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    offset_estimate: np.ndarray | None = None
 
     @property
     def end_time(self) -> float:
@@ -142,7 +142,7 @@ def build_trace(plan: GaitPlan, run: Rollout, controller: WalkingController, lay
         step_start=np.asarray(controller.step_start[:steps + 1], float) * period,
         ss_start=np.asarray(controller.ss_start[:steps], float) * period,
         clock=clock, controller=controller.t.kind, delay=delay,
-        offset_estimate=controller.offset_estimate.copy())
+        offset_estimate=controller.offset_estimate if controller.estimates else None)
 
 
 __all__ = ["DEFAULT_STEPS", "SimTrace", "build_trace", "plan_on_clock"]
