@@ -5,7 +5,17 @@ the relabelling of odd steps."""
 import numpy as np
 import pytest
 
-from validate.controller import SWAP_STATE, SWAP_TORQUE, ControllerTables, PhaseTable, WalkingController
+from validate.controller import (
+    CLOSURE_NOISE,
+    OFFSET_PRIOR,
+    SOLE_PITCH_NOISE,
+    SWAP_STATE,
+    SWAP_TORQUE,
+    ControllerTables,
+    LegGeometry,
+    PhaseTable,
+    WalkingController,
+)
 from validate.servo import EVENT_SIGNALS
 
 N_DS, N_SS, LATE, SETTLE = 6, 12, 4, 3
@@ -22,8 +32,8 @@ def _phase(planned, rows, seed, *, predicts=False, a=None, b=None, flat=None):
                       flat=None if flat is None else np.repeat(np.array(flat)[None], rows, 0))
 
 
-def _tables(gait=1, clock="event", *, flat_ds=None, flat_ss=None, **kw):
-    return ControllerTables(kind="lqr", gait=gait, clock=clock, period=0.001,
+def _tables(gait=1, clock="event", *, flat_ds=None, flat_ss=None, legs=None, **kw):
+    return ControllerTables(kind="lqr", gait=gait, clock=clock, period=0.001, legs=legs,
                             ds=_phase(N_DS, N_DS + LATE + 1, 1, flat=flat_ds, **kw),
                             ss=_phase(N_SS, N_SS + LATE + 1, 2, flat=flat_ss, **kw), late=LATE,
                             touchdown_load=22.0, touchdown_onset=4.4, forefoot_height=0.001,
@@ -104,13 +114,79 @@ def test_the_offset_estimate_is_each_legs_sum_read_from_its_flat_sole_and_correc
         if k == 0:  # both soles flat at the first sample: both sums read
             np.testing.assert_allclose(ctl.offset_estimate, offsets.sum(axis=1), atol=1e-15)
     np.testing.assert_allclose(ctl.offset_estimate, offsets.sum(axis=1), atol=1e-15)
-    # The law reads each leg's angles less a third of its sum.
+    # The law reads each leg's angles less its share of the sum: a third, shrunk by the prior
+    # (the posterior mean of three independent offsets given their sum read with noise).
+    share = 1.0 / (3.0 + (SOLE_PITCH_NOISE / OFFSET_PRIOR) ** 2)
     k = N_DS + 5
     y = _measured(tables, "ss", 5, offsets)
-    y[LEG1] -= offsets[0].sum() / 3
-    y[LEG2] -= offsets[1].sum() / 3
+    y[LEG1] -= offsets[0].sum() * share
+    y[LEG2] -= offsets[1].sum() * share
     expected = tables.ss.feedforward[5] + tables.ss.gain[5] @ (tables.ss.reference[5] - y)
     np.testing.assert_allclose(u[k], expected, atol=1e-12)
+
+
+LEGS = LegGeometry(thigh=0.4, shank=0.4, heel=(-0.07, -0.07), toe=(0.14, -0.07))
+
+
+def _lowest_corner_height(state, leg):
+    """Sole ``leg``'s lower corner below the hip, by rotation matrices about -y (MuJoCo's joint
+    axis) chained link by link."""
+    def turn(angle):
+        c, s = np.cos(angle), np.sin(angle)
+        return np.array([[c, -s], [s, c]])  # (x, z) turned forward by ``angle``
+    first = 3 if leg == 1 else 6
+    frame = turn(state[2] + state[first])
+    knee = frame @ [0.0, -LEGS.thigh]
+    frame = frame @ turn(state[first + 1])
+    ankle = knee + frame @ [0.0, -LEGS.shank]
+    frame = frame @ turn(state[first + 2])
+    return min((ankle + frame @ np.array(corner))[1] for corner in (LEGS.heel, LEGS.toe))
+
+
+def _closure(state):
+    return _lowest_corner_height(state, 1) - _lowest_corner_height(state, 2)
+
+
+def test_the_closure_and_its_gradient_are_the_chained_links_heights():
+    state = np.zeros(18)
+    state[2:9] = [0.05, 0.4, -0.3, -0.2, -0.25, -0.1, 0.38]  # sole 1 lowest at its toe, sole 2 at its heel
+    assert LEGS.closure(state) == pytest.approx(_closure(state), abs=1e-15)
+    step = 1e-6
+    for j in range(6):
+        up, down = state.copy(), state.copy()
+        up[3 + j] += step
+        down[3 + j] -= step
+        assert LEGS.closure_gradient(state)[j] == pytest.approx((_closure(up) - _closure(down)) / (2 * step),
+                                                                abs=1e-8)
+
+
+def test_a_double_supports_closure_joins_the_offsets_posterior():
+    # No sole is flat: the closure, read from SETTLE on in double support with both soles
+    # loaded, is the only reading; it joins at the first single-support measurement.
+    tables = _tables(flat_ds=[False, False], flat_ss=[False, False], legs=LEGS)
+    offsets = np.array([[0.004, -0.002, 0.007], [0.001, 0.003, -0.006]])
+    ctl = _controller(tables)
+    ctl.begin(_events(x1=0.0))
+    loaded = _events(load1=100.0, load2=100.0)
+    readings, states = [], []
+    for k in range(N_DS + 1):
+        phase, row = ("ds", k) if k < N_DS else ("ss", 0)
+        y = _measured(tables, phase, row, offsets)
+        ctl.control(k, y, loaded)
+        if k < N_DS:
+            assert np.array_equal(ctl.joint_offset_estimate, np.zeros(6))
+            if k >= SETTLE:
+                readings.append(_closure(y) - _closure(tables.ds.reference[row]))
+                states.append(y)
+    # The posterior mean in covariance form: prior * h (h' prior h + noise)^-1 z.
+    mean = np.mean(states, axis=0)
+    h = np.array([(_closure(mean + e) - _closure(mean - e)) / 2e-7
+                  for e in 1e-7 * np.eye(18)[3:9]])
+    expected = OFFSET_PRIOR ** 2 * h * np.mean(readings) / (OFFSET_PRIOR ** 2 * h @ h + CLOSURE_NOISE ** 2)
+    np.testing.assert_allclose(ctl.joint_offset_estimate, expected, rtol=1e-6, atol=1e-12)
+    assert ctl.closures_read == 1 and np.abs(expected).max() > 1e-4
+    # The closure the correction predicts is the one read, less the prior's pull.
+    assert h @ expected == pytest.approx(np.mean(readings), rel=0.05)
 
 
 @pytest.mark.parametrize("case", ["double support", "settling", "unloaded"])

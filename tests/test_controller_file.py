@@ -52,6 +52,26 @@ def run_file(path, model, qpos0, qvel0):  # noqa: C901 - one function, read as t
     step, phase, k0, anchor, end, k = 0, "ds", 0, signals[0][4], None, 0
     legs = {0: [2, 3, 4, 5], 1: [2, 6, 7, 8]}  # a sole's pitch: trunk pitch plus its leg's angles
     pitch_sum, pitch_count = np.zeros(2), np.zeros(2)
+    geometry, prior = meta["legs"], meta["offset_prior"]
+    closure_rows = []                              # (g, z) of each double support read
+    closure_z, closure_y, closure_n = 0.0, np.zeros(18), 0
+    estimate = np.zeros(6)
+
+    def lower_corner(x, leg):
+        """z of leg's lower corner below the hip and its gradient by the leg's three angles."""
+        a1 = x[2] + x[legs[leg][1]]
+        a2 = a1 + x[legs[leg][2]]
+        a3 = a2 + x[legs[leg][3]]
+        base = -geometry["thigh"] * np.cos(a1) - geometry["shank"] * np.cos(a2)
+        heel, toe = (base + px * np.sin(a3) + pz * np.cos(a3) for px, pz in (geometry["heel"], geometry["toe"]))
+        px, pz = geometry["heel"] if heel <= toe else geometry["toe"]
+        d_ankle = px * np.cos(a3) - pz * np.sin(a3)
+        d_knee = geometry["shank"] * np.sin(a2) + d_ankle
+        return min(heel, toe), np.array([geometry["thigh"] * np.sin(a1) + d_knee, d_knee, d_ankle])
+
+    def closure(x):
+        (z1, g1), (z2, g2) = lower_corner(x, 0), lower_corner(x, 1)
+        return z1 - z2, np.concatenate([g1, -g2])
 
     def row(s, p, i, a, name):
         """The (relabelled, anchored) row ``name`` of sample i of phase p on step s."""
@@ -113,9 +133,22 @@ def run_file(path, model, qpos0, qvel0):  # noqa: C901 - one function, read as t
                 if (k == 0 or m >= 1) and flags[leg] and (k == 0 or loaded):
                     pitch_sum[leg] += y[legs[leg]].sum() - rm[legs[leg]].sum()
                     pitch_count[leg] += 1
+            if m >= 1 and geometry is not None:
+                if (pm == "ds" and meta["settle_samples"] <= im < planned["ds"]
+                        and min(e[0], e[1]) > meta["touchdown_load"]):
+                    closure_z += closure(y)[0] - closure(rm)[0]
+                    closure_y = closure_y + y
+                    closure_n += 1
+                elif pm == "ss" and closure_n:
+                    closure_rows.append((closure(closure_y / closure_n)[1], closure_z / closure_n))
+                    closure_z, closure_y, closure_n = 0.0, np.zeros(18), 0
+            rows = [(np.repeat(np.eye(2)[leg], 3), pitch_sum[leg] / pitch_count[leg], meta["sole_pitch_noise"])
+                    for leg in (0, 1) if pitch_count[leg]]
+            rows += [(g, z, meta["closure_noise"]) for g, z in closure_rows]
+            information = np.eye(6) / prior ** 2 + sum(np.outer(h, h) / n ** 2 for h, _, n in rows)
+            estimate = np.linalg.solve(information, sum(h * z / n ** 2 for h, z, n in rows) + np.zeros(6))
             y = y.copy()
-            for leg in (0, 1):
-                y[legs[leg][1:]] -= pitch_sum[leg] / max(pitch_count[leg], 1) / 3
+            y[3:9] -= estimate
         if meta["predicts"] and delay > 0:
             d = y - row(*used[m][:3], used[m][3], "reference")
             for j in range(m, k):

@@ -149,6 +149,9 @@ def test_replay_prints_the_table_and_writes_the_report(capsys, tmp_path, monkeyp
     assert f"verdict: {doc['verdict'].upper()}" in out
     assert re.search(r"^encoder offsets read from the flat soles \(each leg's sum\): "
                      r"leg 1 [+-]\d+\.\d\d mrad, leg 2 [+-]\d+\.\d\d mrad$", out, re.MULTILINE)
+    assert re.search(r"^encoder offsets corrected \(soles and double-support closures\), mrad: "
+                     + ", ".join(rf"{j} [+-]\d+\.\d\d" for j in ("hip1", "knee1", "ankle1", "hip2", "knee2", "ankle2"))
+                     + "$", out, re.MULTILINE)
     assert f"wrote {Path('reports/validation/gait1_v0.50.json')}" in out
 
 

@@ -178,6 +178,49 @@ def test_the_controller_estimates_each_legs_encoder_offsets_from_its_flat_sole(w
     assert replay(walkable_gait1, ReplayOptions(steps=1, controller="pd")).offset_estimate is None
 
 
+#: m: how far apart the pose the controller believes puts the two soles' lower corners in double
+#: support, against the true pose: the closure reading's noise (the soft contact's penetrations).
+CLOSURE_AGREEMENT = 5e-4
+
+
+def _closure_errors(trace, offsets, correction) -> np.ndarray:
+    """m: per double-support sample from step 2 on (both soles above 5 % of the weight), the
+    lower corners' height difference in the pose the controller believes (the true pose plus
+    the encoder offsets less ``correction``, both (9,) in MuJoCo's order) less the true pose's, by
+    MuJoCo's kinematics."""
+    import mujoco
+
+    from validate.mujoco_model import replay_model
+
+    model = replay_model()
+    data = mujoco.MjData(model)
+
+    def closure(qpos):
+        data.qpos[:] = qpos
+        mujoco.mj_kinematics(model, data)
+        low = [min(data.site(f"heel{leg}").xpos[2], data.site(f"toe{leg}").xpos[2]) for leg in (1, 2)]
+        return low[0] - low[1]
+    both = (trace.foot_force[..., 2] > 0.05 * trace.weight).all(axis=1) & (trace.t > trace.step_start[2])
+    return np.array([closure(trace.qpos[i] + offsets - correction) - closure(trace.qpos[i])
+                     for i in np.flatnonzero(both)])
+
+
+def test_the_offset_estimate_makes_the_believed_pose_close_on_the_floor(walkable_gait1):
+    from validate.coordinates import ACTUATOR_QPOS
+    from validate.model_errors import ModelError
+
+    offsets = (0.006, -0.009, 0.004, 0.008, 0.003, -0.007)
+    trace = replay(walkable_gait1, ReplayOptions(steps=4), error=ModelError(joint_offset=offsets))
+    true = np.zeros(9)
+    true[list(ACTUATOR_QPOS)] = offsets
+    posterior = np.concatenate([np.zeros(3), trace.joint_offset_estimate])
+    errors = _closure_errors(trace, true, posterior)
+    assert errors.size > 50 and np.abs(errors).max() < CLOSURE_AGREEMENT
+    # The soles' sums alone (a third each) leave the split, and the believed pose misses the floor.
+    thirds = np.concatenate([np.zeros(3), np.repeat(trace.offset_estimate / 3, 3)])
+    assert np.abs(_closure_errors(trace, true, thirds)).max() > 2 * CLOSURE_AGREEMENT
+
+
 def test_the_ensemble_is_reproducible_and_independent_of_the_processes(walkable_gait1):
     from validate.model_errors import sample_model_errors
     from validate.replay import replay_batch

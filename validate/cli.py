@@ -396,6 +396,11 @@ def _print_validation(args, plan, outcome) -> None:
         legs = ", ".join(f"leg {leg} {value * 1e3:+.2f} mrad"
                          for leg, value in enumerate(outcome.trace.offset_estimate, start=1))
         print(f"encoder offsets read from the flat soles (each leg's sum): {legs}")
+        from .controller import OFFSET_JOINTS
+
+        joints = ", ".join(f"{name} {value * 1e3:+.2f}" for name, value in
+                           zip(OFFSET_JOINTS, outcome.trace.joint_offset_estimate, strict=True))
+        print(f"encoder offsets corrected (soles and double-support closures), mrad: {joints}")
     if outcome.ensemble:
         ok = sum(v.status is CheckStatus.PASS for _, v in outcome.ensemble)
         print(f"ensemble: {ok}/{len(outcome.ensemble)} robots with model errors pass every check "

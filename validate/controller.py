@@ -37,11 +37,21 @@ milliradian on the nominal too) over the samples at which the plan has the sole 
 - then the stance sole in single support, from ``FLAT_SETTLE`` after the phase began, while it
   carries more than the touchdown load.
 
-Each of the leg's three measured angles is then corrected by a third of the sum (the offsets'
-expectation given their sum, for offsets alike and independent) before the law reads them. The
-swing foot's pitch, which the landing depends on, is thereby as right as the sum; the split
-within the leg cannot be observed this way and is not claimed. Tables without ``flat`` (the
-fixed PD) make no estimate.
+A leg's sum says nothing of how it splits among the leg's joints, on which the swing foot's
+height at the landing depends. In double support both soles are on the floor, so the height
+of one sole's lowest corner above the other's, the *closure*, is zero; computed from the
+measured angles (``LegGeometry``) it reads a weighted sum of all six offsets, with weights that
+change with the pose. The controller averages the closure less the reference's over each double
+support (from ``FLAT_SETTLE`` on, both soles carrying more than the touchdown load), and adds it
+as one more reading.
+
+The correction is the offsets' expectation given every reading so far: the posterior mean for
+offsets independent with spread ``OFFSET_PRIOR``, each leg's sole reading with noise
+``SOLE_PITCH_NOISE`` and each closure with ``CLOSURE_NOISE`` (information form, 6 x 6, solved by
+MuJoCo's Cholesky routines: the same on every machine). With the soles alone it is a third of
+each leg's sum (less the prior's shrinkage, 0.2 %). The posture directions that neither the soles
+nor the closure see keep their prior mean, zero. Tables without ``flat`` (the fixed PD) make no
+estimate.
 
 A phase's rows cover its planned samples and ``LATE_LIMIT`` past them (the longest it can
 last); a row past the last would hold the last. Odd steps swap the legs: their rows are the even
@@ -99,10 +109,20 @@ EVENT_GUARD_FRACTION = 0.5
 #: A phase whose event has not come this long after its planned end is closed anyway: far
 #: beyond the judge's 10 ms timing tolerance, so the replay is already failing by then.
 LATE_LIMIT = 0.05  # s
-#: s: the offset estimate reads the stance sole only from this long after single support began:
-#: the transient of the forefoot impact (gait 2) or of the rear toe's lift-off (gait 1) is over
-#: by then (four of the soft contact's 5 ms time constants).
+#: s: the offset estimate reads the stance sole only from this long after single support began,
+#: and the closure from this long after double support began: the transient of the landing, of
+#: the forefoot impact (gait 2) or of the rear toe's lift-off (gait 1) is over by then (four of
+#: the soft contact's 5 ms time constants).
 FLAT_SETTLE = 0.02
+#: rad: each encoder offset's spread before any reading (the estimate's prior standard
+#: deviation): a joint zeroed by eye against a jig is off by a few milliradians.
+OFFSET_PRIOR = 0.006
+#: rad: the noise of a flat sole's pitch reading: a loaded sole's soft-contact tilt on another
+#: robot differs from the nominal's by a fraction of a milliradian.
+SOLE_PITCH_NOISE = 5e-4
+#: m: the noise of a double support's closure reading: the two soles' soft-contact
+#: penetrations differ from the nominal's by a fraction of a millimetre.
+CLOSURE_NOISE = 5e-4
 
 PHASES = ("ds", "ss")
 #: The leg swap in MuJoCo's coordinates ([x, z, pitch, hip1, knee1, ankle1, hip2, knee2, ankle2]),
@@ -123,6 +143,11 @@ _LEG_ANGLES = {leg: tuple(MUJOCO_JOINTS.index(f"{j}{leg}") for j in ("hip", "kne
                for leg in (1, 2)}
 _PITCH = MUJOCO_JOINTS.index("root_pitch")
 assert all(a == tuple(range(a[0], a[0] + 3)) for a in _LEG_ANGLES.values())
+#: The six joint angles the offset estimate corrects, legs 1 then 2 (each hip, knee, ankle).
+_JOINTS = slice(_LEG_ANGLES[1][0], _LEG_ANGLES[2][2] + 1)
+assert _LEG_ANGLES[2][0] == _LEG_ANGLES[1][2] + 1
+#: Their names, in that order.
+OFFSET_JOINTS = tuple(MUJOCO_JOINTS[_JOINTS])
 
 
 def _sole_pitch(state, leg: int):
@@ -131,6 +156,61 @@ def _sole_pitch(state, leg: int):
     machine)."""
     hip, knee, ankle = _LEG_ANGLES[leg]
     return state[_PITCH] + ((state[hip] + state[knee]) + state[ankle])
+
+
+@dataclass(frozen=True)
+class LegGeometry:
+    """Either leg's planar geometry (the two are alike), m: the thigh's (hip to knee) and the
+    shank's (knee to ankle) lengths, and the heel's and the toe's (x, z) in the foot's frame (from
+    the ankle; x forward and z up with the sole flat)."""
+
+    thigh: float
+    shank: float
+    heel: tuple[float, float]
+    toe: tuple[float, float]
+
+    def lowest_corner(self, state, leg: int) -> tuple[float, tuple[float, float, float]]:
+        """m: the height above the hip of sole ``leg``'s lower corner (heel or toe) in
+        ``state`` (18,), and its derivatives by the leg's hip, knee and ankle angles.
+
+        A joint angle turns the links below it forward (docs/conventions.md): with a1 the trunk
+        pitch plus the hip angle, a2 = a1 + knee, a3 = a2 + ankle, a corner (px, pz) of the foot
+        is at height -thigh cos a1 - shank cos a2 + px sin a3 + pz cos a3."""
+        hip, knee, ankle = _LEG_ANGLES[leg]
+        a1 = float(state[_PITCH]) + float(state[hip])
+        a2 = a1 + float(state[knee])
+        a3 = a2 + float(state[ankle])
+        c1, c2, c3, s3 = math.cos(a1), math.cos(a2), math.cos(a3), math.sin(a3)
+        leg_height = -self.thigh * c1 - self.shank * c2
+        heel = leg_height + (self.heel[0] * s3 + self.heel[1] * c3)
+        toe = leg_height + (self.toe[0] * s3 + self.toe[1] * c3)
+        px, pz = self.heel if heel <= toe else self.toe
+        d_ankle = px * c3 - pz * s3
+        d_knee = self.shank * math.sin(a2) + d_ankle
+        d_hip = self.thigh * math.sin(a1) + d_knee
+        return min(heel, toe), (d_hip, d_knee, d_ankle)
+
+    def closure(self, state) -> float:
+        """m: sole 1's lower corner's height above sole 2's in ``state`` (18,)."""
+        return self.lowest_corner(state, 1)[0] - self.lowest_corner(state, 2)[0]
+
+    def closure_gradient(self, state) -> np.ndarray:
+        """(6,) m/rad: the closure's derivatives by [hip1, knee1, ankle1, hip2, knee2, ankle2]."""
+        return np.array(self.lowest_corner(state, 1)[1] + tuple(-g for g in self.lowest_corner(state, 2)[1]))
+
+    @classmethod
+    def of(cls, model: mujoco.MjModel) -> "LegGeometry":
+        """Leg 1's geometry in ``model`` (bodies thigh1, shin1, foot1; sites heel1, toe1)."""
+        def down(body):  # a link's length: how far below its parent the body's origin sits
+            return float(-model.body(body).pos[2])
+
+        def corner(site):
+            x, _, z = model.site(site).pos
+            return (float(x), float(z))
+        return cls(thigh=down("shin1"), shank=down("foot1"), heel=corner("heel1"), toe=corner("toe1"))
+
+    def as_dict(self) -> dict:
+        return {"thigh": self.thigh, "shank": self.shank, "heel": list(self.heel), "toe": list(self.toe)}
 
 
 def check_clock(clock: str) -> None:
@@ -183,8 +263,9 @@ class ControllerTables:
     period: s; late: samples a phase may run past its planned end; touchdown_load and
     touchdown_onset: N (``TOUCHDOWN_LOAD_FRACTION``, ``TOUCHDOWN_ONSET_FRACTION`` of the
     weight); forefoot_height: m; guard: ``EVENT_GUARD_FRACTION``; step_length: m (the plan
-    clock's anchor step); settle: samples (``FLAT_SETTLE``); settings: how the rows were made,
-    for the controller file (JSON-able).
+    clock's anchor step); settle: samples (``FLAT_SETTLE``); legs: the geometry the closure is
+    read with (None: no closure reading); settings: how the rows were made, for the controller
+    file (JSON-able).
     """
 
     kind: str
@@ -200,6 +281,7 @@ class ControllerTables:
     guard: float
     step_length: float
     settle: int
+    legs: LegGeometry | None = None
     settings: dict = field(default_factory=dict, compare=False)
 
     def on_clock(self, clock: str) -> "ControllerTables":
@@ -254,6 +336,7 @@ class WalkingController:
             self.u_nom = stack("u_nominal", SWAP_TORQUE)
         self.planned = (tables.ds.planned, tables.ss.planned)
         self.estimates = tables.ds.estimates_offsets and tables.ss.estimates_offsets
+        self._legs = tables.legs if self.estimates else None
         if self.estimates:
             self._offset_rows(tables)
         self._touchdown_load = tables.touchdown_load
@@ -261,6 +344,15 @@ class WalkingController:
         self._pitch_count = [0, 0]
         self._correction = np.zeros(STATE_SIZE)  # subtracted from every measurement
         self._corrected = np.empty(STATE_SIZE)
+        # The posterior's information matrix and vector (closure part), its Cholesky factor,
+        # and the double support's closure readings gathered so far (sum, state sum, count).
+        self._information = np.eye(6) / OFFSET_PRIOR ** 2
+        self._closure_information = np.zeros(6)
+        self._factor = np.eye(6) * OFFSET_PRIOR ** -1
+        self._eta = np.zeros(6)
+        self._posterior = np.zeros(6)
+        self._closure_readings: list | None = None
+        self.closures_read = 0
         self._allocate(capacity)
         self.step_start: list[int] = [0]
         self.ss_start: list[int] = []
@@ -297,6 +389,13 @@ class WalkingController:
                             for f, a in zip(flat, after, strict=True)]
         self._ref_pitch = np.stack([_sole_pitch(self.ref.T, leg) for leg in (1, 2)],
                                    axis=1).tolist()
+        # The reference's closure on the double support's rows (the closure is read there only).
+        self._ref_closure = {}
+        if tables.legs is not None:
+            for parity in (0, 1):
+                start = self.base[(parity, 0)]
+                for row in range(start, self.last[(parity, 0)] + 1):
+                    self._ref_closure[row] = tables.legs.closure(self.ref[row])
 
     # --- the clock ----------------------------------------------------------------------------
     def _row(self, step: int, phase: int, i: int) -> int:
@@ -393,32 +492,86 @@ class WalkingController:
 
     @property
     def offset_estimate(self) -> np.ndarray:
-        """(2,) rad: the estimated sum of each leg's three encoder offsets (0 before any read)."""
+        """(2,) rad: each leg's encoder-offset sum as its flat sole reads it (0 before any read)."""
         return np.array([total / max(n, 1) for total, n in zip(self._pitch_sum, self._pitch_count,
                                                                strict=True)])
 
+    @property
+    def joint_offset_estimate(self) -> np.ndarray:
+        """(6,) rad: the offsets the law corrects [hip1, knee1, ankle1, hip2, knee2, ankle2] by."""
+        return self._correction[_JOINTS].copy()
+
     def _correct(self, k: int, state: np.ndarray, events: np.ndarray) -> np.ndarray:
         """``state`` (the measurement of sample m = k - D) with its leg angles corrected by the
-        offset estimate, after adding m's flat soles to it (the module docstring)."""
+        offset estimate, after adding m's readings to it (the module docstring)."""
         m = k - self.delay
+        changed = False
         if k == 0:
             row = self.row.item(0)
             for leg in self._read_first[row]:
-                self._read_sole(leg, state, row)
+                changed |= self._read_sole(leg, state, row)
         elif m > 0:  # each measurement is read once
             row = self.row.item(m)
             for leg in self._read_after[row]:
                 if events.item(_LOAD[leg]) > self._touchdown_load:
-                    self._read_sole(leg, state, row)
+                    changed |= self._read_sole(leg, state, row)
+            if self._legs is not None:
+                changed |= self._read_closure(m, row, state, events)
+        if changed:
+            self._update_correction()
         return np.subtract(state, self._correction, out=self._corrected)
 
-    def _read_sole(self, leg: int, state: np.ndarray, row: int) -> None:
-        """Add sole ``leg``'s measured pitch less the reference's (row ``row``) to the estimate."""
+    def _read_sole(self, leg: int, state: np.ndarray, row: int) -> bool:
+        """Add sole ``leg``'s measured pitch less the reference's (row ``row``) to its reading;
+        a leg's first reading adds its row to the information."""
         i = leg - 1
         self._pitch_sum[i] += float(_sole_pitch(state, leg)) - self._ref_pitch[row][i]
         self._pitch_count[i] += 1
-        hip, _, ankle = _LEG_ANGLES[leg]
-        self._correction[hip:ankle + 1] = self._pitch_sum[i] / self._pitch_count[i] / 3.0
+        if self._pitch_count[i] == 1:
+            block = slice(3 * i, 3 * i + 3)
+            self._information[block, block] += SOLE_PITCH_NOISE ** -2
+            self._refactor()
+        return True
+
+    def _read_closure(self, m: int, row: int, state: np.ndarray, events: np.ndarray) -> bool:
+        """Gather measurement m's closure in double support; at the first measurement of the
+        single support after it, add the double support's mean reading to the information.
+        Whether the estimate changed."""
+        if self.in_ds.item(m):
+            i = self.index.item(m)
+            if (self.t.settle <= i < self.planned[0] and events.item(_LOAD[1]) > self._touchdown_load
+                    and events.item(_LOAD[2]) > self._touchdown_load):
+                if self._closure_readings is None:
+                    self._closure_readings = [0.0, np.zeros(STATE_SIZE), 0]
+                readings = self._closure_readings
+                readings[0] += self._legs.closure(state) - self._ref_closure[row]
+                readings[1] += state
+                readings[2] += 1
+            return False
+        if self._closure_readings is None:
+            return False
+        total, states, n = self._closure_readings
+        self._closure_readings = None
+        gradient = self._legs.closure_gradient(states / n)
+        self._information += np.outer(gradient, gradient) * CLOSURE_NOISE ** -2
+        self._closure_information += gradient * (total / n * CLOSURE_NOISE ** -2)
+        self.closures_read += 1
+        self._refactor()
+        return True
+
+    def _refactor(self) -> None:
+        np.copyto(self._factor, self._information)
+        mujoco.mju_cholFactor(self._factor, 0.0)
+
+    def _update_correction(self) -> None:
+        """The posterior mean of the six offsets: information^-1 (closure part + sole part)."""
+        eta = self._eta
+        np.copyto(eta, self._closure_information)
+        for i in (0, 1):
+            if self._pitch_count[i]:
+                eta[3 * i:3 * i + 3] += self._pitch_sum[i] / self._pitch_count[i] * SOLE_PITCH_NOISE ** -2
+        mujoco.mju_cholSolve(self._posterior, self._factor, eta)
+        self._correction[_JOINTS] = self._posterior
 
     def _predict(self, k: int, state: np.ndarray, ref_now: np.ndarray) -> np.ndarray:
         m = max(k - self.delay, 0)
@@ -457,6 +610,9 @@ def save_controller(path: str | Path, tables: ControllerTables, *, delay: float,
         "touchdown_onset": tables.touchdown_onset,
         "forefoot_height": tables.forefoot_height, "guard_fraction": tables.guard,
         "step_length": tables.step_length, "settle_samples": tables.settle,
+        "legs": tables.legs.as_dict() if tables.legs is not None else None,
+        "offset_prior": OFFSET_PRIOR, "sole_pitch_noise": SOLE_PITCH_NOISE,
+        "closure_noise": CLOSURE_NOISE,
         "planned_samples": {"ds": tables.ds.planned, "ss": tables.ss.planned},
         "predicts": tables.ds.predicts, "swap_state": SWAP_STATE.tolist(),
         "swap_torque": SWAP_TORQUE.tolist(), "event_signals": list(EVENT_SIGNALS),
@@ -475,6 +631,13 @@ def save_controller(path: str | Path, tables: ControllerTables, *, delay: float,
     return path
 
 
+def _legs_of(document: dict | None) -> LegGeometry | None:
+    if document is None:
+        return None
+    return LegGeometry(thigh=float(document["thigh"]), shank=float(document["shank"]),
+                       heel=tuple(document["heel"]), toe=tuple(document["toe"]))
+
+
 def load_controller(path: str | Path) -> tuple[dict, ControllerTables]:
     """The ``meta`` document and tables of a controller file written by ``save_controller``."""
     with np.load(Path(path)) as archive:
@@ -491,11 +654,12 @@ def load_controller(path: str | Path) -> tuple[dict, ControllerTables]:
         touchdown_load=float(meta["touchdown_load"]), touchdown_onset=float(meta["touchdown_onset"]),
         forefoot_height=float(meta["forefoot_height"]), guard=float(meta["guard_fraction"]),
         step_length=float(meta["step_length"]), settle=int(meta["settle_samples"]),
-        settings=meta["settings"])
+        legs=_legs_of(meta.get("legs")), settings=meta["settings"])
     return meta, tables
 
 
-__all__ = ["CLOCKS", "CONTROLLER_SCHEMA", "ControllerTables", "EVENT_GUARD_FRACTION",
-           "FLAT_SETTLE", "FOREFOOT_TOE_HEIGHT", "LATE_LIMIT", "PHASES", "PhaseTable", "SWAP_STATE",
+__all__ = ["CLOCKS", "CLOSURE_NOISE", "CONTROLLER_SCHEMA", "ControllerTables", "EVENT_GUARD_FRACTION",
+           "FLAT_SETTLE", "FOREFOOT_TOE_HEIGHT", "LATE_LIMIT", "LegGeometry", "OFFSET_JOINTS", "OFFSET_PRIOR", "PHASES",
+           "SOLE_PITCH_NOISE", "PhaseTable", "SWAP_STATE",
            "SWAP_TORQUE", "TOUCHDOWN_LOAD_FRACTION", "TOUCHDOWN_ONSET_FRACTION", "WalkingController", "check_clock",
            "load_controller", "save_controller", "stance_leg_of"]

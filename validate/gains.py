@@ -51,6 +51,7 @@ from .controller import (
     TOUCHDOWN_LOAD_FRACTION,
     TOUCHDOWN_ONSET_FRACTION,
     ControllerTables,
+    LegGeometry,
     PhaseTable,
     WalkingController,
 )
@@ -146,9 +147,10 @@ def _plan_sole_x(plan: GaitPlan, model: mujoco.MjModel) -> float:
     return float(data.site("sole1").xpos[0])
 
 
-def _tables(plan: GaitPlan, kind: str, period: float, weight: float, phases, settings) -> ControllerTables:
+def _tables(plan: GaitPlan, kind: str, period: float, weight: float, phases, settings, *,
+            legs: LegGeometry | None = None) -> ControllerTables:
     ds, ss = phases
-    return ControllerTables(
+    return ControllerTables(legs=legs,
         kind=kind, gait=plan.gait, clock="event", period=period, ds=ds, ss=ss,
         late=int(round(LATE_LIMIT / period)), touchdown_load=TOUCHDOWN_LOAD_FRACTION * weight,
         touchdown_onset=TOUCHDOWN_ONSET_FRACTION * weight,
@@ -274,7 +276,8 @@ def lqr_tables(plan: GaitPlan, model: mujoco.MjModel, servo: Servo) -> Controlle
                            f"replay (Kp {IDEAL_KP[0]:g}, Kd {', '.join(f'{v:g}' for v in IDEAL_KD)})",
                 "acceptable_error": ACCEPTABLE_ERROR, "acceptable_rate_error": ACCEPTABLE_RATE_ERROR,
                 "feedback_share": FEEDBACK_SHARE, "nominal_samples": {"ds": nom.n_ds, "ss": n_ss}}
-    return _tables(plan, "lqr", servo.period, robot_weight(model), phases, settings)
+    return _tables(plan, "lqr", servo.period, robot_weight(model), phases, settings,
+                   legs=LegGeometry.of(model))
 
 
 def plan_digest(plan: GaitPlan) -> str:

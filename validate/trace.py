@@ -36,8 +36,10 @@ class SimTrace:
                              touchdown, after which the replay runs ``POST_LANDING_TIME`` on)
     ss_start (steps,)        s: when each step's single-support reference started
     controller, delay        the controller's kind and the servo's delay (s)
-    offset_estimate (2,)     rad: the controller's estimate of each leg's encoder offsets'
-                             sum at the end (None: it makes none, as the fixed PD)
+    offset_estimate (2,)     rad: each leg's encoder-offset sum as its flat sole read it at
+                             the end (None: the controller makes no estimate, as the fixed PD)
+    joint_offset_estimate (6,) rad: the offsets the controller corrected the encoders by at the
+                             end, [hip1, knee1, ankle1, hip2, knee2, ankle2] (None: as above)
     """
 
     t: np.ndarray
@@ -64,6 +66,7 @@ class SimTrace:
     controller: str = "lqr"
     delay: float = 0.0
     offset_estimate: np.ndarray | None = None
+    joint_offset_estimate: np.ndarray | None = None
 
     @property
     def end_time(self) -> float:
@@ -142,7 +145,8 @@ def build_trace(plan: GaitPlan, run: Rollout, controller: WalkingController, lay
         step_start=np.asarray(controller.step_start[:steps + 1], float) * period,
         ss_start=np.asarray(controller.ss_start[:steps], float) * period,
         clock=clock, controller=controller.t.kind, delay=delay,
-        offset_estimate=controller.offset_estimate if controller.estimates else None)
+        offset_estimate=controller.offset_estimate if controller.estimates else None,
+        joint_offset_estimate=controller.joint_offset_estimate if controller.estimates else None)
 
 
 __all__ = ["DEFAULT_STEPS", "SimTrace", "build_trace", "plan_on_clock"]
