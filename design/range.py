@@ -184,6 +184,13 @@ def paper_costs(path: Path | None) -> dict[tuple[int, str], float]:
             if row.get("feasible") and row.get("cost") is not None}
 
 
+#: The order the chains are served in when both want a worker (``optimise.chains``), longest
+#: first so that none ends the run alone on one worker: gait 2 downwards (its slow speeds take
+#: the most raises and the longest replays), the upward chains (knot refinements at their
+#: infeasible top speeds), gait 1 downwards. Where they run does not change what they find.
+SERVE_ORDER = (("down", 2), ("up", 1), ("up", 2), ("down", 1))
+
+
 def run_range(settings: RangeSettings, gaits, speeds, *, out: Path = DEFAULT_OUT,
               gait_dir: Path = DEFAULT_GAIT_DIR, anchor: float | None = None,
               paper_table: Path | None = None, client=None, progress: bool = True) -> dict:
@@ -199,17 +206,14 @@ def run_range(settings: RangeSettings, gaits, speeds, *, out: Path = DEFAULT_OUT
     # anchor's design: the anchor is designed once, not once per direction.
     anchors = run_chains({f"gait {g} anchor": _chain(settings, g, [start], document.add)
                           for g in gaits}, client=client)
-    # The upward chains are served first: their faster speeds cost the most (knot refinements
-    # where no gait is found), so started last they would end the run alone on one worker.
     chains = {}
-    for direction, speeds_out in (("up", up), ("down", down)):
-        for g in gaits:
-            chains[f"gait {g} {direction}"] = _chain(settings, g, speeds_out, document.add,
-                                                     after=anchors[f"gait {g} anchor"])
+    for direction, g in sorted(((d, g) for d in ("up", "down") for g in gaits), key=SERVE_ORDER.index):
+        chains[f"gait {g} {direction}"] = _chain(settings, g, up if direction == "up" else down,
+                                                 document.add, after=anchors[f"gait {g} anchor"])
     run_chains(chains, client=client)
     return document.doc
 
 
 __all__ = ["DEFAULT_GAIT_DIR", "DEFAULT_OUT", "RangeDocument", "RangeSettings", "SCHEMA",
-           "SIGNIFICANT_DIGITS", "chain_order", "compact", "contiguous_range", "paper_costs",
+           "SERVE_ORDER", "SIGNIFICANT_DIGITS", "chain_order", "compact", "contiguous_range", "paper_costs",
            "run_range"]
