@@ -190,9 +190,20 @@ class LegGeometry:
         d_hip = self.thigh * math.sin(a1) + d_knee
         return min(heel, toe), (d_hip, d_knee, d_ankle)
 
+    def _lowest_height(self, state, leg: int) -> float:
+        """m: ``lowest_corner``'s height alone (read every double-support sample)."""
+        hip, knee, ankle = _LEG_ANGLES[leg]
+        a1 = float(state[_PITCH]) + float(state[hip])
+        a2 = a1 + float(state[knee])
+        a3 = a2 + float(state[ankle])
+        c3, s3 = math.cos(a3), math.sin(a3)
+        leg_height = -self.thigh * math.cos(a1) - self.shank * math.cos(a2)
+        return min(leg_height + (self.heel[0] * s3 + self.heel[1] * c3),
+                   leg_height + (self.toe[0] * s3 + self.toe[1] * c3))
+
     def closure(self, state) -> float:
         """m: sole 1's lower corner's height above sole 2's in ``state`` (18,)."""
-        return self.lowest_corner(state, 1)[0] - self.lowest_corner(state, 2)[0]
+        return self._lowest_height(state, 1) - self._lowest_height(state, 2)
 
     def closure_gradient(self, state) -> np.ndarray:
         """(6,) m/rad: the closure's derivatives by [hip1, knee1, ankle1, hip2, knee2, ankle2]."""
@@ -350,7 +361,7 @@ class WalkingController:
         self._closure_information = np.zeros(6)
         self._factor = np.eye(6) * OFFSET_PRIOR ** -1
         self._eta = np.zeros(6)
-        self._posterior = np.zeros(6)
+        self._joints = self._correction[_JOINTS]  # a view: the six angles' correction
         self._closure_readings: list | None = None
         self.closures_read = 0
         self._allocate(capacity)
@@ -360,6 +371,8 @@ class WalkingController:
         self.finished: int | None = None  # the sample the last step's closing event dated to
         self._delta = np.empty(STATE_SIZE)
         self._tmp = np.empty(STATE_SIZE)
+        self._du = np.empty(6)
+        self._estimate = np.empty(STATE_SIZE)
         self._fb = np.empty(6)
         self._err = np.empty(STATE_SIZE)
 
@@ -483,11 +496,11 @@ class WalkingController:
         estimate = self._predict(k, state, ref) if self.predicts else state
         np.subtract(ref, estimate, out=self._err)
         mujoco.mju_mulMatVec(self._fb, self.gain[row], self._err)
-        ff = self.scale * self.ff[row]
+        # In place, into preallocated rows: a replay makes no arrays per sample.
+        ff = np.multiply(self.ff[row], self.scale, out=self.feedforward[k])
         u = self.sent[k]  # clamped in place: np.clip's own overhead is twice these two calls'
         np.add(ff, self._fb, out=u)
         np.minimum(np.maximum(u, self.low, out=u), self.high, out=u)
-        self.feedforward[k] = ff
         return u
 
     @property
@@ -509,13 +522,13 @@ class WalkingController:
         if k == 0:
             row = self.row.item(0)
             for leg in self._read_first[row]:
-                changed |= self._read_sole(leg, state, row)
+                changed = self._read_sole(leg, state, row)
         elif m > 0:  # each measurement is read once
             row = self.row.item(m)
             for leg in self._read_after[row]:
                 if events.item(_LOAD[leg]) > self._touchdown_load:
-                    changed |= self._read_sole(leg, state, row)
-            if self._legs is not None:
+                    changed = self._read_sole(leg, state, row)
+            if self._legs is not None and (self._closure_readings is not None or self.in_ds.item(m)):
                 changed |= self._read_closure(m, row, state, events)
         if changed:
             self._update_correction()
@@ -523,7 +536,7 @@ class WalkingController:
 
     def _read_sole(self, leg: int, state: np.ndarray, row: int) -> bool:
         """Add sole ``leg``'s measured pitch less the reference's (row ``row``) to its reading;
-        a leg's first reading adds its row to the information."""
+        a leg's first reading adds its row to the information. True: the estimate changed."""
         i = leg - 1
         self._pitch_sum[i] += float(_sole_pitch(state, leg)) - self._ref_pitch[row][i]
         self._pitch_count[i] += 1
@@ -570,19 +583,18 @@ class WalkingController:
         for i in (0, 1):
             if self._pitch_count[i]:
                 eta[3 * i:3 * i + 3] += self._pitch_sum[i] / self._pitch_count[i] * SOLE_PITCH_NOISE ** -2
-        mujoco.mju_cholSolve(self._posterior, self._factor, eta)
-        self._correction[_JOINTS] = self._posterior
+        mujoco.mju_cholSolve(self._joints, self._factor, eta)
 
     def _predict(self, k: int, state: np.ndarray, ref_now: np.ndarray) -> np.ndarray:
         m = max(k - self.delay, 0)
-        d, tmp = self._delta, self._tmp
+        d, tmp, du = self._delta, self._tmp, self._du
         np.subtract(state, self.reference_at(m), out=d)
         for j in range(m, k):
             row = int(self.row[j])
             mujoco.mju_mulMatVec(tmp, self.a[row], d)
-            mujoco.mju_mulMatVec(d, self.b[row], self.sent[j] - self.u_nom[row])
+            mujoco.mju_mulMatVec(d, self.b[row], np.subtract(self.sent[j], self.u_nom[row], out=du))
             d += tmp
-        return ref_now + d
+        return np.add(ref_now, d, out=self._estimate)
 
     def reference_at(self, j: int) -> np.ndarray:
         """r (18,) sample ``j`` ran on: its row, x from its anchor."""
