@@ -207,7 +207,7 @@ def run_range(settings: RangeSettings, gaits, speeds, *, out: Path = DEFAULT_OUT
     anchors = run_chains({f"gait {g} anchor": _chain(settings, g, [start], document.add)
                           for g in gaits}, client=client)
     chains = {}
-    for direction, g in sorted(((d, g) for d in ("up", "down") for g in gaits), key=SERVE_ORDER.index):
+    for direction, g in (served for served in SERVE_ORDER if served[1] in gaits):
         chains[f"gait {g} {direction}"] = _chain(settings, g, up if direction == "up" else down,
                                                  document.add, after=anchors[f"gait {g} anchor"])
     run_chains(chains, client=client)

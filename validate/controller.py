@@ -169,9 +169,9 @@ class LegGeometry:
     heel: tuple[float, float]
     toe: tuple[float, float]
 
-    def lowest_corner(self, state, leg: int) -> tuple[float, tuple[float, float, float]]:
-        """m: the height above the hip of sole ``leg``'s lower corner (heel or toe) in
-        ``state`` (18,), and its derivatives by the leg's hip, knee and ankle angles.
+    def _corners(self, state, leg: int):
+        """Sole ``leg``'s pose in ``state`` (18,): a1, a2, cos a3, sin a3 and the heel's and the
+        toe's heights above the hip, m.
 
         A joint angle turns the links below it forward (docs/conventions.md): with a1 the trunk
         pitch plus the hip angle, a2 = a1 + knee, a3 = a2 + ankle, a corner (px, pz) of the foot
@@ -180,30 +180,26 @@ class LegGeometry:
         a1 = float(state[_PITCH]) + float(state[hip])
         a2 = a1 + float(state[knee])
         a3 = a2 + float(state[ankle])
-        c1, c2, c3, s3 = math.cos(a1), math.cos(a2), math.cos(a3), math.sin(a3)
-        leg_height = -self.thigh * c1 - self.shank * c2
-        heel = leg_height + (self.heel[0] * s3 + self.heel[1] * c3)
-        toe = leg_height + (self.toe[0] * s3 + self.toe[1] * c3)
+        c3, s3 = math.cos(a3), math.sin(a3)
+        leg_height = -self.thigh * math.cos(a1) - self.shank * math.cos(a2)
+        return (a1, a2, c3, s3, leg_height + (self.heel[0] * s3 + self.heel[1] * c3),
+                leg_height + (self.toe[0] * s3 + self.toe[1] * c3))
+
+    def lowest_corner(self, state, leg: int) -> tuple[float, tuple[float, float, float]]:
+        """m: the height above the hip of sole ``leg``'s lower corner (heel or toe, the heel
+        when level) in ``state`` (18,), and its derivatives by the leg's hip, knee and ankle
+        angles (``_corners``)."""
+        a1, a2, c3, s3, heel, toe = self._corners(state, leg)
         px, pz = self.heel if heel <= toe else self.toe
         d_ankle = px * c3 - pz * s3
         d_knee = self.shank * math.sin(a2) + d_ankle
         d_hip = self.thigh * math.sin(a1) + d_knee
         return min(heel, toe), (d_hip, d_knee, d_ankle)
 
-    def _lowest_height(self, state, leg: int) -> float:
-        """m: ``lowest_corner``'s height alone (read every double-support sample)."""
-        hip, knee, ankle = _LEG_ANGLES[leg]
-        a1 = float(state[_PITCH]) + float(state[hip])
-        a2 = a1 + float(state[knee])
-        a3 = a2 + float(state[ankle])
-        c3, s3 = math.cos(a3), math.sin(a3)
-        leg_height = -self.thigh * math.cos(a1) - self.shank * math.cos(a2)
-        return min(leg_height + (self.heel[0] * s3 + self.heel[1] * c3),
-                   leg_height + (self.toe[0] * s3 + self.toe[1] * c3))
-
     def closure(self, state) -> float:
-        """m: sole 1's lower corner's height above sole 2's in ``state`` (18,)."""
-        return self._lowest_height(state, 1) - self._lowest_height(state, 2)
+        """m: sole 1's lower corner's height above sole 2's in ``state`` (18,) (read every
+        double-support sample: the heights alone)."""
+        return min(self._corners(state, 1)[4:]) - min(self._corners(state, 2)[4:])
 
     def closure_gradient(self, state) -> np.ndarray:
         """(6,) m/rad: the closure's derivatives by [hip1, knee1, ankle1, hip2, knee2, ankle2]."""
@@ -222,6 +218,14 @@ class LegGeometry:
 
     def as_dict(self) -> dict:
         return {"thigh": self.thigh, "shank": self.shank, "heel": list(self.heel), "toe": list(self.toe)}
+
+    @classmethod
+    def from_dict(cls, document: dict | None) -> "LegGeometry | None":
+        """The geometry ``as_dict`` wrote (None for None: no closure reading)."""
+        if document is None:
+            return None
+        return cls(thigh=float(document["thigh"]), shank=float(document["shank"]),
+                   heel=tuple(document["heel"]), toe=tuple(document["toe"]))
 
 
 def check_clock(clock: str) -> None:
@@ -359,7 +363,8 @@ class WalkingController:
         # and the double support's closure readings gathered so far (sum, state sum, count).
         self._information = np.eye(6) / OFFSET_PRIOR ** 2
         self._closure_information = np.zeros(6)
-        self._factor = np.eye(6) * OFFSET_PRIOR ** -1
+        self._factor = np.empty((6, 6))
+        self._refactor()
         self._eta = np.zeros(6)
         self._joints = self._correction[_JOINTS]  # a view: the six angles' correction
         self._closure_readings: list | None = None
@@ -643,13 +648,6 @@ def save_controller(path: str | Path, tables: ControllerTables, *, delay: float,
     return path
 
 
-def _legs_of(document: dict | None) -> LegGeometry | None:
-    if document is None:
-        return None
-    return LegGeometry(thigh=float(document["thigh"]), shank=float(document["shank"]),
-                       heel=tuple(document["heel"]), toe=tuple(document["toe"]))
-
-
 def load_controller(path: str | Path) -> tuple[dict, ControllerTables]:
     """The ``meta`` document and tables of a controller file written by ``save_controller``."""
     with np.load(Path(path)) as archive:
@@ -666,7 +664,7 @@ def load_controller(path: str | Path) -> tuple[dict, ControllerTables]:
         touchdown_load=float(meta["touchdown_load"]), touchdown_onset=float(meta["touchdown_onset"]),
         forefoot_height=float(meta["forefoot_height"]), guard=float(meta["guard_fraction"]),
         step_length=float(meta["step_length"]), settle=int(meta["settle_samples"]),
-        legs=_legs_of(meta.get("legs")), settings=meta["settings"])
+        legs=LegGeometry.from_dict(meta.get("legs")), settings=meta["settings"])
     return meta, tables
 
 
