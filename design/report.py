@@ -57,14 +57,22 @@ def _verdict(row: dict) -> str:
     return "**validated**" if row["validated"] else "not validated"
 
 
+def _held_out(row: dict) -> str:
+    held = row.get("held_out")
+    if not held:
+        return ""
+    return f"{held['stay_up']}/{held['robots']} / {held['passed']}/{held['robots']}"
+
+
 def gait_table(entry: dict) -> list[str]:
     lines = ["| speed | verdict | nominal robot | 3 ms delay | weak plans fail | ensemble up / pass "
-             "| radii (every check passes up to) | margins raised | cost (x paper) | what fails |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "| held-out robots up / pass | radii (every check passes up to) | margins raised "
+             "| cost (x paper) | what fails |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for v, row in sorted(entry["speeds"].items(), key=lambda kv: float(kv[0])):
         if not row["feasible"]:
             opt = row.get("optimiser", {})
-            lines.append(f"| {v} | not feasible | | | | | | | | optimiser: "
+            lines.append(f"| {v} | not feasible | | | | | | | | | optimiser: "
                          f"{opt.get('status', '').replace('_', ' ')}, binding "
                          f"{', '.join(opt.get('binding', []))} |")
             continue
@@ -74,7 +82,8 @@ def gait_table(entry: dict) -> list[str]:
             f"| {v} | {_verdict(row)} | {row['checks_passed']}/{row['checks_total']} | "
             f"{late['checks_passed']}/{late['checks_total']} | "
             f"{'yes' if row['weak_plan_fails'] else 'NO'} | "
-            f"{ens['stay_up']}/{ens['robots']} / {ens['passed']}/{ens['robots']} | {_radii(row)} | "
+            f"{ens['stay_up']}/{ens['robots']} / {ens['passed']}/{ens['robots']} | {_held_out(row)} | "
+            f"{_radii(row)} | "
             f"{_margins(row)} | {row['cost']:.0f}{ratio} | {_fails(row)} |")
     return lines + [""]
 
@@ -95,7 +104,10 @@ def range_section(doc: dict, *, figure: str = "figures/validated_range.png") -> 
         "nominal robot also passes every check with 3 ms of delay, and the replays with the "
         "plan's torques at 60 % and at 0 both fail (*3 ms delay*, *weak plans fail*). *Radii*: "
         "per family of model error, how far the nominal plan still passes every check (seeded "
-        "bisection, validate/radii.py). "
+        "bisection, validate/radii.py). *Held-out robots*: the design on 16 other robots drawn "
+        "from the same ranges (another seed), which the designer never saw: it raises margins "
+        "against the judge's robots, so its verdict is partly chosen on them, and these say how "
+        "far it carries (reported, not part of the verdict). "
         "*Cost*: against the paper profile's optimum at that speed.",
         "",
         f"![validated range]({figure})",

@@ -6,7 +6,9 @@
    request's warm start (a neighbouring speed's design, as continuation does) and then the
    shipped seeds;
 2. the judge (``judge``) replays the gait: the nominal robot, the ensemble, the longer delay and
-   the weak plans;
+   the weak plans; triaged, only the nominal robot where it falls (such a round cannot validate,
+   and its robots fall with it). A triaged round is judged in full when no raise answers its
+   nominal robot's failures, and the design's own round at the end, for the range's row;
 3. where the gait is not validated, the margin of the first ``margins.RAISES`` row that answers
    a failed check of the best round so far (the nominal robot's first, then the ensemble's and
    the longer delay's, most frequent first) is raised once and the speed solved again from that
@@ -39,7 +41,7 @@ from optimise.problem import GaitProblem, ProblemOptions
 from validate.checks import Check
 from validate.radii import radii
 
-from .judge import LONG_DELAY, STEPS, Verdict, judge, plan_of
+from .judge import LONG_DELAY, STEPS, Verdict, held_out, judge, plan_of
 from .margins import Change, next_change
 
 #: Where the profile's margins leave no feasible gait on the gait's own spline knots (a gait's top
@@ -134,6 +136,8 @@ class SpeedRequest:
     #: raises beyond ``rounds`` while each makes a new best round (``EXTRA_ROUNDS``).
     extra_rounds: int = EXTRA_ROUNDS
     radii: bool = True
+    #: also replay the design on the held-out robots (``judge.held_out``), for the report.
+    held_out: bool = True
     #: ((joint, N*m), ...): the robot's torque limits where they are not Table IV's (the
     #: ``robot`` plans for them, the judge's motors clamp there).
     torque_limits: tuple[tuple[str, float], ...] = ()
@@ -230,17 +234,28 @@ class _Search:
         """Judge the feasible ``sol`` (a round); True if it validated."""
         request = self.request
         document = _document(request, sol, knots)
-        verdict = judge(plan_of(document, f"gait {request.gait} at {request.speed:.2f} m/s"),
-                        options=request.replay_options())
+        verdict = judge(plan_of(document, _name(request)), options=request.replay_options(),
+                        triage=True)
         self.rounds.append(_Round(sol.result.options, sol.result, document, verdict, parent,
                                   change, len(self.log)))
+        ran = verdict.complete
         self.log.append(self._entry(parent, change) | {
-            "checks_passed": verdict.nominal_passed, "ensemble_up": verdict.ensemble_up,
-            "ensemble_passed": verdict.ensemble_passed, "cost": float(sol.result.cost)})
+            "checks_passed": verdict.nominal_passed,
+            "ensemble_up": verdict.ensemble_up if ran else None,
+            "ensemble_passed": verdict.ensemble_passed if ran else None,
+            "cost": float(sol.result.cost)})
         here = len(self.rounds) - 1
         if self.best is None or _key(self.rounds[here]) > _key(self.rounds[self.best]):
             self.best = here
         return verdict.validated
+
+    def complete(self, index: int) -> _Round:
+        """Round ``index`` with every replay of its verdict run (a triaged one is judged again)."""
+        r = self.rounds[index]
+        if not r.verdict.complete:
+            r.verdict = judge(plan_of(r.document, _name(self.request)),
+                              options=self.request.replay_options())
+        return r
 
     def _entry(self, parent: int | None, change: Change | None) -> dict:
         return {"round": len(self.log),
@@ -254,6 +269,10 @@ class _Search:
         exclude = self.tried.setdefault(self.best, set())
         change = next_change(base.verdict.failures(), base.options.margins(),
                              gait=self.request.gait, exclude=exclude)
+        if change is None and not base.verdict.complete:
+            # No raise answers the nominal robot's failures: the other replays' may.
+            self.complete(self.best)
+            return self.next_raise()
         if change is not None:
             exclude.add((change.margin, change.new))
         return change
@@ -312,9 +331,13 @@ def design_speed(request: SpeedRequest) -> SpeedDesign:
             judged += 1
             improving = search.best != before
         stopped = "validated" if outcome == "validated" else stopped
-    best = search.rounds[search.best]
+    best = search.complete(search.best)  # the range reports every replay of the design
     return _designed(request, best, best.attempt, search.chain(), stopped, search.log,
                      time.perf_counter() - t0, knots, knot_trials)
+
+
+def _name(request: SpeedRequest) -> str:
+    return f"gait {request.gait} at {request.speed:.2f} m/s"
 
 
 def _key(r: "_Round") -> tuple:
@@ -338,6 +361,8 @@ def _designed(request: SpeedRequest, best: _Round, index: int, changes: list[Cha
     found = ()
     if request.radii and row["checks_passed"] == row["checks_total"]:
         found = radii(plan_of(best.document), request.replay_options())
+    if request.held_out:
+        row["held_out"] = held_out(plan_of(best.document), options=request.replay_options()).as_dict()
     row.update({
         "feasible": True, "cost": float(best.result.cost), "round": index,
         "margins": raised, "raised": [_change_row(c) for c in changes], "stopped": stopped,

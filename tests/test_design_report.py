@@ -13,7 +13,8 @@ def _row(validated=False, passed=24, cost=600.0, failed=(), ensemble=None, radii
             "weak_plan_fails": True, "cost": cost, "cost_ratio": cost / 500.0,
             "ensemble": {"robots": 16, "stay_up": 16, "passed": 13 if validated else 6,
                          "failed": ensemble or {}},
-            "radii": radii or {}, "margins": margins or {}}
+            "radii": radii or {}, "margins": margins or {},
+            "held_out": {"robots": 16, "stay_up": 15, "passed": 9, "seed": 777}}
 
 
 def _doc(speeds, validated_range=None):
@@ -36,7 +37,7 @@ def test_a_speed_row_gives_every_figure_and_the_most_frequent_ensemble_failures_
                   "optimiser": {"status": "not_converged", "binding": ["torque", "clearance"]}}
     lines = range_section(_doc({"0.50": row, "0.55": infeasible}))
     line = next(x for x in lines if x.startswith("| 0.50 |"))
-    assert "| not validated | 24/24 | 24/24 | yes | 16/16 / 6/16 |" in line
+    assert "| not validated | 24/24 | 24/24 | yes | 16/16 / 6/16 | 15/16 / 9/16 |" in line
     # The radii at two significant digits, a bound the bisection never left marked as such.
     assert "| delay 6 ms, offsets 4.1 mrad, masses ≥20 %, μ down to 0.26 |" in line
     assert "| min_landing_descent 0.2 | 600 (1.20x) |" in line

@@ -80,6 +80,16 @@ def test_the_verdict_reads_the_nominal_robots_failures_first_then_the_ensembles(
     assert not robots.validated and robots.ensemble_passed == 10 and robots.ensemble_up == 16
     assert _verdict(passing=13).validated
     assert _verdict(passing=13).score() > _verdict(passing=11).score() > own.score()
+    # Where the nominal robot falls, neither its checks nor its robots count: a verdict judged
+    # in full and a triaged one compare alike (the design loop keeps the cheaper), and below
+    # any whose nominal robot stays up.
+    full = _verdict([Check.HIP_HEIGHT], passing=10)
+    assert _verdict([Check.HIP_HEIGHT, Check.TRUNK_PITCH]).score() == full.score() < own.score()
+    failing = {"ensemble_failed": [Check.LIFTOFF]}
+    assert _verdict([Check.LIFTOFF], passing=10, **failing).score() > \
+        _verdict([Check.LIFTOFF], passing=9, **failing).score()
+    triaged = Verdict(nominal=full.nominal, long_delay=None, weak=(), ensemble=())
+    assert full.score() == triaged.score() and not triaged.complete
 
 
 #: The margins of the first landing-descent raise from the profile (the descent and the limit
@@ -95,6 +105,7 @@ class _Script:
     def __init__(self, verdicts, infeasible=(), same=()):
         self.verdicts, self.infeasible, self.same, self.solved = (verdicts, set(infeasible),
                                                                    set(same), [])
+        self.judged = []
 
     def key(self, options):
         return tuple(sorted((k, v) for k, v in options.margins().items() if v != WALKABLE.margins()[k]))
@@ -110,8 +121,12 @@ class _Script:
                                  status=SimpleNamespace(value="feasible" if ok else "infeasible"))
         return SimpleNamespace(result=result)
 
-    def judge(self, plan, options=None):
-        return self.verdicts[plan]
+    def judge(self, plan, options=None, triage=False):
+        self.judged.append((plan, triage))
+        verdict = self.verdicts[plan]
+        if triage and verdict.nominal_fell:
+            return Verdict(nominal=verdict.nominal, long_delay=None, weak=(), ensemble=())
+        return verdict
 
 
 @pytest.fixture
@@ -126,7 +141,7 @@ def scripted(monkeypatch):
         request = design_speed.SpeedRequest(robot=DEFAULT_ROBOT, gait=1, speed=0.5,
                                             profile=WALKABLE, profile_name="walkable",
                                             rounds=rounds, extra_rounds=extra_rounds,
-                                            radii=False)
+                                            radii=False, held_out=False)
         return design_speed.design_speed(request), script
     return run
 
@@ -192,3 +207,54 @@ def test_a_raise_that_moves_nothing_is_neither_judged_nor_counted(scripted):
     assert design.status is design_speed.DesignStatus.VALIDATED
     assert [r["change"]["margin"] if r["change"] else None for r in design.row["rounds"]] == \
         [None, "swing_clearance"]
+
+
+def test_rounds_are_triaged_at_a_fallen_nominal_robot_and_the_design_is_judged_in_full(scripted):
+    descent = _DESCENT
+    design, script = scripted({(): _verdict([Check.TOUCHDOWN_TIME, Check.HIP_HEIGHT], passing=3),
+                               descent: _verdict([Check.TRACKING_PEAK, Check.TRUNK_PITCH], passing=2)},
+                              rounds=1)
+    # The nominal robot falls in both rounds: each is judged triaged, and the best of them (the
+    # profile's, the cheaper) once more in full.
+    assert script.judged == [((), True), (descent, True), ((), False)]
+    assert design.row["margins"] == {} and design.row["ensemble"]["robots"] == 16
+    assert design.row["rounds"][0]["ensemble_passed"] is None
+
+
+def test_a_triaged_round_whose_own_failures_no_raise_answers_is_judged_in_full(scripted):
+    clearance = (("swing_clearance", 0.015),)
+    # No row answers the nominal robot's failures here (it falls); the robots fail the
+    # touchdown time, which the descent answers.
+    verdict = _verdict([Check.LANDING_IMPULSE, Check.HIP_HEIGHT], ensemble_failed=[Check.TOUCHDOWN_TIME],
+                       passing=3)
+    design, script = scripted({(): verdict, _DESCENT: _verdict(passing=13), clearance: verdict},
+                              rounds=1)
+    assert script.judged[:2] == [((), True), ((), False)]
+    assert design.status is design_speed.DesignStatus.VALIDATED and script.solved == [(), _DESCENT]
+
+
+def test_the_judge_triaged_stops_at_a_fallen_nominal_robot(walkable_gait1):
+    from dataclasses import replace
+
+    from design.judge import judge
+    from validate.replay import ReplayOptions
+
+    options = ReplayOptions(steps=4)
+    # Without its feedforward the plan falls within four steps.
+    weak = judge(walkable_gait1, options=replace(options, feedforward_scale=0.0), ensemble=2,
+                 triage=True)
+    assert not weak.complete and not weak.validated and weak.ensemble == () and weak.long_delay is None
+    assert not weak.weak_plans_fail and weak.failures()
+    walking = judge(walkable_gait1, options=options, ensemble=2, triage=True)
+    assert walking.complete and len(walking.ensemble) == 2 and walking.long_delay is not None
+
+
+def test_the_held_out_robots_are_others_than_the_judges(walkable_gait1):
+    from design.judge import HELD_OUT_SEED, held_out
+    from validate.model_errors import sample_model_errors
+    from validate.replay import ReplayOptions
+
+    assert set(sample_model_errors(16, seed=HELD_OUT_SEED)).isdisjoint(sample_model_errors(16))
+    held = held_out(walkable_gait1, robots=2, options=ReplayOptions(steps=2))
+    assert held.robots == 2 and 0 <= held.passed <= held.stay_up <= 2
+    assert held.as_dict()["seed"] == HELD_OUT_SEED

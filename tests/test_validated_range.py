@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from design.judge import ENSEMBLE, STEPS, judge, plan_of
+from design.judge import ENSEMBLE, HELD_OUT_SEED, STEPS, judge, plan_of
 from design.speed import verdict_row
 from gaitspec import RANGE_SCHEMA
 from gaitspec.atomic import read_json
@@ -34,7 +34,8 @@ def test_the_document_is_complete():
                 assert not row["validated"] and row["optimiser"]["status"], (gait, speed)
                 continue
             assert (PROJECT_ROOT / row["gait_file"]).is_file(), (gait, speed)
-            assert {"margins", "raised", "rounds", "ensemble", "long_delay", "radii"} <= set(row)
+            assert {"margins", "raised", "rounds", "ensemble", "long_delay", "radii", "held_out"} <= set(row)
+            assert row["held_out"]["robots"] == ENSEMBLE and row["held_out"]["seed"] == HELD_OUT_SEED
             assert "wall_time" not in row, "a machine's timing in the committed document"
             if row["validated"]:
                 assert row["weak_plan_fails"], f"gait {gait} at {speed}: a weak plan walked"
@@ -64,3 +65,11 @@ def test_each_designed_gait_file_gives_the_tables_verdict(gait, speed):
     for key in ("validated", "checks_passed", "checks_total", "failed", "long_delay",
                 "weak_plan_fails", "ensemble"):
         assert again[key] == row[key], f"gait {gait} at {speed:.2f} m/s: {key} moved"
+
+
+def test_the_held_out_figures_reproduce_at_the_demos_speed():
+    from design.judge import held_out
+
+    row = _document()["gaits"]["1"]["speeds"]["0.50"]
+    plan = plan_of(read_json(PROJECT_ROOT / row["gait_file"]), row["gait_file"])
+    assert held_out(plan, workers=2).as_dict() == row["held_out"]

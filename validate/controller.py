@@ -364,8 +364,14 @@ class WalkingController:
         self._information = np.eye(6) / OFFSET_PRIOR ** 2
         self._closure_information = np.zeros(6)
         self._factor = np.empty((6, 6))
+        # The posterior mean is linear in the soles' mean readings, which change every sample,
+        # while the information changes only at a leg's first reading or a closure: so each
+        # refactoring solves for the closures' part and each leg's gain once, and a sample
+        # adds the gains times the means.
+        self._closure_part = np.zeros(6)
+        self._sole_gain = np.zeros((2, 6))
+        self._unit = np.zeros(6)
         self._refactor()
-        self._eta = np.zeros(6)
         self._joints = self._correction[_JOINTS]  # a view: the six angles' correction
         self._closure_readings: list | None = None
         self.closures_read = 0
@@ -377,7 +383,6 @@ class WalkingController:
         self._delta = np.empty(STATE_SIZE)
         self._tmp = np.empty(STATE_SIZE)
         self._du = np.empty(6)
-        self._estimate = np.empty(STATE_SIZE)
         self._fb = np.empty(6)
         self._err = np.empty(STATE_SIZE)
 
@@ -494,17 +499,21 @@ class WalkingController:
         if self.finished is None:
             self._advance(k, events)
         self._record(k, k - self._k0)
-        row = int(self.row[k])
-        ref = self.reference_at(k)
+        row = self.row.item(k)
         if self.estimates:
             state = self._correct(k, state, events)
-        estimate = self._predict(k, state, ref) if self.predicts else state
-        np.subtract(ref, estimate, out=self._err)
-        mujoco.mju_mulMatVec(self._fb, self.gain[row], self._err)
         # In place, into preallocated rows: a replay makes no arrays per sample.
         ff = np.multiply(self.ff[row], self.scale, out=self.feedforward[k])
-        u = self.sent[k]  # clamped in place: np.clip's own overhead is twice these two calls'
-        np.add(ff, self._fb, out=u)
+        u, fb = self.sent[k], self._fb  # u clamped in place: np.clip's overhead is twice these calls'
+        if self.predicts:
+            # x_hat = r(k) + d, so r(k) - x_hat = -d.
+            mujoco.mju_mulMatVec(fb, self.gain[row], self._predict(k, state))
+            np.subtract(ff, fb, out=u)
+        else:
+            err = np.subtract(self.ref[row], state, out=self._err)
+            err[0] += self.anchor.item(k)
+            mujoco.mju_mulMatVec(fb, self.gain[row], err)
+            np.add(ff, fb, out=u)
         np.minimum(np.maximum(u, self.low, out=u), self.high, out=u)
         return u
 
@@ -578,34 +587,37 @@ class WalkingController:
         return True
 
     def _refactor(self) -> None:
+        """Factor the information, and solve for the closures' part of the mean and each leg's
+        sole gain (the mean per radian of that leg's mean sole reading)."""
         np.copyto(self._factor, self._information)
         mujoco.mju_cholFactor(self._factor, 0.0)
+        mujoco.mju_cholSolve(self._closure_part, self._factor, self._closure_information)
+        for i in (0, 1):
+            self._unit[:] = 0.0
+            self._unit[3 * i:3 * i + 3] = SOLE_PITCH_NOISE ** -2
+            mujoco.mju_cholSolve(self._sole_gain[i], self._factor, self._unit)
 
     def _update_correction(self) -> None:
-        """The posterior mean of the six offsets: information^-1 (closure part + sole part)."""
-        eta = self._eta
-        np.copyto(eta, self._closure_information)
+        """The posterior mean of the six offsets: information^-1 (closure part + sole part),
+        as the closures' part plus each read leg's gain times its mean sole reading."""
+        joints = self._joints
+        np.copyto(joints, self._closure_part)
         for i in (0, 1):
             if self._pitch_count[i]:
-                eta[3 * i:3 * i + 3] += self._pitch_sum[i] / self._pitch_count[i] * SOLE_PITCH_NOISE ** -2
-        mujoco.mju_cholSolve(self._joints, self._factor, eta)
+                mujoco.mju_addToScl(joints, self._sole_gain[i], self._pitch_sum[i] / self._pitch_count[i])
 
-    def _predict(self, k: int, state: np.ndarray, ref_now: np.ndarray) -> np.ndarray:
+    def _predict(self, k: int, state: np.ndarray) -> np.ndarray:
+        """d (18,): the state at sample k less r(k), predicted from ``state`` (sample m's)."""
         m = max(k - self.delay, 0)
         d, tmp, du = self._delta, self._tmp, self._du
-        np.subtract(state, self.reference_at(m), out=d)
+        np.subtract(state, self.ref[self.row.item(m)], out=d)
+        d[0] -= self.anchor.item(m)  # r(m)'s x is its row's plus its anchor
         for j in range(m, k):
-            row = int(self.row[j])
+            row = self.row.item(j)
             mujoco.mju_mulMatVec(tmp, self.a[row], d)
             mujoco.mju_mulMatVec(d, self.b[row], np.subtract(self.sent[j], self.u_nom[row], out=du))
             d += tmp
-        return np.add(ref_now, d, out=self._estimate)
-
-    def reference_at(self, j: int) -> np.ndarray:
-        """r (18,) sample ``j`` ran on: its row, x from its anchor."""
-        ref = self.ref[int(self.row[j])].copy()
-        ref[0] += self.anchor[j]
-        return ref
+        return d
 
 
 # --- the controller file --------------------------------------------------------------------

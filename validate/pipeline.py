@@ -21,7 +21,7 @@ from pathlib import Path
 
 from .checks import CheckStatus, Validation, pass_fraction, robustness_check, stay_up_fraction, stays_up, validate_trace
 from .gaitfile import GaitPlan
-from .model_errors import ERROR_FAMILIES, ModelError, one_family, sample_model_errors
+from .model_errors import ENSEMBLE_SEED, ERROR_FAMILIES, ModelError, one_family, sample_model_errors
 from .mujoco_model import CONTACT_VARIANTS
 from .replay import ReplayOptions, SimTrace, replay, replay_batch
 
@@ -60,21 +60,24 @@ class Outcome:
 
 def validate_plan(plan: GaitPlan, options: ReplayOptions = ReplayOptions(), *,
                   rrd: str | Path | None = None, spawn: bool = False, ensemble: int = 0,
-                  workers: int = ENSEMBLE_WORKERS) -> Outcome:
+                  workers: int = ENSEMBLE_WORKERS, ensemble_if_up: bool = False,
+                  ensemble_seed: int = ENSEMBLE_SEED) -> Outcome:
     """Replay ``plan`` with ``options``, run every check, and record to ``rrd`` / a viewer.
 
     ``ensemble`` > 0 replays the plan on that many robots with model errors
     (``model_errors.sample_model_errors``), judges each with every check, and adds the
     robustness check (``checks.robustness_check``: enough of them stay up and pass), on
-    ``workers`` processes.
+    ``workers`` processes; with ``ensemble_if_up``, only when the nominal replay stays up
+    (``checks.stays_up``; the outcome's ``ensemble`` is empty otherwise). ``ensemble_seed``: the
+    robots' draw (the judge's by default).
     """
     t0 = time.perf_counter()
     trace = replay(plan, options)
     t1 = time.perf_counter()
     validation = validate_trace(plan, trace)
     members: tuple[tuple[ModelError, Validation], ...] = ()
-    if ensemble > 0:
-        errors = sample_model_errors(ensemble)
+    if ensemble > 0 and (stays_up(validation) or not ensemble_if_up):
+        errors = sample_model_errors(ensemble, seed=ensemble_seed)
         traces = replay_batch(plan, options, errors, workers=workers)
         members = tuple((e, validate_trace(plan, tr)) for e, tr in zip(errors, traces, strict=True))
         row = robustness_check(members)
