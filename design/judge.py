@@ -28,7 +28,8 @@ from dataclasses import dataclass, replace
 
 from validate.checks import Check, CheckStatus, Validation, stays_up
 from validate.gaitfile import GaitPlan, parse_gait_document
-from validate.pipeline import ENSEMBLE_SIZE, validate_plan
+from validate.model_errors import sample_model_errors
+from validate.pipeline import ENSEMBLE_SIZE, judge_robots, validate_plan
 from validate.replay import ReplayOptions
 
 #: Steps a design is judged over.
@@ -57,7 +58,7 @@ class Verdict:
 
     @property
     def complete(self) -> bool:
-        """Whether every replay ran (False: triaged at a failing nominal robot)."""
+        """Whether every replay ran (False: triaged at a fallen nominal robot)."""
         return self.long_delay is not None
 
     @property
@@ -148,8 +149,8 @@ def held_out(plan: GaitPlan, *, robots: int = ENSEMBLE, workers: int = 1,
              options: ReplayOptions | None = None) -> HeldOut:
     """``plan`` on the held-out robots (the module docstring)."""
     options = options or ReplayOptions(steps=STEPS)
-    members = validate_plan(plan, options, ensemble=robots, workers=workers,
-                            ensemble_seed=HELD_OUT_SEED).ensemble
+    members = judge_robots(plan, options, sample_model_errors(robots, seed=HELD_OUT_SEED),
+                           workers=workers)
     return HeldOut(robots=len(members), stay_up=sum(stays_up(v) for _, v in members),
                    passed=sum(v.status is CheckStatus.PASS for _, v in members))
 

@@ -536,12 +536,12 @@ class WalkingController:
         if k == 0:
             row = self.row.item(0)
             for leg in self._read_first[row]:
-                changed = self._read_sole(leg, state, row)
+                changed |= self._read_sole(leg, state, row)
         elif m > 0:  # each measurement is read once
             row = self.row.item(m)
             for leg in self._read_after[row]:
                 if events.item(_LOAD[leg]) > self._touchdown_load:
-                    changed = self._read_sole(leg, state, row)
+                    changed |= self._read_sole(leg, state, row)
             if self._legs is not None and (self._closure_readings is not None or self.in_ds.item(m)):
                 changed |= self._read_closure(m, row, state, events)
         if changed:

@@ -10,6 +10,7 @@
     validate_plan(plan, ensemble=8)  # + robustness: 8 robots with model errors
     outcome.ensemble                 # their Validations (pass fraction: ensemble_pass_fraction)
     ensemble_by_family(plan, ensemble=8)  # the same robots, one family of errors at a time
+    judge_robots(plan, options, errors)   # (error, Validation) of any robots, no nominal replay
     contact_sensitivity(plan)        # the verdict under each of replay.CONTACT_VARIANTS
 """
 
@@ -58,6 +59,15 @@ class Outcome:
         return self.replay_time + self.check_time + self.record_time
 
 
+def judge_robots(plan: GaitPlan, options: ReplayOptions, errors, *,
+                 workers: int = ENSEMBLE_WORKERS) -> tuple[tuple[ModelError, Validation], ...]:
+    """``plan`` replayed on one robot per ``ModelError`` of ``errors`` (on ``workers``
+    processes), each judged with every check: (error, validation) pairs, in order."""
+    errors = list(errors)
+    traces = replay_batch(plan, options, errors, workers=workers)
+    return tuple((e, validate_trace(plan, tr)) for e, tr in zip(errors, traces, strict=True))
+
+
 def validate_plan(plan: GaitPlan, options: ReplayOptions = ReplayOptions(), *,
                   rrd: str | Path | None = None, spawn: bool = False, ensemble: int = 0,
                   workers: int = ENSEMBLE_WORKERS, ensemble_if_up: bool = False,
@@ -76,10 +86,9 @@ def validate_plan(plan: GaitPlan, options: ReplayOptions = ReplayOptions(), *,
     t1 = time.perf_counter()
     validation = validate_trace(plan, trace)
     members: tuple[tuple[ModelError, Validation], ...] = ()
-    if ensemble > 0 and (stays_up(validation) or not ensemble_if_up):
-        errors = sample_model_errors(ensemble, seed=ensemble_seed)
-        traces = replay_batch(plan, options, errors, workers=workers)
-        members = tuple((e, validate_trace(plan, tr)) for e, tr in zip(errors, traces, strict=True))
+    if ensemble > 0 and (not ensemble_if_up or stays_up(validation)):
+        members = judge_robots(plan, options, sample_model_errors(ensemble, seed=ensemble_seed),
+                               workers=workers)
         row = robustness_check(members)
         validation = replace(validation, checks=validation.checks + (row,))
     t2 = time.perf_counter()
@@ -121,9 +130,7 @@ def ensemble_by_family(plan: GaitPlan, options: ReplayOptions = ReplayOptions(),
     errors = sample_model_errors(ensemble)
     rows = []
     for family in ERROR_FAMILIES:
-        robots = [one_family(e, family) for e in errors]
-        validations = [validate_trace(plan, tr) for tr in
-                       replay_batch(plan, options, robots, workers=ENSEMBLE_WORKERS)]
+        validations = [v for _, v in judge_robots(plan, options, [one_family(e, family) for e in errors])]
         rows.append(FamilyRow(family=family, robots=len(validations),
                               stay_up=sum(map(stays_up, validations)),
                               passed=sum(v.status is CheckStatus.PASS for v in validations)))
