@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 MODEL_STAMP := $(VENV)/.installed-model
 
-.PHONY: setup demo lint test test-portable model check-model sweep study seeds golden golden-paper range range-knee split-table shapes report bench clean
+.PHONY: setup demo lint test test-portable model check-model sweep study seeds golden golden-paper envelope range range-knee split-table shapes report bench clean
 
 setup: $(STAMP)
 
@@ -74,6 +74,14 @@ seeds: setup
 # reports/golden_validation.json. Walkable profile: make range. Deterministic: running it twice
 # gives no diff.
 golden: golden-paper range
+
+# The lower envelope of the paper's problem (reports/envelope.json, optimise.envelope): every
+# 0.05 m/s grid speed from the shipped seeds, a profile of fixed double-support durations,
+# space-filling starts, the study's and the sweep's continuations and both neighbours' optima,
+# the cheapest feasible point of each kept.
+# The report's costs come from it. Deterministic: running it twice gives no diff.
+envelope: setup
+	$(BIN)/optimise envelope --gait 1 2 --speeds 0.1:1.2:0.05 --out reports/envelope.json
 
 golden-paper: setup
 	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --profile paper --perturbations 5 --out reports/golden_feasibility.json \

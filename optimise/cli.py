@@ -19,6 +19,13 @@
     Solve every grid speed cold from the shipped seeds (reproducible row by row): the golden
     feasibility table of the regression tests (``make golden``).
 
+``optimise envelope [--gait 1 2] [--speeds START:STOP:STEP] [--out F] [RUN OPTIONS]``
+    The paper's problem at every grid speed from many starts (the shipped seeds, a profile of
+    fixed double-support durations, space-filling starts, continuations, both neighbours'
+    optima); writes the cheapest feasible point of each, with every candidate, to
+    ``reports/envelope.json`` (``optimise.envelope``), the costs the report compares with the
+    paper's.
+
 ``optimise study --param NAME=START:STOP:STEP [--param NAME=...] [--gait 1 2] [--speeds ...] [RUN OPTIONS]``
     Each gait's feasible speeds against one or two robot parameters (any field of the robot or
     of its actuator limits): writes ``reports/study_NAMES.json`` and the heat map
@@ -30,16 +37,17 @@
 ``optimise robot [--json]``
     Print the robot (Table I, Table IV, mu) and its analytic model at the standing pose.
 
-RUN OPTIONS of sweep, table and study: their independent chains of solves run as tasks on Dask
-distributed, by default on a local cluster of ``--workers`` processes (one per core), with
+RUN OPTIONS of sweep, table, envelope and study: their independent chains of solves run as tasks
+on Dask distributed, by default on a local cluster of ``--workers`` processes (one per core), with
 ``--scheduler tcp://HOST:PORT`` on a running cluster, with ``--serial`` in this process; the
 result is the same bit for bit. Each finished solve is appended to ``OUT.journal.jsonl`` beside
 the output ``OUT.json``; Ctrl-C stops the run (exit 130) and ``--resume`` continues it from
 there to the same result (docs/distributed.md).
 
-Every solving command takes ``--derivatives complex_step``: the solver then differentiates the
-cost and every constraint by the complex step, exact to rounding (``optimise.complex_step``),
-instead of by finite differences (the default, ``differences``).
+Every solving command but envelope (which solves with the defaults) takes ``--derivatives
+complex_step``: the solver then differentiates the cost and every constraint by the complex
+step, exact to rounding (``optimise.complex_step``), instead of by finite differences (the
+default, ``differences``).
 
 Bad usage (unknown gait or parameter, a speed that is not a positive number, an empty or
 reversed range, a scheduler that does not answer) prints one line and exits 2.
@@ -73,7 +81,7 @@ from gaitspec.cli import (
 )
 
 EXIT_INFEASIBLE = EXIT_FAIL
-SUBCOMMANDS = ("solve", "sweep", "table", "study", "figure", "robot")
+SUBCOMMANDS = ("solve", "sweep", "table", "envelope", "study", "figure", "robot")
 
 
 def _problem_options(args):
@@ -201,6 +209,13 @@ def _add_grid_args(p: argparse.ArgumentParser, default_speeds: str) -> None:
 
 
 def _add_run_args(p: argparse.ArgumentParser) -> None:
+    _add_cluster_args(p)
+    _add_split(p)
+    _add_derivatives(p)
+    _add_profile(p)
+
+
+def _add_cluster_args(p: argparse.ArgumentParser) -> None:
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, help="size of the local Dask cluster (default: one "
                        "worker process per core)")
@@ -210,9 +225,6 @@ def _add_run_args(p: argparse.ArgumentParser) -> None:
                        help="no Dask: solve every chain in this process, one after another")
     p.add_argument("--resume", action="store_true",
                    help="continue an interrupted run from the journal beside the output file")
-    _add_split(p)
-    _add_derivatives(p)
-    _add_profile(p)
 
 
 SOLVE_DESCRIPTION = ("Optimal periodic gaits of the seven-link planar biped with feet (the "
@@ -222,7 +234,7 @@ SOLVE_DESCRIPTION = ("Optimal periodic gaits of the seven-link planar biped with
 def _solve_parser() -> argparse.ArgumentParser:
     """The plain form, ``optimise --gait G --speed V``."""
     p = Parser(prog="optimise", description=SOLVE_DESCRIPTION + " Other commands: "
-                "optimise {sweep,table,study,figure,robot} --help.")
+                "optimise {sweep,table,envelope,study,figure,robot} --help.")
     _add_solve_args(p)
     return p
 
@@ -237,6 +249,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_solve_args(p)
     _add_sweep_parser(sub)
     _add_table_parser(sub)
+    _add_envelope_parser(sub)
     _add_study_parser(sub)
     _add_figure_parser(sub)
     _add_robot_parser(sub)
@@ -275,6 +288,19 @@ def _add_table_parser(sub) -> None:
                    "agree (a speed where they do not is marginal: its verdict depends on the "
                    "machine's rounding; make golden uses 5)")
     _add_run_args(p)
+
+
+def _add_envelope_parser(sub) -> None:
+    p = sub.add_parser("envelope", help="the paper's problem from many starts: its lower envelope",
+                       description="Solve every grid speed of the paper's problem from the shipped "
+                       "seeds, a profile of fixed double-support durations, space-filling starts, "
+                       "continuations and both neighbours' optima, and write the cheapest feasible "
+                       "point of each "
+                       "(optimise.envelope).")
+    _add_grid_args(p, "0.1:1.2:0.05")
+    p.add_argument("--out", type=Path, default=Path("reports/envelope.json"),
+                   help="envelope document to write (default %(default)s)")
+    _add_cluster_args(p)
 
 
 def _add_study_parser(sub) -> None:
@@ -545,6 +571,51 @@ def _run_table(args) -> int:
     return EXIT_OK
 
 
+def _run_envelope(args) -> int:
+    gaits = sorted(set(args.gait))
+
+    def identity() -> dict:
+        import dataclasses
+
+        from .envelope import (
+            CONTINUATION_STEPS,
+            PROFILE_FRACTIONS,
+            SPACE_FILLING_RADIUS,
+            SPACE_FILLING_SEED,
+            SPACE_FILLING_STARTS,
+        )
+        from .parameters import DEFAULT_ROBOT
+        from .problem import PAPER
+
+        return {"gaits": gaits, "speeds": list(args.speeds), "options": dataclasses.asdict(PAPER),
+                "robot": DEFAULT_ROBOT.to_dict(), "profile_fractions": list(PROFILE_FRACTIONS),
+                "continuation_steps": list(CONTINUATION_STEPS),
+                "space_filling": [SPACE_FILLING_STARTS, SPACE_FILLING_RADIUS, SPACE_FILLING_SEED]}
+
+    def compute(client, journal):
+        from .envelope import envelope
+
+        return envelope(gaits, args.speeds, client=client, journal=journal, progress=True)
+
+    t0 = time.perf_counter()
+    found, journal = _batch(args, "envelope", identity, compute)
+    from gaitspec.atomic import write_json_atomic
+
+    from .envelope import envelope_document
+
+    doc = envelope_document(found, args.speeds, _grid(args.speeds))
+    write_json_atomic(args.out, doc, sort_keys=True)
+    journal.remove()
+    for gait in gaits:
+        rng = doc["gaits"][str(gait)]["feasible_range"]
+        rows = doc["gaits"][str(gait)]["speeds"].values()
+        lower = sum(r["feasible"] and r["cost"] < r["cold_cost"] for r in rows)
+        print(f"gait {gait}: feasible {f'{rng[0]:.2f}-{rng[1]:.2f} m/s' if rng else 'none'}; "
+              f"cheaper than the cold solve at {lower} of {len(rows)} speeds")
+    print(f"wrote {args.out} in {time.perf_counter() - t0:.1f} s")
+    return EXIT_OK
+
+
 def _run_study(args) -> int:
     from gaitspec.atomic import write_json_atomic
 
@@ -630,7 +701,8 @@ def _run_robot(args) -> int:
     return EXIT_OK
 
 
-RUNNERS = {"solve": _run_solve, "sweep": _run_sweep, "table": _run_table, "study": _run_study,
+RUNNERS = {"solve": _run_solve, "sweep": _run_sweep, "table": _run_table, "envelope": _run_envelope,
+           "study": _run_study,
            "figure": _run_figure, "robot": _run_robot}
 
 

@@ -51,12 +51,24 @@ def _save(fig, path: str | Path) -> Path:
     return path
 
 
-def plot_cost_vs_speed(doc: dict, path: str | Path, *, walkable: dict | None = None) -> Path:
+def plot_cost_vs_speed(doc: dict, path: str | Path, *, walkable: dict | None = None,
+                       cold: dict | None = None) -> Path:
     """Fig. 8: sthenic cost against speed for each gait; feasible points filled, those whose
     double support collapsed towards its bound crossed, validated points (where the document has
     them) ringed, infeasible speeds ticked along the axis. ``walkable``: a ``validate range``
-    document, whose feasible costs are drawn dashed and its validated points ringed too."""
+    document, whose feasible costs are drawn dashed and its validated points ringed too.
+    ``cold``: a feasibility table of solves from the shipped seeds alone (the golden table, with
+    ``doc`` the lower envelope), drawn dotted, its validated points ringed."""
     fig, ax = plt.subplots(figsize=(7.5, 5.8), dpi=120)
+    for gait_key, gait in sorted((cold or {}).get("gaits", {}).items()):
+        g = int(gait_key)
+        rows = sorted((float(v), e) for v, e in gait["speeds"].items())
+        ax.plot([v for v, _ in rows], [e["cost"] if e["feasible"] else np.nan for _, e in rows],
+                ":", color=GAIT_COLOURS[g], lw=1.2, label=f"gait {g}: from the shipped seeds alone")
+        val = [(v, e["cost"]) for v, e in rows if e.get("validated")]
+        if val:
+            v, c = zip(*val, strict=True)
+            ax.plot(v, c, "s", mfc="none", mec="k", ms=8, label=f"gait {g}: validated in MuJoCo")
     for gait_key, gait in sorted((walkable or {}).get("gaits", {}).items()):
         g = int(gait_key)
         rows = sorted((float(v), e) for v, e in gait["speeds"].items())

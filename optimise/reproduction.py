@@ -1,11 +1,14 @@
 """``make report``: rebuild ``reports/README.md``, the reproduction report.
 
-Reads ``reports/golden_feasibility.json`` (the golden table, ``make golden``), solves both gaits at
-0.9 m/s from the shipped seeds, writes their gait files under ``reports/gaits/``, draws
-Figs. 8-14 under ``reports/figures/`` and writes the table of the paper's claims (errata
-item 10) beside ours. The design study, the validated range and the paper's shapes at 0.9 m/s
-(``reports/paper_shapes.json``, ``python -m optimise.shapes``) each add a section when their
-document is present.
+Reads ``reports/golden_feasibility.json`` (the golden table, ``make golden``) and
+``reports/envelope.json`` (the lower envelope of the paper's problem, ``make envelope``). The
+costs compared with the paper's are the envelope's: Fig. 8 draws it beside the golden table's
+cold solves, the claims are judged on it, and Figs. 9-14 show its points at 0.9 m/s (each solved
+again from its own point on the problem it was found with, and written under ``reports/gaits/``).
+A section lists the claims whose figures the envelope moved from the golden table's. Without
+the envelope, the golden table and fresh solves from the shipped seeds stand in. The design
+study, the validated range and the paper's shapes at 0.9 m/s (``reports/paper_shapes.json``,
+``python -m optimise.shapes``) each add a section when their document is present.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import numpy as np
 
 from gaitspec.atomic import write_text_atomic
 
+from .envelope import ENVELOPE_TOLERANCE, as_feasibility, resolve_row
 from .feasibility import read_feasibility
 from .gaitfile import gait_document, write_gait_file
 from .parameters import DEFAULT_ROBOT
@@ -41,10 +45,10 @@ VALIDATED_RANGE = "validated_range.json"
 RANGE_SECTIONS = "validated_range*.md"
 #: The paper's shapes at 0.9 m/s beside the free optimum (``python -m optimise.shapes``).
 PAPER_SHAPES = "paper_shapes.json"
+#: The lower envelope of the paper's problem (``optimise envelope``, ``make envelope``).
+ENVELOPE = "envelope.json"
 
 REPORT_SPEED = 0.9  # m/s, the paper's Figs. 9-14
-PAPER = {"range1": (0.22, 1.0), "range2": (0.5, 0.94), "min1": 0.36, "cross": 0.55,
-         "tds1_09": 0.12, "flat2_09": 0.04}
 
 
 def _points(doc, gait):
@@ -324,24 +328,34 @@ def write_unless_only_timing_changed(path: Path, document: dict) -> bool:
 
 def build_report(reports: Path, *, speed: float = REPORT_SPEED) -> Path:
     validation = reports / GOLDEN_VALIDATION
-    feas = read_feasibility(reports / GOLDEN_TABLE, validation if validation.is_file() else None)
+    golden = read_feasibility(reports / GOLDEN_TABLE, validation if validation.is_file() else None)
+    envelope = (json.loads((reports / ENVELOPE).read_text())
+                if (reports / ENVELOPE).is_file() else None)
+    feas = as_feasibility(envelope) if envelope else golden
     figures = reports / "figures"
     walkable = (json.loads((reports / VALIDATED_RANGE).read_text())
                 if (reports / VALIDATED_RANGE).is_file() else None)
-    plot_cost_vs_speed(feas, figures / "cost_vs_speed_golden.png", walkable=walkable)
+    plot_cost_vs_speed(feas, figures / "cost_vs_speed_golden.png", walkable=walkable,
+                       cold=golden if envelope else None)
     notes: list[str] = []
-    gait_docs = {gait: _report_gait(reports, feas, gait, speed, notes) for gait in (1, 2)}
+    gait_docs = {gait: _report_gait(reports, feas, gait, speed, notes, envelope=envelope)
+                 for gait in (1, 2)}
+    claims = claims_table(feas, gait_docs)
     lines = [
-        *_cost_vs_speed_section(reports, feas, speed),
+        *_cost_vs_speed_section(reports, feas, golden, speed),
         "## The paper's claims beside ours",
         "",
         "| claim | paper | ours | note |",
         "|---|---|---|---|",
-        *[f"| {a} | {b} | {c} | {d} |" for a, b, c, d in claims_table(feas, gait_docs)],
+        *[f"| {a} | {b} | {c} | {d} |" for a, b, c, d in claims],
         "",
         *notes,
         "",
     ]
+    if envelope:
+        cold_docs = {gait: _solution_document(_report_solution(golden, gait, speed, []))
+                     for gait in (1, 2)}
+        lines += envelope_section(envelope, claims, claims_table(golden, cold_docs))
     if (reports / STUDY_TABLE).is_file():
         lines += study_section(json.loads((reports / STUDY_TABLE).read_text()))
     constrained_path = reports / "feasibility_constrained.json"
@@ -360,21 +374,50 @@ def build_report(reports: Path, *, speed: float = REPORT_SPEED) -> Path:
     return out
 
 
-def _report_gait(reports: Path, feas: dict, gait: int, speed: float, notes: list[str]) -> dict | None:
+def _report_gait(reports: Path, feas: dict, gait: int, speed: float, notes: list[str], *,
+                 envelope: dict | None = None) -> dict | None:
     """The gait file of ``gait`` at ``speed`` (or, where it is infeasible there, at the fastest
     feasible grid speed below it, said in ``notes``), written with its figures; None where
-    neither is feasible."""
-    sol = _report_solution(feas, gait, speed, notes)
-    if sol is None:
+    neither is feasible. With ``envelope``, the envelope's point there, solved again from itself
+    on the problem it was found with (``envelope_solution``)."""
+    sol = (envelope_solution(envelope, feas, gait, speed, notes) if envelope
+           else _report_solution(feas, gait, speed, notes))
+    doc = _solution_document(sol)
+    if doc is None:
         return None
     figures = reports / "figures"
-    problem = GaitProblem(DEFAULT_ROBOT, gait, sol.speed, options=sol.result.options)
-    doc = gait_document(problem, sol.result)
     write_unless_only_timing_changed(reports / "gaits" / f"gait{gait}_v{sol.speed:.2f}.json", doc)
     plot_stick_diagram(DEFAULT_ROBOT, doc, figures / f"stick_gait{gait}.png")
     plot_foot_orientations(doc, figures / f"feet_gait{gait}.png")
     plot_torques(doc, figures / f"torques_gait{gait}.png")
     return doc
+
+
+def _solution_document(sol) -> dict | None:
+    """The gait document of a feasible solve, or None."""
+    if sol is None or not sol.result.feasible:
+        return None
+    problem = GaitProblem(DEFAULT_ROBOT, sol.gait, sol.speed, options=sol.result.options)
+    return gait_document(problem, sol.result)
+
+
+def envelope_solution(envelope: dict, feas: dict, gait: int, speed: float, notes: list[str]):
+    """The envelope's point of ``gait`` at ``speed`` (or at the fastest feasible grid speed below
+    it, said in ``notes``) solved again from itself on the problem it was found with, or None."""
+    rows = envelope["gaits"][str(gait)]["speeds"]
+    below = [v for v, _ in _points(feas, gait) if v <= speed + 1e-9]
+    if not below:
+        notes.append(f"Gait {gait} has no feasible point in the envelope at or below {speed} m/s.")
+        return None
+    key = f"{below[-1]:.2f}"
+    if abs(below[-1] - speed) > 1e-9:
+        notes.append(f"Gait {gait} has no feasible point in the envelope at {speed} m/s; its "
+                     f"figures below are at {key} m/s, the fastest feasible grid speed below it.")
+    sol = resolve_row(gait, float(key), rows[key])
+    if not sol.result.feasible:
+        notes.append(f"Gait {gait}'s envelope point at {key} m/s, solved again from itself, "
+                     f"ends {sol.result.status.value}.")
+    return sol
 
 
 def _report_solution(feas: dict, gait: int, speed: float, notes: list[str]):
@@ -392,31 +435,91 @@ def _report_solution(feas: dict, gait: int, speed: float, notes: list[str]):
     return sol if sol.result.feasible else None
 
 
-def _cost_vs_speed_section(reports: Path, feas: dict, speed: float) -> list[str]:
+def _cost_vs_speed_section(reports: Path, feas: dict, golden: dict, speed: float) -> list[str]:
     """The report's head and Fig. 8 with the feasible (and validated) ranges, then the validated
-    range's own sections, as ``design range`` wrote them."""
+    range's own sections, as ``design range`` wrote them. ``feas``: the costs compared with the
+    paper's (the envelope's, or the golden table's without one); ``golden``: the golden table,
+    with its MuJoCo verdicts where ``validate table`` made them."""
+    enveloped = feas is not golden
+    source = ("`reports/envelope.json` (the lower envelope, `make envelope`) and "
+              "`reports/golden_feasibility.json` (the golden table, `make golden`)" if enveloped
+              else "`reports/golden_feasibility.json` (the golden table, `make golden`)")
+    ranges = (f"gait 1 {_fmt_range(feas['gaits']['1']['feasible_range'])} (paper 0.22–1.0 m/s), "
+              f"gait 2 {_fmt_range(feas['gaits']['2']['feasible_range'])} (paper 0.5–0.94 m/s)")
+    cold = (f" From the shipped seeds alone (the golden table, dotted): gait 1 "
+            f"{_fmt_range(golden['gaits']['1']['feasible_range'])}, gait 2 "
+            f"{_fmt_range(golden['gaits']['2']['feasible_range'])}." if enveloped else "")
     return [
         "# Reproduction report",
         "",
-        "Regenerated by `make report` from `reports/golden_feasibility.json` (the golden table, `make golden`)",
-        f"and fresh solves at {speed} m/s. The paper and the claims compared here: `docs/paper.md`.",
+        f"Regenerated by `make report` from {source}",
+        f"and solves at {speed} m/s. The paper and the claims compared here: `docs/paper.md`.",
         "",
         "## Cost against speed (Fig. 8)",
         "",
         "![cost vs speed](figures/cost_vs_speed_golden.png)",
         "",
-        f"Feasible ranges: gait 1 {_fmt_range(feas['gaits']['1']['feasible_range'])} (paper "
-        f"0.22–1.0 m/s), gait 2 {_fmt_range(feas['gaits']['2']['feasible_range'])} (paper 0.5–0.94 m/s), "
-        f"on the grid {feas['grid']['start']}:{feas['grid']['stop']}:{feas['grid']['step']} m/s.",
+        f"Feasible ranges{' (the envelope)' if enveloped else ''}: {ranges}, on the grid "
+        f"{feas['grid']['start']}:{feas['grid']['stop']}:{feas['grid']['step']} m/s.{cold}",
         "",
-        *([f"Validated in MuJoCo (every check passes over {feas['validation_steps']} steps): gait 1 "
-           f"{_fmt_range(feas['gaits']['1'].get('validated_range'))}, gait 2 "
-           f"{_fmt_range(feas['gaits']['2'].get('validated_range'))}. The paper reports no validation; "
-           "how the validator judges is in `docs/validation.md`.", ""]
-          if "validation_steps" in feas else []),
+        *([f"Validated in MuJoCo (every check passes over {golden['validation_steps']} steps; the "
+           f"golden table's points): gait 1 {_fmt_range(golden['gaits']['1'].get('validated_range'))}, "
+           f"gait 2 {_fmt_range(golden['gaits']['2'].get('validated_range'))}. The paper reports no "
+           "validation; how the validator judges is in `docs/validation.md`.", ""]
+          if "validation_steps" in golden else []),
         *[line for path in sorted(reports.glob(RANGE_SECTIONS))
           for line in path.read_text().splitlines()],
     ]
+
+
+def envelope_section(envelope: dict, claims: list[tuple], cold_claims: list[tuple]) -> list[str]:
+    """The report's section on the lower envelope: where it is cheaper than the cold solves,
+    which start won there, and the claims whose figures it moved from the golden table's."""
+    starts = envelope["starts"]
+    fractions = ", ".join(f"{f:g}" for f in starts["profile_fractions"])
+    fill = starts["space_filling"]
+    lines = [
+        "## The lower envelope of the paper's problem",
+        "",
+        "SLSQP ends at a local optimum near its start, so a cost from one start bounds the "
+        "problem's minimum from above and no more. `make envelope` (`optimise envelope`, "
+        "`reports/envelope.json`) solves every grid speed from the shipped seeds (the golden "
+        "table's cold solve), from the double support fixed at each of the fractions "
+        f"{fractions} of the step time (walked out from the cold point's own), from the paper's "
+        f"double support at its shape speed, from {fill['starts']} space-filling starts "
+        f"(scrambled Halton, seed {fill['seed']}, each entry within {fill['radius']:g} of its "
+        "block's scale of the shipped seed), along the continuations of both directions on the "
+        + " and ".join(f"{step:g}" for step in starts.get("continuation_steps", ()))
+        + " m/s grids (the study's and the sweep's) and from each neighbour's best point in an "
+        "upward and a downward pass, and keeps the cheapest feasible point. A point found with its "
+        "double support fixed is a feasible point of the paper's problem, not a stationary one: "
+        "where the cost still falls as the double support shortens, the cost shown is the "
+        "lowest found. `tests/test_envelope.py` re-evaluates every point on the paper's problem "
+        "and fails if any feasible point the project holds (the golden table, the sweep, the "
+        "paper's shapes, the study's Table IV row) is cheaper by more than 0.1 %.",
+        "",
+        f"The speeds where the envelope is cheaper than the cold solve by more than "
+        f"{100 * ENVELOPE_TOLERANCE:g} %, or feasible where it is not:",
+        "",
+        "| gait | speed (m/s) | cold solve | envelope | change | T_DS (s) | won by |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for gait, entry in sorted(envelope["gaits"].items()):
+        for key, row in entry["speeds"].items():
+            cold = row["candidates"][0]
+            if not row["feasible"] or (cold[1] == "feasible"
+                                       and row["cost"] >= cold[2] * (1.0 - ENVELOPE_TOLERANCE)):
+                continue
+            before = f"{cold[2]:.1f}" if cold[1] == "feasible" else cold[1].replace("_", " ")
+            change = f"{100 * (row['cost'] / cold[2] - 1):+.1f} %" if cold[1] == "feasible" else "-"
+            lines.append(f"| {gait} | {key} | {before} | {row['cost']:.1f} | {change} | "
+                         f"{row['t_ds']:.4f} | {row['start']} |")
+    moved = [(new[0], old[2], new[2]) for new, old in zip(claims, cold_claims, strict=False)
+             if new[0] == old[0] and new[2] != old[2]]
+    lines += ["", "Claims whose figures the envelope moved (golden table's cold solves → "
+              "envelope):" if moved else "No claim's figures moved from the golden table's.", ""]
+    lines += [f"- {name}: {old} → {new}" for name, old, new in moved]
+    return lines + [""]
 
 
 def _split_section(closed: dict, constrained: dict) -> list[str]:

@@ -162,7 +162,8 @@ def test_every_option_the_help_names_is_accepted():
             assert option in accepted, (command, option)
 
 
-@pytest.mark.parametrize("args", [["sweep", "--help"], ["study", "--help"], ["solve", "--help"]])
+@pytest.mark.parametrize("args", [["sweep", "--help"], ["study", "--help"], ["solve", "--help"],
+                                  ["envelope", "--help"]])
 def test_subcommand_help_exits_zero(args):
     result = run("optimise.cli", *args)
     assert result.returncode == 0 and result.stdout.startswith(f"usage: optimise {args[0]}")
@@ -175,6 +176,8 @@ def test_subcommand_help_exits_zero(args):
     (["study", "--param", "friction=-1,0.5"],
      "optimise study: error: robot parameter friction must be non-negative"),
     (["sweep", "--workers", "0"], "optimise sweep: error: --workers must be at least 1"),
+    (["envelope", "--workers", "0"], "optimise envelope: error: --workers must be at least 1"),
+    (["envelope", "--profile", "walkable"], "optimise: error: unrecognized arguments: --profile"),
     (["sweep", "--serial", "--workers", "2"],
      "optimise sweep: error: argument --workers: not allowed with argument --serial"),
 ])

@@ -1,5 +1,6 @@
-"""The reproduction report: its comparison of the two double-support splits
-(optimise.reproduction), and Fig. 8's marking of collapsed double supports (optimise.report)."""
+"""The reproduction report: its comparison of the two double-support splits and its section on
+the lower envelope (optimise.reproduction), and Fig. 8's marking of collapsed double supports
+(optimise.report)."""
 
 import json
 from pathlib import Path
@@ -168,3 +169,34 @@ def test_the_shapes_section_tells_an_unconverged_solve_from_an_infeasible_one():
     assert ("the paper's shape: converged on the solve grid, but between its samples it misses "
             "the torque constraints by 0.0200 (scaled by its limit)") in text
     assert "the sthenic cost counts torque alone" in text
+
+
+def _envelope_row(cost, cold, start, t_ds=0.05, feasible=True):
+    return {"feasible": feasible, "cost": cost, "t_ds": t_ds, "start": start,
+            "candidates": [["cold, shipped seed", cold[0], cold[1]], [start, "feasible", cost]]}
+
+
+def test_the_envelope_section_lists_where_the_envelope_is_cheaper_and_the_claims_it_moved():
+    from optimise.reproduction import envelope_section
+
+    envelope = {"starts": {"profile_fractions": [0.01, 0.5], "continuation_steps": [0.05, 0.02],
+                           "space_filling": {"starts": 3, "radius": 0.1, "seed": 7}},
+                "gaits": {"2": {"speeds": {
+                    "0.85": _envelope_row(899.5, ("feasible", 900.0), "the optimum at 0.80 m/s"),
+                    "0.90": _envelope_row(547.5, ("feasible", 986.5), "T_DS fixed at 0.0161 s"),
+                    "0.95": _envelope_row(700.0, ("not_converged", 800.0), "the optimum at 0.90 m/s"),
+                }}}}
+    claims = [("Gait 2 cheaper than gait 1", "above about 0.55 m/s", "at 9 of 9", ""),
+              ("Gait 2 feasible speeds", "0.5–0.94 m/s", "0.10–0.95 m/s", "")]
+    cold_claims = [("Gait 2 cheaper than gait 1", "above about 0.55 m/s", "at 3 of 9", ""),
+                   ("Gait 2 feasible speeds", "0.5–0.94 m/s", "0.10–0.95 m/s", "")]
+    text = "\n".join(envelope_section(envelope, claims, cold_claims))
+    assert "| 2 | 0.90 | 986.5 | 547.5 | -44.5 % | 0.0500 | T_DS fixed at 0.0161 s |" in text
+    assert "| 2 | 0.95 | not converged | 700.0 | - |" in text
+    assert "| 2 | 0.85 |" not in text   # within 0.1 % of its cold solve
+    assert "- Gait 2 cheaper than gait 1: at 3 of 9 → at 9 of 9" in text
+    assert "Gait 2 feasible speeds:" not in text
+    assert "fractions 0.01, 0.5 of the step time" in text
+    assert "continuations of both directions on the 0.05 and 0.02 m/s grids" in text
+    unchanged = "\n".join(envelope_section(envelope, cold_claims, cold_claims))
+    assert "No claim's figures moved from the golden table's." in unchanged

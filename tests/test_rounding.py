@@ -11,18 +11,21 @@ would pass or fail with the machine.
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from gaitspec.atomic import read_json
 from optimise import sweep as sweep_module
+from optimise.envelope import resolve_row
 from optimise.layout import GaitLayout
 from optimise.multistart import solve_speed
 from optimise.parameters import DEFAULT_ROBOT, ActuatorLimits
 from optimise.problem import PAPER
 from optimise.rounding import COST_AGREEMENT, DRAWS, Perturbation, RoundingVerdict, rounding_verdict
 
+ENVELOPE = Path(__file__).resolve().parents[1] / "reports" / "envelope.json"
 WEAK_KNEE = dataclasses.replace(DEFAULT_ROBOT, limits=ActuatorLimits(knee_torque=5.0))
 
 #: (id, robot, gait, speed, options): the cold solves of the suite.
@@ -74,8 +77,9 @@ def test_the_cli_s_warm_starts_do_not_tip_on_rounding(gait1_path, knots):
     assert verdict.agree, (verdict.describe(), verdict.statuses, verdict.costs)
 
 
-#: (gait, speeds): the continuation sweeps of test_batches and test_sweep.
-SWEEPS = [(1, [0.46, 0.48, 0.50]), (2, [0.40, 0.42, 0.44]), (2, [0.5, 0.6, 0.7, 0.8, 0.9])]
+#: (gait, speeds): the continuation sweeps of test_batches and test_sweep (test_batches' other
+#: sweeps run a scripted solver, which has no rounding to tip on).
+SWEEPS = [(1, [0.46, 0.48, 0.50]), (2, [0.40, 0.42, 0.44])]
 
 
 @pytest.mark.parametrize("gait, speeds", SWEEPS, ids=[f"gait{g}-{s[0]}-{s[-1]}" for g, s in SWEEPS])
@@ -92,6 +96,17 @@ def test_the_suites_sweeps_do_not_tip_on_rounding(monkeypatch, gait, speeds):
     for i, speed in enumerate(speeds):
         verdict = rounding_verdict(draws[0][i], [d[i] for d in draws[1:]])
         assert verdict.agree, (speed, verdict.describe(), verdict.statuses, verdict.costs)
+
+
+#: (gait, speed key): the envelope rows test_envelope solves again from their own point.
+ENVELOPE_ROWS = [(2, "0.90"), (1, "0.50")]
+
+
+@pytest.mark.parametrize("gait, key", ENVELOPE_ROWS, ids=[f"gait{g}-{k}" for g, k in ENVELOPE_ROWS])
+def test_the_envelope_rows_solves_do_not_tip_on_rounding(gait, key):
+    row = read_json(ENVELOPE)["gaits"][str(gait)]["speeds"][key]
+    verdict = _check(lambda p: resolve_row(gait, float(key), row, perturbation=p))
+    assert verdict.agree, (gait, key, verdict.describe(), verdict.statuses, verdict.costs)
 
 
 def test_the_check_fails_on_a_solve_known_to_be_marginal():
