@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 MODEL_STAMP := $(VENV)/.installed-model
 
-.PHONY: setup demo lint test test-portable model check-model sweep study seeds golden golden-paper envelope range range-knee split-table shapes report bench clean
+.PHONY: setup demo lint test test-portable model check-model sweep study seeds golden golden-paper envelope readings range range-knee split-table shapes report bench clean
 
 setup: $(STAMP)
 
@@ -82,6 +82,11 @@ golden: golden-paper range
 # The report's costs come from it. Deterministic: running it twice gives no diff.
 envelope: setup
 	$(BIN)/optimise envelope --gait 1 2 --speeds 0.1:1.2:0.05 --out reports/envelope.json
+
+# Gait 1's frontier with each reading of the paper flipped alone, from the envelope's point at
+# 0.85 m/s (reports/readings.json, optimise.readings; the report's section on it).
+readings: setup
+	$(BIN)/python -m optimise.readings
 
 golden-paper: setup
 	$(BIN)/optimise table --gait 1 2 --speeds 0.1:1.2:0.05 --profile paper --perturbations 5 --out reports/golden_feasibility.json \

@@ -51,15 +51,8 @@ def _save(fig, path: str | Path) -> Path:
     return path
 
 
-def plot_cost_vs_speed(doc: dict, path: str | Path, *, walkable: dict | None = None,
-                       cold: dict | None = None) -> Path:
-    """Fig. 8: sthenic cost against speed for each gait; feasible points filled, those whose
-    double support collapsed towards its bound crossed, validated points (where the document has
-    them) ringed, infeasible speeds ticked along the axis. ``walkable``: a ``validate range``
-    document, whose feasible costs are drawn dashed and its validated points ringed too.
-    ``cold``: a feasibility table of solves from the shipped seeds alone (the golden table, with
-    ``doc`` the lower envelope), drawn dotted, its validated points ringed."""
-    fig, ax = plt.subplots(figsize=(7.5, 5.8), dpi=120)
+def _plot_cold(ax, cold: dict | None) -> None:
+    """Fig. 8's cold solves beside the envelope: dotted, their validated points ringed."""
     for gait_key, gait in sorted((cold or {}).get("gaits", {}).items()):
         g = int(gait_key)
         rows = sorted((float(v), e) for v, e in gait["speeds"].items())
@@ -69,6 +62,18 @@ def plot_cost_vs_speed(doc: dict, path: str | Path, *, walkable: dict | None = N
         if val:
             v, c = zip(*val, strict=True)
             ax.plot(v, c, "s", mfc="none", mec="k", ms=8, label=f"gait {g}: validated in MuJoCo")
+
+
+def plot_cost_vs_speed(doc: dict, path: str | Path, *, walkable: dict | None = None,
+                       cold: dict | None = None) -> Path:
+    """Fig. 8: sthenic cost against speed for each gait; feasible points filled, those whose
+    double support collapsed towards its bound crossed, validated points (where the document has
+    them) ringed, infeasible speeds ticked along the axis. ``walkable``: a ``validate range``
+    document, whose feasible costs are drawn dashed and its validated points ringed too.
+    ``cold``: a feasibility table of solves from the shipped seeds alone (the golden table, with
+    ``doc`` the lower envelope), drawn dotted, its validated points ringed."""
+    fig, ax = plt.subplots(figsize=(7.5, 5.8), dpi=120)
+    _plot_cold(ax, cold)
     for gait_key, gait in sorted((walkable or {}).get("gaits", {}).items()):
         g = int(gait_key)
         rows = sorted((float(v), e) for v, e in gait["speeds"].items())

@@ -23,7 +23,7 @@ import numpy as np
 from gaitspec.atomic import write_text_atomic
 
 from .envelope import ENVELOPE_TOLERANCE, as_feasibility, resolve_row
-from .feasibility import read_feasibility
+from .feasibility import read_feasibility, speed_key
 from .gaitfile import gait_document, write_gait_file
 from .parameters import DEFAULT_ROBOT
 from .problem import LANDING_POINT, GaitProblem, ProblemOptions, landing_velocity
@@ -47,6 +47,8 @@ RANGE_SECTIONS = "validated_range*.md"
 PAPER_SHAPES = "paper_shapes.json"
 #: The lower envelope of the paper's problem (``optimise envelope``, ``make envelope``).
 ENVELOPE = "envelope.json"
+#: Gait 1's frontier with each reading of the paper flipped (``python -m optimise.readings``).
+READINGS = "readings.json"
 
 REPORT_SPEED = 0.9  # m/s, the paper's Figs. 9-14
 
@@ -364,6 +366,10 @@ def build_report(reports: Path, *, speed: float = REPORT_SPEED) -> Path:
     for gait in (1, 2):
         if gait_docs.get(gait):
             lines += _gait_section(gait, gait_docs[gait])
+    if (reports / READINGS).is_file():
+        study = (json.loads((reports / STUDY_TABLE).read_text())
+                 if (reports / STUDY_TABLE).is_file() else None)
+        lines += readings_section(json.loads((reports / READINGS).read_text()), study)
     lines += _REAR_TOE_SECTION
     shapes = reports / PAPER_SHAPES
     if shapes.is_file():
@@ -520,6 +526,62 @@ def envelope_section(envelope: dict, claims: list[tuple], cold_claims: list[tupl
               "envelope):" if moved else "No claim's figures moved from the golden table's.", ""]
     lines += [f"- {name}: {old} → {new}" for name, old, new in moved]
     return lines + [""]
+
+
+def _reading_cell(row: dict) -> str:
+    if row["feasible"]:
+        return f"feasible, {row['cost']:.1f}"
+    miss = max(0.0, -row["worst_margin"])
+    return (f"{row['status'].replace('_', ' ')} ({row['worst_family']} short by {miss:.5f})"
+            if miss else f"{row['status'].replace('_', ' ')}")
+
+
+def readings_section(doc: dict, study: dict | None = None) -> list[str]:
+    """The report's section on gait 1's frontier with each reading of the paper flipped
+    (``optimise.readings``' document); with the design ``study``, the smallest value of its
+    parameter that reaches the paper's frontier."""
+    from .readings import frontier
+
+    keys = [speed_key(v) for v in doc["speeds"]]
+    lines = [
+        f"## Gait {doc['gait']}'s frontier and the paper's readings",
+        "",
+        f"The paper's gait {doc['gait']} walks to 1.0 m/s; ours stops at {doc['start_speed']:.2f} "
+        "m/s. Each reading of the paper that its text admits another of, and that the code has a "
+        "switch for, is flipped alone (`python -m optimise.readings`, `reports/readings.json`): "
+        f"a continuation from the envelope's point at {doc['start_speed']:.2f} m/s on the flipped "
+        "problem, each speed from the last feasible one, then from the shipped seeds. Not flipped "
+        "here: the ZMP's reference point and the impulses' friction cone at the landing (no "
+        "switch), the knee's limit (the design study above). A shortfall is the smallest scaled "
+        "margin on the re-check grid.",
+        "",
+        "| reading | the paper | ours | flipped to | " + " | ".join(f"{k} m/s" for k in keys)
+        + " | feasible to |",
+        "|---|---|---|---|" + "---|" * len(keys) + "---|",
+    ]
+    restoring = []
+    for r in doc["readings"]:
+        reach = frontier(r)
+        if reach is not None and reach >= 1.0 - 1e-9 and r["name"] != "as read":
+            restoring.append(r["name"])
+        cells = " | ".join(_reading_cell(r["rows"][k]) for k in keys)
+        lines.append(f"| {r['name']} | {r['paper']} | {r['ours']} | {r['flipped']} | {cells} | "
+                     f"{f'{reach:.2f} m/s' if reach else '-'} |")
+    lines += ["", (f"Flipped alone, {', '.join(restoring)} restore{'s' if len(restoring) == 1 else ''} "
+                   "the paper's 1.0 m/s." if restoring else
+                   "No reading flipped alone restores the paper's 1.0 m/s, so the defaults keep "
+                   "the readings of `docs/paper.md`: the difference lies elsewhere (in a reading "
+                   "the code has no switch for, or in the starts)."), ""]
+    if study is not None and len(study["parameters"]) == 1:
+        (param,) = study["parameters"]
+        reaching = [c["values"][param["name"]] for c in study["cells"]
+                    if (c["gaits"].get(str(doc["gait"]), {}).get("feasible_range") or [0, 0])[1] >= 1.0 - 1e-9]
+        name = param["name"]
+        paper = getattr(DEFAULT_ROBOT.limits, name, getattr(DEFAULT_ROBOT, name, float("nan")))
+        if reaching:
+            lines += [f"The design study above reaches 1.0 m/s for gait {doc['gait']} from "
+                      f"{name.replace('_', ' ')} {min(reaching):g} on (Table IV: {paper:g}).", ""]
+    return lines
 
 
 def _split_section(closed: dict, constrained: dict) -> list[str]:

@@ -228,3 +228,58 @@ def test_a_rows_point_is_converged_on_the_problem_it_was_solved_with(envelope, g
     sol = E.resolve_row(gait, float(key), row)
     assert sol.result.feasible, sol.result.status
     assert sol.result.cost == pytest.approx(row["cost"], abs=COST_WRITTEN)
+
+
+def _scripted_solver(monkeypatch):
+    """``solve_speed`` (as the chains look it up) replaced by a deterministic script whose cost
+    depends on the speed, the fixed double support and the start; returns the solves' list."""
+    import optimise.sweep as sweep_module
+
+    solved = []
+
+    def scripted(robot, gait, speed, *, options, warm=None, cold=True, layout=None,
+                 previous=None, warm_grid=None, perturbation=None):
+        solved.append(speed)
+        lay = GaitLayout.for_gait(gait)
+        fixed = options.max_ds_duration
+        fraction = fixed * speed / 0.4 if math.isfinite(fixed) else 0.2
+        start = 0.0 if warm is None else float(np.sum(warm[1]))
+        cost = 100 * speed + (abs(fraction - 0.05) * 100 if math.isfinite(fixed) else 20.0) \
+            + 1e-3 * (start % 1.0)
+        status = SolveStatus.FEASIBLE if fraction > 0.012 else SolveStatus.INFEASIBLE
+        result = _result(lay, options, fraction=fraction, cost=cost, status=status, tag=0.01 * speed)
+        return SpeedSolution(gait=gait, speed=speed, result=result, start="scripted",
+                             wall_time=0.0, starts_tried=1)
+
+    monkeypatch.setattr(sweep_module, "solve_speed", scripted)
+    return solved
+
+
+def test_an_interrupted_envelope_resumes_from_its_journal_to_the_same_document(monkeypatch, tmp_path):
+    from optimise.journal import Journal
+
+    solved = _scripted_solver(monkeypatch)
+    speeds = [0.5, 0.55]
+    whole = E.envelope_document(E.envelope([1], speeds), speeds, (0.5, 0.55, 0.05))
+    total = len(solved)
+    assert whole["gaits"]["1"]["speeds"]["0.50"]["start"].startswith("T_DS fixed")
+    journal = Journal(tmp_path / "e.journal.jsonl", "envelope", {}, resume=False)
+
+    class Stop(Exception):
+        pass
+
+    original = journal.append
+
+    def append_then_stop(chain, step, sol):
+        original(chain, step, sol)
+        if sum(len(v) for v in journal.finished.values()) == total - 3:
+            raise Stop   # three solves before the end: a speed's last and both passes'
+    journal.append = append_then_stop
+    with pytest.raises(Stop):
+        E.envelope([1], speeds, journal=journal)
+    journal.close()
+    solved.clear()
+    resumed = Journal(tmp_path / "e.journal.jsonl", "envelope", {}, resume=True)
+    again = E.envelope_document(E.envelope([1], speeds, journal=resumed), speeds, (0.5, 0.55, 0.05))
+    assert len(solved) == 3
+    assert json.dumps(again, sort_keys=True) == json.dumps(whole, sort_keys=True)
