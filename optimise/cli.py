@@ -295,8 +295,7 @@ def _add_envelope_parser(sub) -> None:
                        description="Solve every grid speed of the paper's problem from the shipped "
                        "seeds, a profile of fixed double-support durations, space-filling starts, "
                        "continuations and both neighbours' optima, and write the cheapest feasible "
-                       "point of each "
-                       "(optimise.envelope).")
+                       "point of each (optimise.envelope).")
     _add_grid_args(p, "0.1:1.2:0.05")
     p.add_argument("--out", type=Path, default=Path("reports/envelope.json"),
                    help="envelope document to write (default %(default)s)")
@@ -601,7 +600,7 @@ def _run_envelope(args) -> int:
     found, journal = _batch(args, "envelope", identity, compute)
     from gaitspec.atomic import write_json_atomic
 
-    from .envelope import envelope_document
+    from .envelope import ENVELOPE_TOLERANCE, envelope_document
 
     doc = envelope_document(found, args.speeds, _grid(args.speeds))
     write_json_atomic(args.out, doc, sort_keys=True)
@@ -609,9 +608,11 @@ def _run_envelope(args) -> int:
     for gait in gaits:
         rng = doc["gaits"][str(gait)]["feasible_range"]
         rows = doc["gaits"][str(gait)]["speeds"].values()
-        lower = sum(r["feasible"] and r["cost"] < r["cold_cost"] for r in rows)
+        lower = sum(r["feasible"] and r["cost"] < r["cold_cost"] * (1.0 - ENVELOPE_TOLERANCE)
+                    for r in rows)
         print(f"gait {gait}: feasible {f'{rng[0]:.2f}-{rng[1]:.2f} m/s' if rng else 'none'}; "
-              f"cheaper than the cold solve at {lower} of {len(rows)} speeds")
+              f"cheaper than the cold solve by more than {100 * ENVELOPE_TOLERANCE:g} % at "
+              f"{lower} of {len(rows)} speeds")
     print(f"wrote {args.out} in {time.perf_counter() - t0:.1f} s")
     return EXIT_OK
 

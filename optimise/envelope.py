@@ -210,7 +210,7 @@ def _neighbour_options(options: ProblemOptions, winner: Candidate, from_speed: f
 def pass_chain(robot: RobotParameters, gait: int, speeds: list[float], best: list[Candidate],
                direction: str, *, options: ProblemOptions = PAPER, progress: bool = False):
     """Candidate 6 in one ``direction`` ("up" or "down") over ``speeds`` (ascending), from the
-    best candidates ``best`` of 1-4, as a chain; returns {index: [Candidate]} of its solves."""
+    best candidates ``best`` of 1-5, as a chain; returns {index: [Candidate]} of its solves."""
     from .seeds import rescale_to_speed
 
     layout = GaitLayout.for_gait(gait)
@@ -385,11 +385,10 @@ def shape_points(source: str, doc: dict) -> list[HeldPoint]:
 def study_points(source: str, doc: dict, robot: RobotParameters = DEFAULT_ROBOT) -> list[HeldPoint]:
     """The feasible rows of the study's cell whose parameter values are ``robot``'s own (Table
     IV's row, for the default robot); none if the study has no such cell."""
-    def own(name: str) -> float:
-        return float(getattr(robot.limits if hasattr(robot.limits, name) else robot, name))
+    from .study import with_values
 
     for cell in doc["cells"]:
-        if all(own(name) == value for name, value in cell["values"].items()):
+        if with_values(robot, cell["values"]) == robot:
             return table_points(source, cell)
     return []
 

@@ -73,15 +73,15 @@ class Reading:
     paper: str
     ours: str
     flipped: str
-    robot: dict = dataclasses.field(default_factory=dict)     # RobotParameters fields
-    limits: dict = dataclasses.field(default_factory=dict)    # ActuatorLimits fields
+    #: robot parameters by ``optimise.study``'s names (fields of the robot or its limits)
+    robot: dict = dataclasses.field(default_factory=dict)
     options: dict = dataclasses.field(default_factory=dict)   # ProblemOptions fields
 
     def apply(self, robot: RobotParameters, options: ProblemOptions):
         """(robot, options) with this reading flipped."""
-        if self.limits:
-            robot = dataclasses.replace(robot, limits=dataclasses.replace(robot.limits, **self.limits))
-        return dataclasses.replace(robot, **self.robot), dataclasses.replace(options, **self.options)
+        from .study import with_values
+
+        return with_values(robot, self.robot), dataclasses.replace(options, **self.options)
 
 
 AS_READ = Reading("as read", "-", "the project's reading", "nothing flipped")
@@ -89,7 +89,7 @@ READINGS = (
     Reading("friction", "mu_f = 0.7, an arbitrary value", "0.7", "1.0", robot={"friction": 1.0}),
     Reading("power", "Table IV's caption names torques and velocities; its rows include powers",
             "the power limits hold", "no power limit",
-            limits={f"{j}_power": UNBOUNDED_POWER for j in ("hip", "knee", "ankle")}),
+            robot={f"{j}_power": UNBOUNDED_POWER for j in ("hip", "knee", "ankle")}),
     Reading("single support", "no shortest single support is stated", "at least 0.1 s", "none",
             options={"min_ss_duration": 0.0}),
     Reading("reach", "no margin from a straight leg is stated", "0.2 mm short of straight",

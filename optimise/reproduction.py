@@ -29,7 +29,7 @@ from .parameters import DEFAULT_ROBOT
 from .problem import LANDING_POINT, GaitProblem, ProblemOptions, landing_velocity
 from .report import plot_cost_vs_speed, plot_foot_orientations, plot_stick_diagram, plot_torques
 from .solver import FEASIBILITY_TOL
-from .study import UNITS
+from .study import UNITS, parameter_value
 from .sweep import solve_speed
 
 #: The golden table (``make golden``) under the reports directory: the report's input.
@@ -147,7 +147,7 @@ def study_section(study: dict) -> list[str]:
     parameter (the knee torque limit), from the study table ``study``."""
     (param,) = study["parameters"]
     name, grid = param["name"], study["grid"]
-    paper = getattr(DEFAULT_ROBOT.limits, name, getattr(DEFAULT_ROBOT, name, None))
+    paper = parameter_value(DEFAULT_ROBOT, name)
     unit = next((f" {u}" for k, u in UNITS.items() if name.endswith(k) and u), "")
     gaits = sorted(study["cells"][0]["gaits"], key=int)
     n_speeds = len(study["cells"][0]["gaits"][gaits[0]]["speeds"])
@@ -158,7 +158,7 @@ def study_section(study: dict) -> list[str]:
         "continuation sweep (as `make sweep`) on the robot with",
         f"{name} set to each value, on the speed grid {grid['start']:g}:{grid['stop']:g}:"
         f"{grid['step']:g} m/s ({n_speeds} speeds); the table is `{STUDY_TABLE}`.",
-        f"The paper's value (Table IV) is {paper:g}{unit}." if paper is not None else "",
+        f"The paper's value (Table IV) is {paper:g}{unit}.",
         "",
         f"![design study]({STUDY_FIGURE})",
         "",
@@ -577,7 +577,7 @@ def readings_section(doc: dict, study: dict | None = None) -> list[str]:
         reaching = [c["values"][param["name"]] for c in study["cells"]
                     if (c["gaits"].get(str(doc["gait"]), {}).get("feasible_range") or [0, 0])[1] >= 1.0 - 1e-9]
         name = param["name"]
-        paper = getattr(DEFAULT_ROBOT.limits, name, getattr(DEFAULT_ROBOT, name, float("nan")))
+        paper = parameter_value(DEFAULT_ROBOT, name)
         if reaching:
             lines += [f"The design study above reaches 1.0 m/s for gait {doc['gait']} from "
                       f"{name.replace('_', ' ')} {min(reaching):g} on (Table IV: {paper:g}).", ""]

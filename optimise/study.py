@@ -52,6 +52,11 @@ def parameter_names() -> dict[str, str]:
     return names
 
 
+def parameter_value(robot: RobotParameters, name: str) -> float:
+    """The value of the field ``name`` (``parameter_names``) on ``robot``."""
+    return float(getattr(robot.limits if parameter_names()[name] == "limits" else robot, name))
+
+
 @dataclass(frozen=True, kw_only=True)
 class StudyParameter:
     """One varied robot parameter and its values (in the order given)."""

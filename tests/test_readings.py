@@ -29,9 +29,9 @@ def test_each_reading_changes_only_its_own_parameters():
     for reading in R.READINGS:
         robot, options = reading.apply(DEFAULT_ROBOT, PAPER)
         assert _changed(options, PAPER) == set(reading.options), reading.name
-        assert _changed(robot, DEFAULT_ROBOT) - {"limits"} == set(reading.robot), reading.name
-        assert _changed(robot.limits, DEFAULT_ROBOT.limits) == set(reading.limits), reading.name
-        assert reading.options or reading.robot or reading.limits
+        changed = (_changed(robot, DEFAULT_ROBOT) - {"limits"}) | _changed(robot.limits, DEFAULT_ROBOT.limits)
+        assert changed == set(reading.robot), reading.name
+        assert reading.options or reading.robot
 
 
 def _sol(request, feasible: bool, tag: float) -> SpeedSolution:
