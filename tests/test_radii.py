@@ -26,14 +26,14 @@ def test_the_robots_of_a_size_lie_on_the_size():
 @pytest.mark.parametrize("family, boundary, expected", [
     ("offsets", 0.0037, 3.5), ("delay", 5.5, 5.0), ("masses", 0.123, 12.0)])
 def test_bisection_finds_the_boundary_to_its_resolution(monkeypatch, family, boundary, expected):
-    monkeypatch.setattr(radii, "_passes", lambda plan, options, f, size: size <= boundary)
+    monkeypatch.setattr(radii, "_passes", lambda plan, options, f, size, known: size <= boundary)
     found = radii.family_radius(None, ReplayOptions(), family)
     assert found.size == pytest.approx(expected, abs=radii.RESOLUTION[family] * radii.UNITS[family][1])
     assert found.size <= boundary * radii.UNITS[family][1] and not found.at_least
 
 
 def test_the_lowest_friction_is_found_from_the_models_down(monkeypatch):
-    monkeypatch.setattr(radii, "_passes", lambda plan, options, f, size: size >= 0.42)
+    monkeypatch.setattr(radii, "_passes", lambda plan, options, f, size, known: size >= 0.42)
     found = radii.family_radius(None, ReplayOptions(), "friction")
     assert 0.42 <= found.size <= 0.42 + radii.RESOLUTION["friction"]
     assert found.evaluated[0] == (pytest.approx(0.7), True)  # the model's own friction first
@@ -46,6 +46,30 @@ def test_a_plan_that_fails_on_the_model_has_no_radius_and_one_that_never_fails_i
     found = radii.family_radius(None, ReplayOptions(), "offsets")
     assert found.at_least and found.size == pytest.approx(radii.SEARCH_LIMIT["offsets"] * 1e3)
     assert "fails on the model itself" in radii.Radius("delay", None, "ms", False, ()).describe()
+
+
+def test_each_robot_is_replayed_once_across_the_families(monkeypatch):
+    replayed = []
+
+    def replay(plan, options, *, error):
+        replayed.append(error)
+        return error
+
+    class Verdict:  # a robot passes unless it has encoder offsets beyond 5 mrad
+        def __init__(self, error):
+            self.status = radii.CheckStatus.FAIL if max(map(abs, error.joint_offset)) > 0.005 \
+                else radii.CheckStatus.PASS
+
+    monkeypatch.setattr(radii, "replay", replay)
+    monkeypatch.setattr(radii, "validate_trace", lambda plan, trace: Verdict(trace))
+    known = {}
+    for family in ("offsets", "masses", "torque gains"):
+        radii.family_radius(None, ReplayOptions(), family, known=known)
+    # The model itself (every direction at size zero, in each family) is replayed once.
+    assert replayed.count(NOMINAL) == 1
+    assert len(replayed) == len(set(replayed))
+    found = radii.family_radius(None, ReplayOptions(), "offsets", known=known)
+    assert found.size == pytest.approx(5.0, abs=0.5) and len(replayed) == len(set(replayed))
 
 
 def test_a_designed_gaits_delay_radius_covers_the_servos_delays(walkable_gait1):

@@ -320,7 +320,22 @@ class WalkingController:
         self.steps = int(steps)
         self.scale = float(torque_scale)
         self.low, self.high = -np.asarray(limits, float), np.asarray(limits, float)
-        # Rows of both parities stacked: [ds even, ss even, ds odd, ss odd].
+        self._stack_rows(tables)
+        self.planned = (tables.ds.planned, tables.ss.planned)
+        self.estimates = tables.ds.estimates_offsets and tables.ss.estimates_offsets
+        self._legs = tables.legs if self.estimates else None
+        if self.estimates:
+            self._offset_rows(tables)
+        self._start_estimate(tables)
+        self._allocate(capacity)
+        self.step_start: list[int] = [0]
+        self.ss_start: list[int] = []
+        self._step, self._phase, self._k0, self._anchor = 0, 0, 0, math.nan
+        self.finished: int | None = None  # the sample the last step's closing event dated to
+
+    def _stack_rows(self, tables: ControllerTables) -> None:
+        """The rows of both parities stacked, [ds even, ss even, ds odd, ss odd], the odd steps'
+        legs relabelled; ``base`` and ``last``: each (parity, phase)'s first and last row."""
         phases = (tables.ds, tables.ss)
         self.base = {}
         at = 0
@@ -349,16 +364,13 @@ class WalkingController:
             self.a = stack("a", SWAP_STATE, SWAP_STATE)
             self.b = stack("b", SWAP_STATE, SWAP_TORQUE)
             self.u_nom = stack("u_nominal", SWAP_TORQUE)
-        self.planned = (tables.ds.planned, tables.ss.planned)
-        self.estimates = tables.ds.estimates_offsets and tables.ss.estimates_offsets
-        self._legs = tables.legs if self.estimates else None
-        if self.estimates:
-            self._offset_rows(tables)
+
+    def _start_estimate(self, tables: ControllerTables) -> None:
+        """The offset estimate before any reading: the prior alone."""
         self._touchdown_load = tables.touchdown_load
         self._pitch_sum = [0.0, 0.0]
         self._pitch_count = [0, 0]
         self._correction = np.zeros(STATE_SIZE)  # subtracted from every measurement
-        self._corrected = np.empty(STATE_SIZE)
         # The posterior's information matrix and vector (closure part), its Cholesky factor,
         # and the double support's closure readings gathered so far (sum, state sum, count).
         self._information = np.eye(6) / OFFSET_PRIOR ** 2
@@ -375,20 +387,11 @@ class WalkingController:
         self._joints = self._correction[_JOINTS]  # a view: the six angles' correction
         self._closure_readings: list | None = None
         self.closures_read = 0
-        self._allocate(capacity)
-        self.step_start: list[int] = [0]
-        self.ss_start: list[int] = []
-        self._step, self._phase, self._k0, self._anchor = 0, 0, 0, math.nan
-        self.finished: int | None = None  # the sample the last step's closing event dated to
-        self._delta = np.empty(STATE_SIZE)
-        self._tmp = np.empty(STATE_SIZE)
-        self._du = np.empty(6)
-        self._fb = np.empty(6)
-        self._err = np.empty(STATE_SIZE)
 
     def _allocate(self, capacity: int) -> None:
         """Per sample of at most ``capacity``: the row it ran on, its anchor, the torque sent,
-        its step, phase and index, the feedforward sent and the event signals seen."""
+        its step, phase and index, the feedforward sent and the event signals seen; and the
+        law's scratch rows."""
         self.row = np.zeros(capacity, dtype=np.int64)
         self.anchor = np.zeros(capacity)
         self.sent = np.zeros((capacity, 6))
@@ -397,6 +400,13 @@ class WalkingController:
         self.index = np.zeros(capacity, dtype=np.int64)
         self.feedforward = np.zeros((capacity, 6))
         self.events = np.zeros((capacity, len(EVENT_SIGNALS)))
+        # Scratch rows of the law: a replay makes no arrays per sample.
+        self._corrected = np.empty(STATE_SIZE)
+        self._delta = np.empty(STATE_SIZE)
+        self._tmp = np.empty(STATE_SIZE)
+        self._du = np.empty(6)
+        self._fb = np.empty(6)
+        self._err = np.empty(STATE_SIZE)
 
     def _offset_rows(self, tables: ControllerTables) -> None:
         """Per stacked row (as ``ref``): the legs whose soles the offset estimate reads at the

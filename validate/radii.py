@@ -15,7 +15,9 @@ bisection between a passing size (the model itself) and a failing one, to ``RESO
 the plan passes at ``SEARCH_LIMIT``, the radius is reported as at least that. Bisection
 assumes that a plan that passes at a size passes at every smaller one: it reports the first
 boundary it meets. The directions are drawn from ``numpy.random.default_rng((RADIUS_SEED, f,
-j))`` for family f and direction j, so the radii are reproducible bit for bit.
+j))`` for family f and direction j, so the radii are reproducible bit for bit. A replay is a
+deterministic function of its robot, so each robot is replayed once however many families and
+directions name it (at size zero every direction's robot is the model itself).
 """
 
 from __future__ import annotations
@@ -92,13 +94,25 @@ def robots(family: str, size: float) -> list[ModelError]:
     raise ValueError(f"unknown family {family!r}: one of {', '.join(RADIUS_FAMILIES)}")
 
 
-def _passes(plan: GaitPlan, options: ReplayOptions, family: str, size: float) -> bool:
-    return all(validate_trace(plan, replay(plan, options, error=e)).status is CheckStatus.PASS
-               for e in robots(family, size))
+def _passes(plan: GaitPlan, options: ReplayOptions, family: str, size: float,
+            known: dict[ModelError, bool]) -> bool:
+    """Whether every robot of ``family`` at ``size`` passes every check; ``known``: the verdicts
+    of robots already replayed (a replay is a deterministic function of its robot, and a size of
+    zero makes every direction's robot the model itself)."""
+    for error in dict.fromkeys(robots(family, size)):
+        if error not in known:
+            known[error] = validate_trace(plan, replay(plan, options, error=error)).status \
+                is CheckStatus.PASS
+        if not known[error]:
+            return False
+    return True
 
 
-def family_radius(plan: GaitPlan, options: ReplayOptions, family: str) -> Radius:
-    """The radius of ``family`` for ``plan`` replayed with ``options``."""
+def family_radius(plan: GaitPlan, options: ReplayOptions, family: str, *,
+                  known: dict[ModelError, bool] | None = None) -> Radius:
+    """The radius of ``family`` for ``plan`` replayed with ``options``; ``known``: verdicts of
+    robots already replayed with them, added to as robots are replayed."""
+    known = {} if known is None else known
     unit, scale = UNITS[family]
     friction = family == "friction"
     # Sizes run from the model (0, or the model's friction) towards the limit.
@@ -107,7 +121,7 @@ def family_radius(plan: GaitPlan, options: ReplayOptions, family: str) -> Radius
     evaluated = []
 
     def ok(size):
-        verdict = _passes(plan, options, family, size)
+        verdict = _passes(plan, options, family, size, known)
         evaluated.append((size * scale, verdict))
         return verdict
 
@@ -146,7 +160,8 @@ def radii(plan: GaitPlan, options: ReplayOptions, *, workers: int = 1) -> tuple[
     controller_for(plan, options)  # designed once, before the processes fork
     jobs = [(plan, options, f) for f in RADIUS_FAMILIES]
     if workers <= 1:
-        return tuple(map(_radius_job, jobs))
+        known: dict[ModelError, bool] = {}
+        return tuple(family_radius(plan, options, f, known=known) for f in RADIUS_FAMILIES)
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
