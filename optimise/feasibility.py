@@ -29,6 +29,12 @@ SCHEMA = "biped-feasibility/1"
 COST_DECIMALS = 1      # N^2*m*s: 0.1 is far below the 1 % regression tolerance
 LENGTH_DECIMALS = 4    # m, 0.1 mm
 TIME_DECIMALS = 4      # s, 0.1 ms
+MARGIN_DECIMALS = 5    # scaled constraint margin: a hundred-thousandth of a limit
+
+
+def rounded_margin(margin: float) -> float:
+    """A scaled margin to ``MARGIN_DECIMALS``, a rounded -1e-7 written as 0.0 rather than -0.0."""
+    return round(float(margin), MARGIN_DECIMALS) + 0.0
 
 
 def speed_key(speed: float) -> str:

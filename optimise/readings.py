@@ -50,7 +50,7 @@ import numpy as np
 from gaitspec.atomic import write_json_atomic
 
 from .chains import SolveRequest, run_chains
-from .feasibility import speed_entry, speed_key
+from .feasibility import rounded_margin, speed_entry, speed_key
 from .parameters import DEFAULT_ROBOT, RobotParameters
 from .problem import PAPER, ProblemOptions
 
@@ -127,7 +127,7 @@ def _row(sol) -> dict:
     worst = min(r.margins, key=r.margins.get)
     entry = speed_entry(sol)
     return {**{k: entry[k] for k in ("status", "feasible", "cost", "t_ds", "binding")},
-            "worst_margin": round(float(r.margins[worst]), 5) + 0.0, "worst_family": worst,
+            "worst_margin": rounded_margin(r.margins[worst]), "worst_family": worst,
             "start": sol.start}
 
 

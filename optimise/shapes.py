@@ -60,6 +60,7 @@ from pathlib import Path
 
 from gaitspec.atomic import write_json_atomic
 
+from .feasibility import rounded_margin
 from .multistart import SpeedSolution, solve_speed
 from .parameters import DEFAULT_ROBOT, RobotParameters
 from .problem import FAMILY_REGISTRY, PAPER, GaitProblem, ProblemOptions, landing_velocity
@@ -109,11 +110,6 @@ CASES = (
 Progress = Callable[[int, int, int, str, SpeedSolution], None]
 
 
-def _rounded(margin: float) -> float:
-    """A margin to 1e-5, a rounded -1e-7 written as 0.0 rather than -0.0."""
-    return round(float(margin), 5) + 0.0
-
-
 def _changed_options(options: ProblemOptions) -> dict:
     return {f.name: getattr(options, f.name) for f in dataclasses.fields(options)
             if getattr(options, f.name) != getattr(PAPER, f.name)}
@@ -131,8 +127,8 @@ def shape_row(robot: RobotParameters, gait: int, speed: float, case: Case,
             "t_ds": round(float(traj.t_ds), 4),
             "landing_velocity": [round(float(v), 3) for v in
                                  landing_velocity(robot, gait, traj.landing_q, traj.landing_dq_minus)],
-            "binding": list(r.binding), "worst_margin": _rounded(r.margins[worst_family]),
-            "worst_family": worst_family, "solve_worst_margin": _rounded(min(r.solve_margins.values())),
+            "binding": list(r.binding), "worst_margin": rounded_margin(r.margins[worst_family]),
+            "worst_family": worst_family, "solve_worst_margin": rounded_margin(min(r.solve_margins.values())),
             "start": sol.start, "starts_tried": sol.starts_tried}
 
 

@@ -16,8 +16,9 @@ the plan passes at ``SEARCH_LIMIT``, the radius is reported as at least that. Bi
 assumes that a plan that passes at a size passes at every smaller one: it reports the first
 boundary it meets. The directions are drawn from ``numpy.random.default_rng((RADIUS_SEED, f,
 j))`` for family f and direction j, so the radii are reproducible bit for bit. A replay is a
-deterministic function of its robot, so each robot is replayed once however many families and
-directions name it (at size zero every direction's robot is the model itself).
+deterministic function of its robot, so each robot is replayed once however many directions
+name it (at size zero every direction's robot is the model itself), and, when the families run
+in one process, however many families do.
 """
 
 from __future__ import annotations
